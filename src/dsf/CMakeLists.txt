@@ -1,0 +1,9 @@
+# Layers depend only downward (DESIGN.md §3); each folder is one library target.
+add_subdirectory(core)
+add_subdirectory(envs)
+add_subdirectory(risk)
+add_subdirectory(distributional)
+add_subdirectory(agents)
+add_subdirectory(algorithms)
+add_subdirectory(experiments)
+add_subdirectory(cli)

@@ -1,0 +1,59 @@
+// Learner: learns one policy for one task w (Algorithm 1's inner problem,
+// DESIGN.md §5.0). The outer loops (OLS, WCPI) and the training loop see
+// only this interface, so every algorithm runs with every learner.
+//
+// Life cycle per task: BeginTask(w); Observe(...) for each transition of the
+// training loop; FinishTask() hands over the learned policy. Between
+// BeginTask and FinishTask, Current() is the policy as learned so far (the
+// training loop acts with GPI over the library plus Current()).
+#ifndef DSF_AGENTS_LEARNER_H_
+#define DSF_AGENTS_LEARNER_H_
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/policy.h"
+#include "dsf/core/rng.h"
+#include "dsf/core/status.h"
+#include "dsf/envs/environment.h"
+
+namespace dsf {
+
+class RiskOperator;
+struct TabularModel;
+
+// One environment transition (s, a, φ, s').
+struct Transition {
+  const Observation& obs;
+  int action;
+  std::span<const double> phi;  // [D]
+  const Observation& next_obs;
+  bool terminated;              // true: no bootstrap from next_obs
+};
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+
+  // Starts a new policy for task w [D] (w on the simplex).
+  virtual void BeginTask(std::span<const double> w) = 0;
+
+  // The policy being learned. REQUIRES: between BeginTask and FinishTask.
+  virtual const Policy& Current() const = 0;
+
+  // One learning step from one transition.
+  virtual void Observe(const Transition& t, Rng& rng) = 0;
+
+  // Ends the task and returns its policy. REQUIRES: after BeginTask.
+  virtual std::unique_ptr<Policy> FinishTask() = 0;
+
+  // False for the exact learner, whose policy is solved in BeginTask from
+  // the environment's model: training loops then skip interaction.
+  virtual bool LearnsFromExperience() const { return true; }
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_LEARNER_H_

@@ -1,0 +1,79 @@
+// The learner registry: config structs of every learner kind and the one
+// factory that makes a learner from a config (DESIGN.md §5.0).
+//
+// Kinds: "exact" (value iteration on a tabular model: the ground truth),
+// "tabular_sf" (Q-learning on ψ), "tabular_dsf" (per-feature quantile
+// regression on a table of N×D quantiles per (s, a)).
+#ifndef DSF_AGENTS_LEARNERS_H_
+#define DSF_AGENTS_LEARNERS_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/learner.h"
+#include "dsf/core/fields.h"
+#include "dsf/core/status.h"
+#include "dsf/envs/environment.h"
+
+namespace dsf {
+
+class RiskOperator;
+struct TabularModel;
+
+// Tabular SF (Barreto et al. 2017): ψ(s,a) ← ψ(s,a) + α_n [φ + γ(1−term)
+// ψ(s', a') − ψ(s,a)], a' = argmax_b ψ(s', b)ᵀw.
+struct TabularSfConfig {
+  // α_n = lr · (1 + n)^(−lr_power), n = earlier updates of this (s, a).
+  double lr = 0.3;         // base step size α (SFOLS reference uses 0.3)
+  double lr_power = 0.0;   // 0: constant α; in (0.5, 1]: Robbins-Monro decay
+  double init = 0.0;       // initial value of every ψ entry
+  void Fields(FieldVisitor& v);
+};
+
+// Tabular DSF: per (s, a) N quantiles × D features, trained by quantile
+// regression on the distributional Bellman target φ + γ D(s', a').
+struct TabularDsfConfig {
+  int num_quantiles = 32;       // N (= M, target quantiles)
+  double lr = 0.3;              // base step size α
+  double lr_power = 0.0;        // α_n = lr · (1 + n)^(−lr_power)
+  double kappa = 0.0;           // Huber threshold κ; 0 = exact quantile loss
+  std::string loss = "marginal";  // "marginal" | "projected" | "both"
+  double init = 0.0;            // initial value of every quantile
+  void Fields(FieldVisitor& v);
+};
+
+// The exact learner has no hyper-parameters beyond its DP tolerance.
+struct ExactConfig {
+  double tol = 1e-10;  // value iteration stops when max-norm change < tol
+  void Fields(FieldVisitor& v);
+};
+
+struct LearnerConfig {
+  std::string kind = "tabular_sf";  // "exact" | "tabular_sf" | "tabular_dsf"
+  ExactConfig exact;
+  TabularSfConfig tabular_sf;
+  TabularDsfConfig tabular_dsf;
+  void Fields(FieldVisitor& v);
+};
+
+struct LearnerInfo {
+  std::string kind;
+  std::string help;
+  bool distributional;  // its policies have quantiles (DGPI applies)
+};
+std::vector<LearnerInfo> ListLearners();
+
+// Makes a learner of config.kind for an environment with this spec.
+// `model` is the environment's tabular model (nullptr if it has none);
+// `risk` is used for the target action and DGPI (must outlive the learner).
+// Errors: unknown kind (lists the kinds), a tabular learner on a
+// non-tabular environment, an invalid config value.
+StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
+                                               const EnvSpec& spec,
+                                               const TabularModel* model,
+                                               const RiskOperator& risk);
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_LEARNERS_H_

@@ -1,0 +1,48 @@
+// Policy: one member of a policy library (DESIGN.md §5.0).
+//
+// A policy answers, for one observation, its per-action successor features
+// ψ(s, ·) or, for a distributional policy, the sorted per-feature quantiles
+// of its DSF D(s, ·) at its evaluation fractions. GPI / DGPI (algorithms/)
+// combine policies only through this interface.
+#ifndef DSF_AGENTS_POLICY_H_
+#define DSF_AGENTS_POLICY_H_
+
+#include <span>
+#include <vector>
+
+#include "dsf/distributional/fractions.h"
+#include "dsf/envs/environment.h"
+
+namespace dsf {
+
+class Policy {
+ public:
+  virtual ~Policy() = default;
+
+  // A (actions) and D (features).
+  virtual int NumActions() const = 0;
+  virtual int FeatureDim() const = 0;
+
+  // N, the quantiles per feature of a distributional policy; 0 for an SF
+  // policy, which has only ψ.
+  virtual int NumQuantiles() const = 0;
+
+  // The task w this policy was trained for [D].
+  virtual std::span<const double> Task() const = 0;
+
+  // ψ(s, a) for every action into out [A*D] (row-major: action, feature).
+  // For a distributional policy, the mean of D(s, a) under the bin masses.
+  virtual void Psi(const Observation& s, std::span<double> out) const = 0;
+
+  // Sorted per-feature quantiles of D(s, a) at EvalFractions() for every
+  // action into out [A*N*D] (action, quantile, feature).
+  // REQUIRES: NumQuantiles() > 0.
+  virtual void Quantiles(const Observation& s, std::span<double> out) const = 0;
+
+  // The evaluation fractions (N of them). REQUIRES: NumQuantiles() > 0.
+  virtual const Fractions& EvalFractions() const = 0;
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_POLICY_H_

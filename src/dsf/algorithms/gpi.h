@@ -1,0 +1,70 @@
+// Generalized policy improvement (Eq. 2) and its distributional form DGPI
+// (Definition 2): π(s) = argmax_a max_i φ[D_i(s, a)ᵀw] over a library.
+#ifndef DSF_ALGORITHMS_GPI_H_
+#define DSF_ALGORITHMS_GPI_H_
+
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "dsf/agents/policy.h"
+#include "dsf/envs/environment.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+
+// The policies learned so far (owned).
+class Library {
+ public:
+  void Add(std::unique_ptr<Policy> policy);
+  int size() const { return static_cast<int>(policies_.size()); }
+  bool empty() const { return policies_.empty(); }
+  const Policy& at(int i) const { return *policies_[i]; }
+  // Non-owning views of every member, in order.
+  std::vector<const Policy*> Members() const;
+
+ private:
+  std::vector<std::unique_ptr<Policy>> policies_;
+};
+
+struct GpiChoice {
+  int action = 0;      // argmax_a max_i value(i, a)
+  int policy = 0;      // the i attaining it
+  double value = 0.0;  // the maximum: the (D)GPI value of s for w
+};
+
+// Argmax over a [P*A] table of values (row-major: policy, action); ties go
+// to the lowest action, then the lowest policy.
+GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
+                    int num_actions);
+
+// Evaluates (D)GPI for one observation. For SF policies the value of (i, a)
+// is ψ_i(s, a)ᵀw; for distributional policies it is φ[D_i(s, a)ᵀw]. Holds
+// scratch buffers, so one evaluator per thread; no allocation per call once
+// warmed up.
+class GpiEvaluator {
+ public:
+  GpiEvaluator(int num_actions, int feature_dim)
+      : num_actions_(num_actions), feature_dim_(feature_dim) {}
+
+  // Values of one policy for every action into out [A].
+  void ActionValues(const Policy& policy, const Observation& s,
+                    std::span<const double> w, const RiskOperator& risk,
+                    std::span<double> out);
+
+  // (D)GPI over `policies` (non-empty).
+  GpiChoice Choose(std::span<const Policy* const> policies,
+                   const Observation& s, std::span<const double> w,
+                   const RiskOperator& risk);
+
+ private:
+  int num_actions_;
+  int feature_dim_;
+  std::vector<double> psi_;        // [A*D]
+  std::vector<double> quantiles_;  // [A*N*D]
+  std::vector<double> values_;     // [P*A]
+};
+
+}  // namespace dsf
+
+#endif  // DSF_ALGORITHMS_GPI_H_

@@ -1,0 +1,54 @@
+// Algorithm 1 (Learn (D)SFs with (D)GPI): the interaction loop that trains a
+// learner's new policy for one task w, acting ε-greedily on the (D)GPI
+// action over the library plus the policy being learned.
+#ifndef DSF_ALGORITHMS_TRAIN_TASK_H_
+#define DSF_ALGORITHMS_TRAIN_TASK_H_
+
+#include <cstdint>
+#include <functional>
+#include <span>
+
+#include "dsf/agents/learner.h"
+#include "dsf/algorithms/gpi.h"
+#include "dsf/core/fields.h"
+#include "dsf/core/rng.h"
+#include "dsf/envs/environment.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+
+struct TrainTaskConfig {
+  int64_t steps = 100000;   // environment steps for one task
+  double epsilon = 0.1;     // ε of ε-greedy exploration on the (D)GPI action
+  int64_t log_every = 10000;  // steps between progress reports
+  void Fields(FieldVisitor& v);
+};
+
+struct TrainProgress {
+  int64_t step = 0;                 // steps done so far
+  int64_t total_steps = 0;          // config.steps
+  int64_t episodes = 0;             // episodes finished so far
+  double last_episode_return = 0;   // wᵀ Σ_t γ^t φ_t of the last episode
+  double steps_per_second = 0;      // wall-clock rate since the start
+};
+
+struct TrainTaskResult {
+  int64_t steps = 0;
+  int64_t episodes = 0;
+  double seconds = 0;
+  double mean_episode_return = 0;   // over finished training episodes
+};
+
+// Runs Algorithm 1 for task w: BeginTask, `steps` transitions fed to
+// Observe, progress every log_every steps. Does not call FinishTask. With a
+// learner that does not learn from experience it only calls BeginTask.
+TrainTaskResult TrainTask(Environment& env, Learner& learner,
+                          const Library& library, std::span<const double> w,
+                          const RiskOperator& risk,
+                          const TrainTaskConfig& config, Rng& rng,
+                          const std::function<void(const TrainProgress&)>&
+                              on_progress = nullptr);
+
+}  // namespace dsf
+
+#endif  // DSF_ALGORITHMS_TRAIN_TASK_H_

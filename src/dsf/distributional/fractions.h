@@ -1,0 +1,61 @@
+// Quantile fractions (DESIGN.md §5.2, Appendix F.2 of the paper).
+//
+// A set of N fractions is given by bin edges 0 = τ_0 < τ_1 < ... < τ_N = 1
+// and the points τ̂_k inside each bin at which the quantile function is
+// evaluated. Bin k has probability mass τ_{k+1} − τ_k.
+#ifndef DSF_DISTRIBUTIONAL_FRACTIONS_H_
+#define DSF_DISTRIBUTIONAL_FRACTIONS_H_
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dsf/core/rng.h"
+#include "dsf/core/status.h"
+
+namespace dsf {
+
+struct Fractions {
+  std::vector<double> tau;      // [N+1] bin edges, τ_0 = 0, τ_N = 1
+  std::vector<double> tau_hat;  // [N] evaluation points, τ_k <= τ̂_k <= τ_{k+1}
+
+  int size() const { return static_cast<int>(tau_hat.size()); }
+  double Mass(int k) const { return tau[k + 1] - tau[k]; }
+};
+
+// QR-DQN: τ_k = k/N, τ̂_k = (2k+1)/(2N).
+Fractions FixedFractions(int n);
+
+// IQN: τ̂ are N i.i.d. U(0,1) draws, sorted; each stands for mass 1/N, so the
+// edges are τ_k = k/N (a Monte Carlo estimate of any distorted expectation).
+Fractions SampledFractions(int n, Rng& rng);
+
+// FQF-style: edges given by the caller (e.g. cumulative softmax of a
+// proposal net), τ̂_k the bin midpoints. REQUIRES: valid edges.
+Fractions FractionsFromEdges(std::span<const double> tau);
+
+// The three kinds, named as in configs: "fixed", "sampled", "proposed".
+enum class FractionKind { kFixed, kSampled, kProposed };
+StatusOr<FractionKind> ParseFractionKind(std::string_view name);
+std::string FractionKindName(FractionKind kind);
+
+// Where a learner gets its fractions from. Fixed and sampled sources need no
+// input; a proposal net (FQF, the deep learners) implements Propose from a
+// state embedding.
+class FractionSource {
+ public:
+  virtual ~FractionSource() = default;
+  // Fractions for one state; `embedding` is the state torso output (ignored
+  // by the fixed and sampled kinds).
+  virtual Fractions Propose(std::span<const float> embedding, Rng& rng) = 0;
+  virtual FractionKind kind() const = 0;
+};
+
+// The fixed (QR-DQN) and sampled (IQN) sources with N fractions.
+std::unique_ptr<FractionSource> MakeFixedFractionSource(int n);
+std::unique_ptr<FractionSource> MakeSampledFractionSource(int n);
+
+}  // namespace dsf
+
+#endif  // DSF_DISTRIBUTIONAL_FRACTIONS_H_
