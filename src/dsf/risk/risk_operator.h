@@ -32,13 +32,15 @@ class RiskOperator {
   virtual bool IsLinear() const { return true; }
 
   // The weights c [N] with value = Σ_k c_k z_k for sorted z.
-  // tau: [N+1] edges; tau_hat: [N] points. REQUIRES: IsLinear().
+  // tau: [N+1] edges; tau_hat: [N] non-decreasing points.
+  // REQUIRES: IsLinear().
   virtual void BinWeights(std::span<const double> tau,
                           std::span<const double> tau_hat,
                           std::span<double> c) const = 0;
 
   // The value of sorted quantile values z [N] at the given fractions.
-  // The default is Σ_k c_k z_k with BinWeights.
+  // The default is Σ_k c_k z_k with BinWeights. The built-in operators
+  // allocate nothing here for N <= 256.
   virtual double Evaluate(std::span<const double> z,
                           std::span<const double> tau,
                           std::span<const double> tau_hat) const;
@@ -53,6 +55,9 @@ StatusOr<std::unique_ptr<RiskOperator>> MakeRiskOperator(std::string_view spec);
 // One line per operator: name, parameter, meaning, paper values.
 std::string RiskOperatorHelp();
 
+// The registry's operator names, in table order ("neutral", ..., "cvar").
+std::vector<std::string> RiskOperatorNames();
+
 // Monotone rearrangement: sorts each feature's N quantiles along τ.
 // q is [N*D] row-major (quantile, feature).
 void SortQuantiles(std::span<double> q, int d);
@@ -64,6 +69,11 @@ std::vector<double> RiskAdjustedVector(const RiskOperator& op,
                                        std::span<const double> q, int d,
                                        std::span<const double> tau,
                                        std::span<const double> tau_hat);
+
+// The same, written into out [D] without allocating (for N <= 256).
+void RiskAdjustedVector(const RiskOperator& op, std::span<const double> q,
+                        int d, std::span<const double> tau,
+                        std::span<const double> tau_hat, std::span<double> out);
 
 // φ[Dᵀw] for sorted quantiles q [N*D]: exact for every operator, including
 // mean-variance (evaluated on the scalarized quantiles). REQUIRES: w >= 0.
