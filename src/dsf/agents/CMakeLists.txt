@@ -1,1 +1,3 @@
-# Filled in by the owner of this layer.
+dsf_library(dsf_agents
+  SOURCES exact_learner.cc learners.cc tabular_dsf.cc tabular_sf.cc
+  DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional)

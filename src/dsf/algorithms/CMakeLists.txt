@@ -1,1 +1,3 @@
-# Filled in by the owner of this layer.
+dsf_library(dsf_algorithms
+  SOURCES evaluate.cc gpi.cc train_task.cc
+  DEPS dsf_agents)

@@ -1,0 +1,302 @@
+#include "dsf/agents/learners.h"
+
+#include <cmath>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <string_view>
+
+#include "dsf/agents/exact_learner.h"
+#include "dsf/agents/tabular_dsf.h"
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/envs/tabular/tabular_model.h"
+
+// FieldInfo is written with designated initializers that leave the other
+// members at their defaults; GCC 12 warns about that under -Wextra.
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+
+namespace dsf {
+
+void TabularSfConfig::Fields(FieldVisitor& v) {
+  v.Field("lr", lr,
+          {.help = "base step size α of the ψ TD update (SFOLS reference: 0.3)",
+           .min = 0.0,
+           .min_exclusive = true,
+           .max = 1.0});
+  v.Field("lr_power", lr_power,
+          {.help = "step size decay: α_n = lr·(1+n)^(−lr_power), n = earlier "
+                   "updates of (s,a); 0 = constant, (0.5,1] = Robbins-Monro",
+           .min = 0.0,
+           .max = 1.0});
+  v.Field("init", init, {.help = "initial value of every ψ entry"});
+}
+
+void TabularDsfConfig::Fields(FieldVisitor& v) {
+  v.Field("num_quantiles", num_quantiles,
+          {.help = "N quantiles per feature and (s,a), at fixed fractions "
+                   "(2k+1)/2N; also the target count M",
+           .min = 1.0,
+           .max = 1024.0});
+  v.Field("lr", lr,
+          {.help = "base step size α of the quantile regression step, in "
+                   "feature units per unit gradient",
+           .min = 0.0,
+           .min_exclusive = true});
+  v.Field("lr_power", lr_power,
+          {.help = "step size decay: α_n = lr·(1+n)^(−lr_power), n = earlier "
+                   "updates of (s,a)",
+           .min = 0.0,
+           .max = 1.0});
+  v.Field("kappa", kappa,
+          {.help = "Huber threshold κ of the quantile loss (paper: 1); 0 = "
+                   "exact quantile (pinball) loss",
+           .min = 0.0});
+  v.Field("loss", loss,
+          {.help = "marginal: per-feature quantile loss; projected: the "
+                   "paper's J_Z on Dᵀw; both: their sum (DESIGN.md §5.2)",
+           .choices = {"marginal", "projected", "both"}});
+  v.Field("init", init, {.help = "initial value of every quantile"});
+}
+
+void ExactConfig::Fields(FieldVisitor& v) {
+  v.Field("tol", tol,
+          {.help = "value iteration stops when the max-norm change is below "
+                   "this",
+           .min = 0.0,
+           .min_exclusive = true,
+           .max = 1.0});
+}
+
+namespace {
+
+using Factory = std::function<std::unique_ptr<Learner>(
+    const LearnerConfig&, const EnvSpec&, const TabularModel*,
+    const RiskOperator&)>;
+
+struct LearnerEntry {
+  LearnerInfo info;
+  bool needs_model;   // needs the environment's TabularModel
+  bool needs_states;  // needs tabular states (EnvSpec::num_states > 0)
+  Factory make;
+};
+
+// The one registry table of learner kinds.
+const std::vector<LearnerEntry>& Registry() {
+  static const std::vector<LearnerEntry> entries = {
+      {{"exact", "value iteration on the tabular model: the ground truth",
+        false},
+       true, true,
+       [](const LearnerConfig& c, const EnvSpec& spec,
+          const TabularModel* model, const RiskOperator&) {
+         return std::unique_ptr<Learner>(
+             new ExactLearner(c.exact, spec, *model));
+       }},
+      {{"tabular_sf",
+        "tabular successor features, SF Q-learning (Barreto et al. 2017)",
+        false},
+       false, true,
+       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+          const RiskOperator&) {
+         return std::unique_ptr<Learner>(
+             new TabularSfLearner(c.tabular_sf, spec));
+       }},
+      {{"tabular_dsf",
+        "tabular distributional SFs, N quantiles x D features per (s,a) "
+        "(Algorithm 1)",
+        true},
+       false, true,
+       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+          const RiskOperator& risk) {
+         return std::unique_ptr<Learner>(
+             new TabularDsfLearner(c.tabular_dsf, spec, risk));
+       }},
+  };
+  return entries;
+}
+
+std::string KindList() {
+  std::string out;
+  for (const LearnerEntry& e : Registry()) {
+    if (!out.empty()) out += ", ";
+    out += e.info.kind;
+  }
+  return out;
+}
+
+std::vector<std::string> KindNames() {
+  std::vector<std::string> out;
+  for (const LearnerEntry& e : Registry()) out.push_back(e.info.kind);
+  return out;
+}
+
+// Checks every field against its FieldInfo; keeps the first failure.
+class RangeValidator final : public FieldVisitor {
+ public:
+  void Field(std::string_view key, double& value,
+             const FieldInfo& info) override {
+    CheckNumber(key, value, info);
+  }
+  void Field(std::string_view key, int& value, const FieldInfo& info) override {
+    CheckNumber(key, value, info);
+  }
+  void Field(std::string_view key, int64_t& value,
+             const FieldInfo& info) override {
+    CheckNumber(key, static_cast<double>(value), info);
+  }
+  void Field(std::string_view key, bool& value,
+             const FieldInfo& info) override {}
+  void Field(std::string_view key, std::string& value,
+             const FieldInfo& info) override {
+    if (info.choices.empty() || !status_.ok()) return;
+    for (const std::string& c : info.choices) {
+      if (c == value) return;
+    }
+    std::ostringstream msg;
+    msg << Path(key) << " = \"" << value << "\" is not one of:";
+    for (const std::string& c : info.choices) msg << " " << c;
+    status_ = Status::InvalidArgument(msg.str());
+  }
+  void Field(std::string_view key, std::vector<double>& value,
+             const FieldInfo& info) override {
+    for (double x : value) CheckNumber(key, x, info);
+  }
+  void BeginSection(std::string_view name, std::string_view help) override {
+    sections_.emplace_back(name);
+  }
+  void EndSection() override { sections_.pop_back(); }
+
+  const Status& status() const { return status_; }
+
+ private:
+  std::string Path(std::string_view key) const {
+    std::string path;
+    for (const std::string& s : sections_) path += s + ".";
+    return path + std::string(key);
+  }
+
+  void CheckNumber(std::string_view key, double value, const FieldInfo& info) {
+    if (!status_.ok()) return;
+    std::ostringstream msg;
+    if (!std::isfinite(value)) {
+      msg << Path(key) << " = " << value << " is not a finite number";
+    } else if (info.min && (value < *info.min ||
+                            (info.min_exclusive && value == *info.min))) {
+      msg << Path(key) << " = " << value << " must be "
+          << (info.min_exclusive ? "> " : ">= ") << *info.min << " ("
+          << info.help << ")";
+    } else if (info.max && (value > *info.max ||
+                            (info.max_exclusive && value == *info.max))) {
+      msg << Path(key) << " = " << value << " must be "
+          << (info.max_exclusive ? "< " : "<= ") << *info.max << " ("
+          << info.help << ")";
+    } else {
+      return;
+    }
+    status_ = Status::InvalidArgument(msg.str());
+  }
+
+  std::vector<std::string> sections_;
+  Status status_;
+};
+
+// Largest table a tabular learner allocates: 2^30 doubles (8 GiB).
+constexpr double kMaxTableEntries = 1073741824.0;
+
+}  // namespace
+
+void LearnerConfig::Fields(FieldVisitor& v) {
+  v.Field("kind", kind,
+          {.help = "learner kind (see `dsf learners`)", .choices = KindNames()});
+  v.BeginSection("exact", "exact learner (value iteration on the model)");
+  exact.Fields(v);
+  v.EndSection();
+  v.BeginSection("tabular_sf", "tabular SF learner");
+  tabular_sf.Fields(v);
+  v.EndSection();
+  v.BeginSection("tabular_dsf", "tabular DSF learner");
+  tabular_dsf.Fields(v);
+  v.EndSection();
+}
+
+std::vector<LearnerInfo> ListLearners() {
+  std::vector<LearnerInfo> out;
+  for (const LearnerEntry& e : Registry()) out.push_back(e.info);
+  return out;
+}
+
+StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
+                                               const EnvSpec& spec,
+                                               const TabularModel* model,
+                                               const RiskOperator& risk) {
+  // The kind.
+  const LearnerEntry* entry = nullptr;
+  for (const LearnerEntry& e : Registry()) {
+    if (e.info.kind == config.kind) entry = &e;
+  }
+  if (entry == nullptr) {
+    return Status::NotFound("unknown learner kind \"" + config.kind +
+                            "\"; known kinds: " + KindList());
+  }
+
+  // Every field in range.
+  LearnerConfig copy = config;
+  RangeValidator validator;
+  copy.Fields(validator);
+  if (!validator.status().ok()) {
+    return validator.status().WithContext("learner config");
+  }
+
+  // The environment can serve this kind.
+  const std::string env = "environment \"" + spec.name + "\"";
+  if (spec.num_actions <= 0 || spec.feature_dim <= 0) {
+    return Status::InvalidArgument(
+        env + " has " + std::to_string(spec.num_actions) + " actions and " +
+        std::to_string(spec.feature_dim) +
+        " features; a learner needs at least one of each");
+  }
+  if (entry->needs_states && spec.num_states <= 0) {
+    return Status::FailedPrecondition(
+        "learner \"" + config.kind + "\" needs a tabular environment, but " +
+        env +
+        " has no finite state index (num_states == 0); use a tabular "
+        "environment (four_room, deep_sea_treasure, random_mdp) or a deep "
+        "learner");
+  }
+  if (entry->needs_model) {
+    if (model == nullptr) {
+      return Status::FailedPrecondition(
+          "learner \"" + config.kind + "\" solves the tabular model, but " +
+          env + " has none; use a tabular environment or a learning kind");
+    }
+    if (model->num_states != spec.num_states ||
+        model->num_actions != spec.num_actions ||
+        model->feature_dim != spec.feature_dim) {
+      return Status::InvalidArgument(
+          "the tabular model of " + env + " (" +
+          std::to_string(model->num_states) + " states, " +
+          std::to_string(model->num_actions) + " actions, " +
+          std::to_string(model->feature_dim) +
+          " features) does not match its spec");
+    }
+  }
+  if (entry->needs_states) {
+    double entries = static_cast<double>(spec.num_states) * spec.num_actions *
+                     spec.feature_dim;
+    if (config.kind == "tabular_dsf") {
+      entries *= config.tabular_dsf.num_quantiles;
+    }
+    if (entries > kMaxTableEntries) {
+      std::ostringstream msg;
+      msg << "learner \"" << config.kind << "\" on " << env << " needs a "
+          << entries * 8.0 / (1 << 30)
+          << " GiB table (states x actions x features"
+          << (config.kind == "tabular_dsf" ? " x quantiles" : "")
+          << "), above the 8 GiB limit; use fewer quantiles or a smaller "
+             "environment";
+      return Status::InvalidArgument(msg.str());
+    }
+  }
+  return entry->make(config, spec, model, risk);
+}
+
+}  // namespace dsf

@@ -1,0 +1,196 @@
+#include "dsf/agents/tabular_dsf.h"
+
+#include <cmath>
+#include <utility>
+
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/core/check.h"
+#include "dsf/distributional/quantile_loss.h"
+
+namespace dsf {
+
+void SortQuantileColumns(std::span<double> q, int n, int d) {
+  DSF_CHECK_EQ(q.size(), static_cast<size_t>(n) * d);
+  double* base = q.data();
+  for (int i = 0; i < d; ++i) {
+    // Insertion sort of column i: entries base[k*d + i], k = 0..N-1.
+    for (int k = 1; k < n; ++k) {
+      const double x = base[k * d + i];
+      int j = k - 1;
+      while (j >= 0 && base[j * d + i] > x) {
+        base[(j + 1) * d + i] = base[j * d + i];
+        --j;
+      }
+      base[(j + 1) * d + i] = x;
+    }
+  }
+}
+
+TabularDsfPolicy::TabularDsfPolicy(int num_states, int num_actions,
+                                   int feature_dim, int num_quantiles,
+                                   std::vector<double> w,
+                                   std::vector<double> table)
+    : num_states_(num_states),
+      num_actions_(num_actions),
+      feature_dim_(feature_dim),
+      num_quantiles_(num_quantiles),
+      block_size_(static_cast<size_t>(num_quantiles) * feature_dim),
+      fractions_(FixedFractions(num_quantiles)),
+      w_(std::move(w)),
+      table_(std::move(table)) {
+  DSF_CHECK_GT(num_states_, 0);
+  DSF_CHECK_GT(num_actions_, 0);
+  DSF_CHECK_GT(feature_dim_, 0);
+  DSF_CHECK_GT(num_quantiles_, 0);
+  DSF_CHECK_EQ(w_.size(), static_cast<size_t>(feature_dim_));
+  DSF_CHECK_EQ(table_.size(),
+               static_cast<size_t>(num_states_) * num_actions_ * block_size_);
+}
+
+void TabularDsfPolicy::Psi(const Observation& s, std::span<double> out) const {
+  DSF_CHECK_MSG(s.state >= 0 && s.state < num_states_,
+                "tabular state " << s.state << " outside [0, " << num_states_
+                                 << ")");
+  const int d = feature_dim_;
+  DSF_CHECK_EQ(out.size(), static_cast<size_t>(num_actions_) * d);
+  // ψ(s, a)_i = Σ_k (τ_{k+1} − τ_k) D_{τ̂_k}(s, a)_i.
+  for (int a = 0; a < num_actions_; ++a) {
+    const double* block = Block(s.state, a).data();  // [N*D]
+    double* psi = out.data() + static_cast<size_t>(a) * d;
+    for (int i = 0; i < d; ++i) psi[i] = 0.0;
+    for (int k = 0; k < num_quantiles_; ++k) {
+      const double mass = fractions_.Mass(k);
+      for (int i = 0; i < d; ++i) psi[i] += mass * block[k * d + i];
+    }
+  }
+}
+
+void TabularDsfPolicy::Quantiles(const Observation& s,
+                                 std::span<double> out) const {
+  DSF_CHECK_MSG(s.state >= 0 && s.state < num_states_,
+                "tabular state " << s.state << " outside [0, " << num_states_
+                                 << ")");
+  DSF_CHECK_EQ(out.size(), static_cast<size_t>(num_actions_) * block_size_);
+  const double* src = Block(s.state, 0).data();  // [A*N*D]
+  for (size_t k = 0; k < out.size(); ++k) out[k] = src[k];
+  for (int a = 0; a < num_actions_; ++a) {
+    SortQuantileColumns(out.subspan(a * block_size_, block_size_),
+                        num_quantiles_, feature_dim_);
+  }
+}
+
+TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
+                                     const EnvSpec& spec,
+                                     const RiskOperator& risk)
+    : config_(config),
+      risk_(risk),
+      num_states_(spec.num_states),
+      num_actions_(spec.num_actions),
+      feature_dim_(spec.feature_dim),
+      num_quantiles_(config.num_quantiles),
+      gamma_(spec.gamma),
+      use_marginal_(config.loss == "marginal" || config.loss == "both"),
+      use_projected_(config.loss == "projected" || config.loss == "both"),
+      fractions_(FixedFractions(config.num_quantiles)) {
+  DSF_CHECK_GT(num_states_, 0);
+  DSF_CHECK_GT(num_actions_, 0);
+  DSF_CHECK_GT(feature_dim_, 0);
+  DSF_CHECK_GT(num_quantiles_, 0);
+  DSF_CHECK_MSG(use_marginal_ || use_projected_,
+                "unknown loss \"" << config.loss << "\"");
+  const size_t block = static_cast<size_t>(num_quantiles_) * feature_dim_;
+  target_mass_.assign(num_quantiles_, 1.0 / num_quantiles_);
+  candidate_.resize(block);
+  target_.resize(block);
+  grad_.resize(block);
+  grad_projected_.resize(block);
+}
+
+void TabularDsfLearner::BeginTask(std::span<const double> w) {
+  DSF_CHECK_EQ(w.size(), static_cast<size_t>(feature_dim_));
+  w_.assign(w.begin(), w.end());
+  const size_t pairs = static_cast<size_t>(num_states_) * num_actions_;
+  current_ = std::make_unique<TabularDsfPolicy>(
+      num_states_, num_actions_, feature_dim_, num_quantiles_, w_,
+      std::vector<double>(pairs * num_quantiles_ * feature_dim_,
+                          config_.init));
+  counts_.assign(pairs, 0);
+}
+
+const Policy& TabularDsfLearner::Current() const { return current_policy(); }
+
+const TabularDsfPolicy& TabularDsfLearner::current_policy() const {
+  DSF_CHECK_MSG(current_ != nullptr, "no task in progress: call BeginTask");
+  return *current_;
+}
+
+void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
+  DSF_CHECK_MSG(current_ != nullptr, "Observe outside a task");
+  const int s = t.obs.state;
+  DSF_CHECK_MSG(s >= 0 && s < num_states_, "state " << s << " out of range");
+  DSF_CHECK_MSG(t.action >= 0 && t.action < num_actions_,
+                "action " << t.action << " out of range");
+  const int n = num_quantiles_;
+  const int d = feature_dim_;
+  const size_t block_size = static_cast<size_t>(n) * d;
+  double* table = current_->mutable_quantile_table().data();
+  const size_t sa = static_cast<size_t>(s) * num_actions_ + t.action;
+  const std::span<double> pred(table + sa * block_size, block_size);  // [N*D]
+  const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
+
+  if (t.terminated) {
+    // Terminal: the target distribution is the point mass at φ.
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < d; ++i) target_[j * d + i] = t.phi[i];  // [M*D]
+    }
+  } else {
+    // a' = argmax_b φ[D(s', b)ᵀw] on sorted quantiles (Algorithm 1, l. 15);
+    // the best sorted block ends up in target_.
+    const int s2 = t.next_obs.state;
+    DSF_CHECK_MSG(s2 >= 0 && s2 < num_states_,
+                  "next state " << s2 << " out of range");
+    const double* next =
+        table + static_cast<size_t>(s2) * num_actions_ * block_size;
+    double best = -INFINITY;
+    for (int b = 0; b < num_actions_; ++b) {
+      const double* src = next + b * block_size;
+      for (size_t k = 0; k < block_size; ++k) candidate_[k] = src[k];
+      SortQuantileColumns(candidate_, n, d);  // [N*D]
+      const double value = RiskValue(risk_, candidate_, w_, fractions_.tau,
+                                     fractions_.tau_hat);
+      if (value > best || b == 0) {
+        best = value;
+        std::swap(candidate_, target_);
+      }
+    }
+    // Target samples φ + γ D_{τ̂_j}(s', a') [M*D].
+    for (int j = 0; j < n; ++j) {
+      for (int i = 0; i < d; ++i) {
+        target_[j * d + i] = t.phi[i] + gamma_ * target_[j * d + i];
+      }
+    }
+  }
+
+  // ∂J/∂D(s, a) of the configured loss [N*D] (DESIGN.md §5.2).
+  if (use_marginal_) {
+    MarginalQuantileLoss(pred, fractions_.tau_hat, target_, target_mass_, d,
+                         config_.kappa, grad_);
+  } else {
+    for (double& g : grad_) g = 0.0;
+  }
+  if (use_projected_) {
+    ProjectedQuantileLoss(pred, fractions_.tau_hat, target_, target_mass_, w_,
+                          config_.kappa, grad_projected_);
+    for (size_t k = 0; k < block_size; ++k) grad_[k] += grad_projected_[k];
+  }
+
+  // One gradient step.
+  for (size_t k = 0; k < block_size; ++k) pred[k] -= alpha * grad_[k];
+}
+
+std::unique_ptr<Policy> TabularDsfLearner::FinishTask() {
+  DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
+  return std::move(current_);
+}
+
+}  // namespace dsf

@@ -1,0 +1,114 @@
+// Tabular distributional successor features (Section 4 and Algorithm 1 of
+// the paper, DESIGN.md §5.2): per (s, a), N quantiles of each of the D
+// features' discounted sums, at the fixed fractions τ̂_k = (2k+1)/2N, learned
+// by quantile regression on the distributional Bellman target
+// φ + γ(1 − term) D(s', a').
+#ifndef DSF_AGENTS_TABULAR_DSF_H_
+#define DSF_AGENTS_TABULAR_DSF_H_
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "dsf/agents/learner.h"
+#include "dsf/agents/learners.h"
+#include "dsf/agents/policy.h"
+#include "dsf/distributional/fractions.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+
+// Sorts each of the D columns of a row-major [N*D] block along N in place
+// (the monotone rearrangement of SortQuantiles); insertion sort, since
+// learned quantiles are nearly sorted. Allocates nothing.
+void SortQuantileColumns(std::span<double> q, int n, int d);
+
+// A policy given by a quantile table [S*A*N*D] (state, action, quantile,
+// feature) at FixedFractions(N).
+class TabularDsfPolicy final : public Policy {
+ public:
+  // REQUIRES: w.size() == feature_dim; table.size() == S*A*N*D.
+  TabularDsfPolicy(int num_states, int num_actions, int feature_dim,
+                   int num_quantiles, std::vector<double> w,
+                   std::vector<double> table);
+
+  int NumActions() const override { return num_actions_; }
+  int FeatureDim() const override { return feature_dim_; }
+  int NumQuantiles() const override { return num_quantiles_; }
+  std::span<const double> Task() const override { return w_; }
+
+  // Mean of D(s, a) under the bin masses [A*D].
+  void Psi(const Observation& s, std::span<double> out) const override;
+  // Per-feature sorted quantiles [A*N*D].
+  void Quantiles(const Observation& s, std::span<double> out) const override;
+  const Fractions& EvalFractions() const override { return fractions_; }
+
+  int num_states() const { return num_states_; }
+  // The raw learned table [S*A*N*D] (quantiles of one (s, a, feature) are
+  // not necessarily sorted), and the block of one (s, a) [N*D].
+  std::span<const double> quantile_table() const { return table_; }
+  std::span<double> mutable_quantile_table() { return table_; }
+  std::span<const double> Block(int s, int a) const {
+    return std::span<const double>(table_).subspan(
+        (static_cast<size_t>(s) * num_actions_ + a) * block_size_,
+        block_size_);
+  }
+
+ private:
+  int num_states_;
+  int num_actions_;
+  int feature_dim_;
+  int num_quantiles_;
+  size_t block_size_;          // N*D
+  Fractions fractions_;        // FixedFractions(N)
+  std::vector<double> w_;      // [D]
+  std::vector<double> table_;  // [S*A*N*D]
+};
+
+// The tabular DSF learner. Each Observe takes one gradient step of the
+// configured loss (marginal, projected or both; DESIGN.md §5.2) with step
+// size α_n on the block D(s, a), against the target φ + γ(1−term) D(s', a')
+// with masses 1/N, where a' = argmax_b φ[D(s', b)ᵀw] under the risk operator
+// (Algorithm 1, line 15). Observe allocates nothing.
+class TabularDsfLearner final : public Learner {
+ public:
+  // REQUIRES: spec.num_states > 0, config.num_quantiles >= 1,
+  // config.loss is "marginal", "projected" or "both". risk must outlive
+  // the learner.
+  TabularDsfLearner(const TabularDsfConfig& config, const EnvSpec& spec,
+                    const RiskOperator& risk);
+
+  void BeginTask(std::span<const double> w) override;
+  const Policy& Current() const override;
+  void Observe(const Transition& t, Rng& rng) override;
+  std::unique_ptr<Policy> FinishTask() override;
+
+  // The policy being learned (its quantile table). REQUIRES: inside a task.
+  const TabularDsfPolicy& current_policy() const;
+
+ private:
+  TabularDsfConfig config_;
+  const RiskOperator& risk_;
+  int num_states_;
+  int num_actions_;
+  int feature_dim_;
+  int num_quantiles_;
+  double gamma_;
+  bool use_marginal_;
+  bool use_projected_;
+  Fractions fractions_;                       // FixedFractions(N)
+  std::vector<double> target_mass_;           // [M] 1/N each
+  std::vector<double> w_;                     // [D]
+  std::unique_ptr<TabularDsfPolicy> current_;
+  std::vector<int64_t> counts_;               // [S*A]
+  // Scratch of Observe.
+  std::vector<double> candidate_;             // [N*D] sorted D(s', b)
+  std::vector<double> target_;                // [M*D]
+  std::vector<double> grad_;                  // [N*D]
+  std::vector<double> grad_projected_;        // [N*D]
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_TABULAR_DSF_H_

@@ -1,0 +1,127 @@
+#include "dsf/agents/tabular_sf.h"
+
+#include <cmath>
+#include <utility>
+
+#include "dsf/core/check.h"
+
+namespace dsf {
+
+TabularSfPolicy::TabularSfPolicy(int num_states, int num_actions,
+                                 int feature_dim, std::vector<double> w,
+                                 std::vector<double> psi)
+    : num_states_(num_states),
+      num_actions_(num_actions),
+      feature_dim_(feature_dim),
+      row_size_(static_cast<size_t>(num_actions) * feature_dim),
+      w_(std::move(w)),
+      psi_(std::move(psi)) {
+  DSF_CHECK_GT(num_states_, 0);
+  DSF_CHECK_GT(num_actions_, 0);
+  DSF_CHECK_GT(feature_dim_, 0);
+  DSF_CHECK_EQ(w_.size(), static_cast<size_t>(feature_dim_));
+  DSF_CHECK_EQ(psi_.size(), static_cast<size_t>(num_states_) * row_size_);
+}
+
+void TabularSfPolicy::Psi(const Observation& s, std::span<double> out) const {
+  DSF_CHECK_MSG(s.state >= 0 && s.state < num_states_,
+                "tabular state " << s.state << " outside [0, " << num_states_
+                                 << ")");
+  DSF_CHECK_EQ(out.size(), row_size_);
+  const double* row = psi_.data() + static_cast<size_t>(s.state) * row_size_;
+  for (size_t k = 0; k < row_size_; ++k) out[k] = row[k];
+}
+
+void TabularSfPolicy::Quantiles(const Observation& s,
+                                std::span<double> out) const {
+  DSF_CHECK_MSG(false, "an SF policy has no quantiles (NumQuantiles() == 0)");
+}
+
+const Fractions& TabularSfPolicy::EvalFractions() const {
+  DSF_CHECK_MSG(false, "an SF policy has no fractions (NumQuantiles() == 0)");
+  std::abort();
+}
+
+double StepSize(double lr, double lr_power, int64_t n) {
+  if (lr_power == 0.0) return lr;
+  return lr * std::pow(1.0 + static_cast<double>(n), -lr_power);
+}
+
+TabularSfLearner::TabularSfLearner(const TabularSfConfig& config,
+                                   const EnvSpec& spec)
+    : config_(config),
+      num_states_(spec.num_states),
+      num_actions_(spec.num_actions),
+      feature_dim_(spec.feature_dim),
+      gamma_(spec.gamma) {
+  DSF_CHECK_GT(num_states_, 0);
+  DSF_CHECK_GT(num_actions_, 0);
+  DSF_CHECK_GT(feature_dim_, 0);
+}
+
+void TabularSfLearner::BeginTask(std::span<const double> w) {
+  DSF_CHECK_EQ(w.size(), static_cast<size_t>(feature_dim_));
+  w_.assign(w.begin(), w.end());
+  const size_t pairs = static_cast<size_t>(num_states_) * num_actions_;
+  current_ = std::make_unique<TabularSfPolicy>(
+      num_states_, num_actions_, feature_dim_, w_,
+      std::vector<double>(pairs * feature_dim_, config_.init));
+  counts_.assign(pairs, 0);
+}
+
+const Policy& TabularSfLearner::Current() const { return current_policy(); }
+
+const TabularSfPolicy& TabularSfLearner::current_policy() const {
+  DSF_CHECK_MSG(current_ != nullptr, "no task in progress: call BeginTask");
+  return *current_;
+}
+
+void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
+  DSF_CHECK_MSG(current_ != nullptr, "Observe outside a task");
+  const int s = t.obs.state;
+  DSF_CHECK_MSG(s >= 0 && s < num_states_, "state " << s << " out of range");
+  DSF_CHECK_MSG(t.action >= 0 && t.action < num_actions_,
+                "action " << t.action << " out of range");
+  const int d = feature_dim_;
+  double* psi = current_->mutable_psi_table().data();
+  const size_t sa = static_cast<size_t>(s) * num_actions_ + t.action;
+  double* row = psi + sa * d;  // [D] ψ(s, a)
+  const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
+
+  // Terminal: the target is φ alone (no bootstrap).
+  if (t.terminated) {
+    for (int i = 0; i < d; ++i) row[i] += alpha * (t.phi[i] - row[i]);
+    return;
+  }
+
+  // a' = argmax_b ψ(s', b)ᵀw, lowest index among ties.
+  const int s2 = t.next_obs.state;
+  DSF_CHECK_MSG(s2 >= 0 && s2 < num_states_,
+                "next state " << s2 << " out of range");
+  const double* next = psi + static_cast<size_t>(s2) * num_actions_ * d;
+  const double* w = w_.data();
+  const double* best = next;
+  double best_q = -INFINITY;
+  for (int b = 0; b < num_actions_; ++b) {
+    const double* cand = next + static_cast<size_t>(b) * d;
+    double q = 0.0;
+    for (int i = 0; i < d; ++i) q += cand[i] * w[i];
+    if (q > best_q) {
+      best_q = q;
+      best = cand;
+    }
+  }
+
+  // ψ(s,a) += α [φ + γ ψ(s', a') − ψ(s,a)], read before write (s' may be s).
+  for (int i = 0; i < d; ++i) {
+    const double target = t.phi[i] + gamma_ * best[i];
+    row[i] += alpha * (target - row[i]);
+  }
+}
+
+std::unique_ptr<Policy> TabularSfLearner::FinishTask() {
+  DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
+  return std::move(current_);
+}
+
+}  // namespace dsf

@@ -1,0 +1,93 @@
+// Tabular successor features (Barreto et al. 2017; DESIGN.md §5.1): a ψ
+// table per (s, a) learned by the SF form of Q-learning.
+//
+// TabularSfPolicy is also the policy type of the exact learner and of any
+// test that wraps an oracle's ψ table, so GPI sees every tabular SF policy
+// through one class.
+#ifndef DSF_AGENTS_TABULAR_SF_H_
+#define DSF_AGENTS_TABULAR_SF_H_
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "dsf/agents/learner.h"
+#include "dsf/agents/learners.h"
+#include "dsf/agents/policy.h"
+
+namespace dsf {
+
+// A policy given by a ψ table [S*A*D] (state, action, feature) over the
+// tabular states of an environment. Observations are looked up by
+// Observation::state.
+class TabularSfPolicy final : public Policy {
+ public:
+  // REQUIRES: w.size() == feature_dim; psi.size() == S*A*D.
+  TabularSfPolicy(int num_states, int num_actions, int feature_dim,
+                  std::vector<double> w, std::vector<double> psi);
+
+  int NumActions() const override { return num_actions_; }
+  int FeatureDim() const override { return feature_dim_; }
+  int NumQuantiles() const override { return 0; }
+  std::span<const double> Task() const override { return w_; }
+
+  // Copies ψ(s.state, ·) [A*D]. REQUIRES: 0 <= s.state < S.
+  void Psi(const Observation& s, std::span<double> out) const override;
+  // An SF policy has no quantiles: aborts.
+  void Quantiles(const Observation& s, std::span<double> out) const override;
+  const Fractions& EvalFractions() const override;
+
+  int num_states() const { return num_states_; }
+  // The whole table [S*A*D], and the rows ψ(s, ·) [A*D] of one state.
+  std::span<const double> psi_table() const { return psi_; }
+  std::span<double> mutable_psi_table() { return psi_; }
+  std::span<const double> StateRow(int s) const {
+    return std::span<const double>(psi_).subspan(
+        static_cast<size_t>(s) * row_size_, row_size_);
+  }
+
+ private:
+  int num_states_;
+  int num_actions_;
+  int feature_dim_;
+  size_t row_size_;          // A*D
+  std::vector<double> w_;    // [D]
+  std::vector<double> psi_;  // [S*A*D]
+};
+
+// α_n = lr · (1 + n)^(−lr_power) for the n-th earlier update of one entry.
+double StepSize(double lr, double lr_power, int64_t n);
+
+// The tabular SF learner: ψ(s,a) ← ψ(s,a) + α_n [φ + γ(1−term) ψ(s', a') −
+// ψ(s,a)] with a' = argmax_b ψ(s', b)ᵀw (lowest index among ties) and γ the
+// environment's discount. Observe allocates nothing.
+class TabularSfLearner final : public Learner {
+ public:
+  // REQUIRES: spec.num_states > 0 (a tabular environment).
+  TabularSfLearner(const TabularSfConfig& config, const EnvSpec& spec);
+
+  void BeginTask(std::span<const double> w) override;
+  const Policy& Current() const override;
+  void Observe(const Transition& t, Rng& rng) override;
+  std::unique_ptr<Policy> FinishTask() override;
+
+  // The policy being learned (its ψ table). REQUIRES: inside a task.
+  const TabularSfPolicy& current_policy() const;
+  // Updates so far of each (s, a) in this task [S*A].
+  std::span<const int64_t> update_counts() const { return counts_; }
+
+ private:
+  TabularSfConfig config_;
+  int num_states_;
+  int num_actions_;
+  int feature_dim_;
+  double gamma_;
+  std::vector<double> w_;                    // [D] task of the current policy
+  std::unique_ptr<TabularSfPolicy> current_;
+  std::vector<int64_t> counts_;              // [S*A]
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_TABULAR_SF_H_

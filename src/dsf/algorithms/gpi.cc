@@ -1,0 +1,97 @@
+#include "dsf/algorithms/gpi.h"
+
+#include <cmath>
+#include <utility>
+
+#include "dsf/core/check.h"
+
+namespace dsf {
+
+void Library::Add(std::unique_ptr<Policy> policy) {
+  DSF_CHECK(policy != nullptr);
+  policies_.push_back(std::move(policy));
+}
+
+std::vector<const Policy*> Library::Members() const {
+  std::vector<const Policy*> out;
+  out.reserve(policies_.size());
+  for (const auto& p : policies_) out.push_back(p.get());
+  return out;
+}
+
+GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
+                    int num_actions) {
+  DSF_CHECK_GT(num_policies, 0);
+  DSF_CHECK_GT(num_actions, 0);
+  DSF_CHECK_EQ(values.size(), static_cast<size_t>(num_policies) * num_actions);
+  // Scan actions outermost with a strict >: the first maximum found has the
+  // lowest action, then the lowest policy.
+  GpiChoice best;
+  best.value = -INFINITY;
+  bool found = false;
+  for (int a = 0; a < num_actions; ++a) {
+    for (int i = 0; i < num_policies; ++i) {
+      const double v = values[static_cast<size_t>(i) * num_actions + a];
+      if (!found || v > best.value) {
+        if (std::isnan(v)) continue;
+        best = {a, i, v};
+        found = true;
+      }
+    }
+  }
+  return best;
+}
+
+void GpiEvaluator::ActionValues(const Policy& policy, const Observation& s,
+                                std::span<const double> w,
+                                const RiskOperator& risk,
+                                std::span<double> out) {
+  const int num_actions = num_actions_;
+  const int d = feature_dim_;
+  DSF_CHECK_EQ(policy.NumActions(), num_actions);
+  DSF_CHECK_EQ(policy.FeatureDim(), d);
+  DSF_CHECK_EQ(w.size(), static_cast<size_t>(d));
+  DSF_CHECK_EQ(out.size(), static_cast<size_t>(num_actions));
+  const int n = policy.NumQuantiles();
+
+  // SF policy: ψ(s, a)ᵀw (Eq. 2).
+  if (n == 0) {
+    psi_.resize(static_cast<size_t>(num_actions) * d);  // [A*D]
+    policy.Psi(s, psi_);
+    for (int a = 0; a < num_actions; ++a) {
+      const double* psi = psi_.data() + static_cast<size_t>(a) * d;
+      double v = 0.0;
+      for (int i = 0; i < d; ++i) v += psi[i] * w[i];
+      out[a] = v;
+    }
+    return;
+  }
+
+  // Distributional policy: φ[D(s, a)ᵀw] on sorted quantiles (Definition 2).
+  const size_t block = static_cast<size_t>(n) * d;
+  quantiles_.resize(num_actions * block);  // [A*N*D]
+  policy.Quantiles(s, quantiles_);
+  const Fractions& fractions = policy.EvalFractions();
+  for (int a = 0; a < num_actions; ++a) {
+    const std::span<const double> q(quantiles_.data() + a * block, block);
+    out[a] = RiskValue(risk, q, w, fractions.tau, fractions.tau_hat);
+  }
+}
+
+GpiChoice GpiEvaluator::Choose(std::span<const Policy* const> policies,
+                               const Observation& s,
+                               std::span<const double> w,
+                               const RiskOperator& risk) {
+  DSF_CHECK_MSG(!policies.empty(), "GPI over an empty library");
+  const int num_policies = static_cast<int>(policies.size());
+  values_.resize(static_cast<size_t>(num_policies) * num_actions_);  // [P*A]
+  const std::span<double> values(values_);
+  for (int i = 0; i < num_policies; ++i) {
+    ActionValues(*policies[i], s, w, risk,
+                 values.subspan(static_cast<size_t>(i) * num_actions_,
+                                num_actions_));
+  }
+  return GpiArgmax(values, num_policies, num_actions_);
+}
+
+}  // namespace dsf

@@ -1,0 +1,115 @@
+#include "dsf/algorithms/train_task.h"
+
+#include <chrono>
+#include <utility>
+#include <vector>
+
+#include "dsf/core/check.h"
+
+// FieldInfo is written with designated initializers that leave the other
+// members at their defaults; GCC 12 warns about that under -Wextra.
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+
+namespace dsf {
+
+void TrainTaskConfig::Fields(FieldVisitor& v) {
+  v.Field("steps", steps,
+          {.help = "environment steps of Algorithm 1 for one task "
+                   "(SFOLS reference on Reacher: 200000)",
+           .min = 1.0});
+  v.Field("epsilon", epsilon,
+          {.help = "ε of ε-greedy exploration on the (D)GPI action "
+                   "(Algorithm 1, line 5; SFOLS reference: 0.05)",
+           .min = 0.0,
+           .max = 1.0});
+  v.Field("log_every", log_every,
+          {.help = "environment steps between progress reports", .min = 1.0});
+}
+
+TrainTaskResult TrainTask(Environment& env, Learner& learner,
+                          const Library& library, std::span<const double> w,
+                          const RiskOperator& risk,
+                          const TrainTaskConfig& config, Rng& rng,
+                          const std::function<void(const TrainProgress&)>&
+                              on_progress) {
+  const EnvSpec& spec = env.Spec();
+  DSF_CHECK_EQ(w.size(), static_cast<size_t>(spec.feature_dim));
+  TrainTaskResult result;
+  learner.BeginTask(w);
+  if (!learner.LearnsFromExperience()) return result;
+
+  // The GPI set: the library, then the policy being learned (line 6).
+  std::vector<const Policy*> policies = library.Members();
+  policies.push_back(&learner.Current());
+  GpiEvaluator gpi(spec.num_actions, spec.feature_dim);
+
+  const auto start = std::chrono::steady_clock::now();
+  const auto elapsed = [&start] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                         start)
+        .count();
+  };
+  const int d = spec.feature_dim;
+  const double gamma = spec.gamma;
+
+  // Line 2: an initial state from μ.
+  TimeStep current;
+  TimeStep next;
+  env.Reset(rng, &current);
+  double discount = 1.0;
+  double episode_return = 0.0;
+  double return_sum = 0.0;
+  double last_return = 0.0;
+
+  for (int64_t step = 0; step < config.steps; ++step) {
+    // Lines 5-7: ε-greedy on the (D)GPI action.
+    int action;
+    if (config.epsilon > 0.0 && rng.Bernoulli(config.epsilon)) {
+      action = rng.UniformInt(spec.num_actions);
+    } else {
+      policies.back() = &learner.Current();
+      action = gpi.Choose(policies, current.obs, w, risk).action;
+    }
+
+    // Lines 8-9 and 13-16: act, learn from the transition. A truncated
+    // step is passed as non-terminal, so the learner bootstraps through it.
+    env.Step(action, &next);
+    learner.Observe(Transition{current.obs, action, next.phi, next.obs,
+                               next.terminated},
+                    rng);
+    double reward = 0.0;
+    for (int i = 0; i < d; ++i) reward += next.phi[i] * w[i];
+    episode_return += discount * reward;
+    discount *= gamma;
+
+    // Lines 10-12: continue, or start a new episode.
+    if (next.terminated || next.truncated) {
+      ++result.episodes;
+      return_sum += episode_return;
+      last_return = episode_return;
+      episode_return = 0.0;
+      discount = 1.0;
+      env.Reset(rng, &current);
+    } else {
+      std::swap(current, next);
+    }
+
+    if (on_progress && (step + 1) % config.log_every == 0) {
+      const double seconds = elapsed();
+      on_progress(TrainProgress{
+          .step = step + 1,
+          .total_steps = config.steps,
+          .episodes = result.episodes,
+          .last_episode_return = last_return,
+          .steps_per_second = seconds > 0.0 ? (step + 1) / seconds : 0.0});
+    }
+  }
+
+  result.steps = config.steps;
+  result.seconds = elapsed();
+  result.mean_episode_return =
+      result.episodes > 0 ? return_sum / result.episodes : 0.0;
+  return result;
+}
+
+}  // namespace dsf
