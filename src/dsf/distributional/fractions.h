@@ -18,7 +18,9 @@ namespace dsf {
 
 struct Fractions {
   std::vector<double> tau;      // [N+1] bin edges, τ_0 = 0, τ_N = 1
-  std::vector<double> tau_hat;  // [N] evaluation points, τ_k <= τ̂_k <= τ_{k+1}
+  // [N] evaluation points, non-decreasing; τ_k <= τ̂_k <= τ_{k+1} for the
+  // fixed and proposed kinds (sampled points need not lie in their bins)
+  std::vector<double> tau_hat;
 
   int size() const { return static_cast<int>(tau_hat.size()); }
   double Mass(int k) const { return tau[k + 1] - tau[k]; }
@@ -32,8 +34,14 @@ Fractions FixedFractions(int n);
 Fractions SampledFractions(int n, Rng& rng);
 
 // FQF-style: edges given by the caller (e.g. cumulative softmax of a
-// proposal net), τ̂_k the bin midpoints. REQUIRES: valid edges.
+// proposal net), τ̂_k the bin midpoints. Ends within 1e-6 of 0 and 1 are
+// set to exactly 0 and 1. REQUIRES: ValidateFractionEdges(tau).ok().
 Fractions FractionsFromEdges(std::span<const double> tau);
+
+// Valid edges: N+1 >= 2 finite values, non-decreasing (a bin of a softmax
+// may underflow to zero width), the first within 1e-6 of 0 and the last
+// within 1e-6 of 1 (float cumulative sums). The error says which rule broke.
+Status ValidateFractionEdges(std::span<const double> tau);
 
 // The three kinds, named as in configs: "fixed", "sampled", "proposed".
 enum class FractionKind { kFixed, kSampled, kProposed };

@@ -4,7 +4,8 @@
 // ρ^κ_τ(δ) = |τ − 1{δ < 0}| · L_κ(δ) / κ, with L_κ the Huber loss
 // (½δ² for |δ| ≤ κ, κ(|δ| − ½κ) otherwise). κ = 0 is the plain quantile
 // (pinball) loss |τ − 1{δ < 0}| · |δ|, its κ → 0 limit.
-// δ = target − prediction throughout.
+// δ = target − prediction throughout; every function REQUIRES kappa >= 0
+// and overwrites a non-empty grad.
 #ifndef DSF_DISTRIBUTIONAL_QUANTILE_LOSS_H_
 #define DSF_DISTRIBUTIONAL_QUANTILE_LOSS_H_
 
