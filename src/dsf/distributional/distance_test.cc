@@ -34,7 +34,9 @@ TEST(Wasserstein1, ShiftByCGivesC) {
   std::vector<double> shifted = z;
   for (double& x : shifted) x += 0.75;
   EXPECT_DOUBLE_EQ(Wasserstein1(z, tau, shifted, tau), 0.75);
-  EXPECT_DOUBLE_EQ(Wasserstein1ToSamples(z, tau, z), Wasserstein1(z, tau, z, std::vector<double>{0.0, 0.25, 0.5, 0.75, 1.0}));
+  EXPECT_DOUBLE_EQ(
+      Wasserstein1ToSamples(z, tau, z),
+      Wasserstein1(z, tau, z, std::vector<double>{0.0, 0.25, 0.5, 0.75, 1.0}));
 }
 
 TEST(Wasserstein1, IntegratesOverMergedEdges) {

@@ -88,15 +88,15 @@ Status ValidateFractionEdges(std::span<const double> tau) {
   if (std::abs(tau.front()) > kEndTolerance ||
       std::abs(tau.back() - 1.0) > kEndTolerance) {
     std::ostringstream out;
-    out << "fraction edges must run from 0 to 1, got " << tau.front()
-        << " ... " << tau.back();
+    out << "fraction edges must run from 0 to 1, got " << tau.front() << " ... "
+        << tau.back();
     return Status::InvalidArgument(out.str());
   }
   for (size_t k = 0; k + 1 < tau.size(); ++k) {
     if (tau[k + 1] < tau[k]) {
       std::ostringstream out;
-      out << "fraction edges must be non-decreasing, but edge " << k + 1
-          << " (" << tau[k + 1] << ") < edge " << k << " (" << tau[k] << ")";
+      out << "fraction edges must be non-decreasing, but edge " << k + 1 << " ("
+          << tau[k + 1] << ") < edge " << k << " (" << tau[k] << ")";
       return Status::InvalidArgument(out.str());
     }
   }

@@ -17,7 +17,7 @@
 namespace dsf {
 
 struct Fractions {
-  std::vector<double> tau;      // [N+1] bin edges, τ_0 = 0, τ_N = 1
+  std::vector<double> tau;  // [N+1] bin edges, τ_0 = 0, τ_N = 1
   // [N] evaluation points, non-decreasing; τ_k <= τ̂_k <= τ_{k+1} for the
   // fixed and proposed kinds (sampled points need not lie in their bins)
   std::vector<double> tau_hat;

@@ -82,8 +82,8 @@ TEST(FractionsFromEdgesDeathTest, AbortsOnBadEdges) {
 }
 
 TEST(ParseFractionKind, ReadsTheConfigNames) {
-  for (FractionKind kind :
-       {FractionKind::kFixed, FractionKind::kSampled, FractionKind::kProposed}) {
+  for (FractionKind kind : {FractionKind::kFixed, FractionKind::kSampled,
+                            FractionKind::kProposed}) {
     const auto parsed = ParseFractionKind(FractionKindName(kind));
     ASSERT_TRUE(parsed.ok());
     EXPECT_EQ(*parsed, kind);

@@ -35,7 +35,8 @@ inline double Rho(double delta, double tau, double kappa) {
   const double weight = delta < 0.0 ? 1.0 - tau : tau;  // |τ − 1{δ < 0}|
   const double a = std::abs(delta);
   if (kappa == 0.0) return weight * a;
-  const double huber = a <= kappa ? 0.5 * delta * delta : kappa * (a - 0.5 * kappa);
+  const double huber =
+      a <= kappa ? 0.5 * delta * delta : kappa * (a - 0.5 * kappa);
   return weight * huber / kappa;
 }
 
@@ -94,8 +95,8 @@ double QuantileHuberLoss(std::span<const double> pred,
                          std::span<const double> target_mass, double kappa,
                          std::span<double> grad) {
   DSF_CHECK_GE(kappa, 0.0);
-  DSF_CHECK_EQ(pred.size(), tau_hat.size());         // [N]
-  DSF_CHECK_EQ(target.size(), target_mass.size());   // [M]
+  DSF_CHECK_EQ(pred.size(), tau_hat.size());        // [N]
+  DSF_CHECK_EQ(target.size(), target_mass.size());  // [M]
   if (!grad.empty()) DSF_CHECK_EQ(grad.size(), pred.size());
   return LossKernel(pred.data(), 1, tau_hat, target.data(), 1, target_mass,
                     kappa, grad.empty() ? nullptr : grad.data());
@@ -109,8 +110,8 @@ double MarginalQuantileLoss(std::span<const double> pred,
   DSF_CHECK_GE(kappa, 0.0);
   DSF_CHECK_GT(d, 0);
   const size_t dd = static_cast<size_t>(d);
-  DSF_CHECK_EQ(pred.size(), tau_hat.size() * dd);        // [N, D]
-  DSF_CHECK_EQ(target.size(), target_mass.size() * dd);  // [M, D]
+  DSF_CHECK_EQ(pred.size(), tau_hat.size() * dd);             // [N, D]
+  DSF_CHECK_EQ(target.size(), target_mass.size() * dd);       // [M, D]
   if (!grad.empty()) DSF_CHECK_EQ(grad.size(), pred.size());  // [N, D]
 
   // Σ_i J(pred[:, i], target[:, i]): δ^{jk}_i = t_{j,i} − p_{k,i}
@@ -134,8 +135,8 @@ double ProjectedQuantileLoss(std::span<const double> pred,
   const size_t m = target_mass.size();
   const size_t d = w.size();
   DSF_CHECK_GT(d, 0u);
-  DSF_CHECK_EQ(pred.size(), n * d);    // [N, D]
-  DSF_CHECK_EQ(target.size(), m * d);  // [M, D]
+  DSF_CHECK_EQ(pred.size(), n * d);                           // [N, D]
+  DSF_CHECK_EQ(target.size(), m * d);                         // [M, D]
   if (!grad.empty()) DSF_CHECK_EQ(grad.size(), pred.size());  // [N, D]
 
   // scalarize: z_pred [N] = pred·w, z_target [M] = target·w

@@ -52,8 +52,7 @@ TEST(QuantileHuberLoss, MatchesHandComputedTwoByTwoForKappaOne) {
   const TwoByTwo c;
   std::vector<double> grad(2);
   EXPECT_DOUBLE_EQ(
-      QuantileHuberLoss(c.pred, c.tau_hat, c.target, c.mass, 1.0, grad),
-      0.625);
+      QuantileHuberLoss(c.pred, c.tau_hat, c.target, c.mass, 1.0, grad), 0.625);
   EXPECT_DOUBLE_EQ(grad[0], -0.25);
   EXPECT_DOUBLE_EQ(grad[1], -0.25);
 }
@@ -103,9 +102,11 @@ TEST(QuantileHuberLoss, GradientMatchesFiniteDifferences) {
     for (int k = 0; k < 5; ++k) {
       const double p = c.pred[k];
       c.pred[k] = p + h;
-      const double up = QuantileHuberLoss(c.pred, c.tau_hat, c.target, c.mass, kappa);
+      const double up =
+          QuantileHuberLoss(c.pred, c.tau_hat, c.target, c.mass, kappa);
       c.pred[k] = p - h;
-      const double down = QuantileHuberLoss(c.pred, c.tau_hat, c.target, c.mass, kappa);
+      const double down =
+          QuantileHuberLoss(c.pred, c.tau_hat, c.target, c.mass, kappa);
       c.pred[k] = p;
       EXPECT_NEAR(grad[k], (up - down) / (2 * h), 1e-6)
           << "kappa " << kappa << " k " << k;
@@ -124,8 +125,8 @@ TEST(MarginalQuantileLoss, IsTheSumOfPerFeatureLosses) {
   constexpr int kD = 3;
   const RandomCase c = MakeRandomCase(4, 6, kD, 5);
   std::vector<double> grad(4 * kD);
-  const double loss = MarginalQuantileLoss(c.pred, c.tau_hat, c.target,
-                                           c.mass, kD, 1.0, grad);
+  const double loss =
+      MarginalQuantileLoss(c.pred, c.tau_hat, c.target, c.mass, kD, 1.0, grad);
   double sum = 0.0;
   for (int i = 0; i < kD; ++i) {
     std::vector<double> grad_i(4);
@@ -148,8 +149,8 @@ TEST(ProjectedQuantileLoss, IsTheLossOfScalarizedQuantiles) {
     for (int i = 0; i < kD; ++i) z_target[j] += c.target[j * kD + i] * w[i];
 
   std::vector<double> grad(4 * kD), grad_z(4);
-  const double loss = ProjectedQuantileLoss(c.pred, c.tau_hat, c.target,
-                                            c.mass, w, 1.0, grad);
+  const double loss =
+      ProjectedQuantileLoss(c.pred, c.tau_hat, c.target, c.mass, w, 1.0, grad);
   const double scalar =
       QuantileHuberLoss(z_pred, c.tau_hat, z_target, c.mass, 1.0, grad_z);
   EXPECT_NEAR(loss, scalar, 1e-12);
@@ -163,10 +164,11 @@ TEST(ProjectedQuantileLoss, IsTheLossOfScalarizedQuantiles) {
 TEST(ProjectedQuantileLoss, WorksWithoutGradient) {
   const RandomCase c = MakeRandomCase(3, 3, 2, 9);
   const std::vector<double> w = {1.0, 0.0};
-  EXPECT_NEAR(ProjectedQuantileLoss(c.pred, c.tau_hat, c.target, c.mass, w, 0.0),
-              MarginalQuantileLoss(Column(c.pred, 2, 0), c.tau_hat,
-                                   Column(c.target, 2, 0), c.mass, 1, 0.0),
-              1e-12);
+  EXPECT_NEAR(
+      ProjectedQuantileLoss(c.pred, c.tau_hat, c.target, c.mass, w, 0.0),
+      MarginalQuantileLoss(Column(c.pred, 2, 0), c.tau_hat,
+                           Column(c.target, 2, 0), c.mass, 1, 0.0),
+      1e-12);
 }
 
 }  // namespace

@@ -58,8 +58,8 @@ TEST(BinWeightCache, AgreesWithTheFreeFunctions) {
     const auto op = MakeRiskOperator(name);
     ASSERT_TRUE(op.ok());
     const BinWeightCache cache(**op, tau, tau_hat);
-    EXPECT_NEAR(cache.Evaluate(z_sorted), (*op)->Evaluate(z_sorted, tau, tau_hat),
-                1e-12)
+    EXPECT_NEAR(cache.Evaluate(z_sorted),
+                (*op)->Evaluate(z_sorted, tau, tau_hat), 1e-12)
         << name;
     EXPECT_NEAR(cache.RiskValue(q, w), RiskValue(**op, q, w, tau, tau_hat),
                 1e-12)

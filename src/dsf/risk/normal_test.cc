@@ -33,8 +33,8 @@ TEST(NormalQuantile, IsAntisymmetric) {
 
 TEST(NormalQuantile, InvertsTheCdfInEveryRegion) {
   // central, intermediate and far-tail branches of AS241
-  for (double p : {1e-15, 1e-12, 1e-6, 0.01, 0.07, 0.3, 0.5, 0.6, 0.93,
-                   0.999}) {
+  for (double p :
+       {1e-15, 1e-12, 1e-6, 0.01, 0.07, 0.3, 0.5, 0.6, 0.93, 0.999}) {
     const double x = NormalQuantile(p);
     EXPECT_NEAR(NormalCdf(x) / p, 1.0, 1e-13) << p;
   }

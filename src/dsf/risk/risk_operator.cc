@@ -159,9 +159,8 @@ class Var final : public RiskOperator {
   // The point index lo and weight t with β = (1 − t) τ̂_lo + t τ̂_{lo+1};
   // t = 0 when β is outside [τ̂_0, τ̂_{N−1}].
   std::pair<size_t, double> Bracket(std::span<const double> tau_hat) const {
-    const size_t hi =
-        std::upper_bound(tau_hat.begin(), tau_hat.end(), beta_) -
-        tau_hat.begin();
+    const size_t hi = std::upper_bound(tau_hat.begin(), tau_hat.end(), beta_) -
+                      tau_hat.begin();
     if (hi == 0) return {0, 0.0};
     if (hi == tau_hat.size()) return {hi - 1, 0.0};
     // τ̂_{hi−1} <= β < τ̂_hi, so the gap is positive
@@ -229,8 +228,7 @@ std::unique_ptr<RiskOperator> MakeNeutral(double) {
 // its distorted expectation is no longer a risk measure there; above 1 the
 // weighting turns risk-seeking, which the paper does not use.
 const std::array<RiskOperatorEntry, 6> kRiskOperators = {{
-    {"neutral", "mean E[Z]", false, 0.0, "-", 0, 0, false, false,
-     &MakeNeutral},
+    {"neutral", "mean E[Z]", false, 0.0, "-", 0, 0, false, false, &MakeNeutral},
     {"mean_variance", "E[Z] - beta * std[Z] (not linear in w)", true, 0.1,
      "0.1 averse, -0.1 seeking", -kInf, kInf, true, true, &Make<MeanVariance>},
     {"var", "value at risk F^-1(beta), interpolated between quantiles", true,
@@ -328,8 +326,7 @@ std::string RiskOperatorHelp() {
         << e.help;
     if (e.has_parameter) {
       out << "; beta in " << RangeText(e) << ", default "
-          << FormatBeta(e.default_beta) << " (paper: " << e.paper_values
-          << ")";
+          << FormatBeta(e.default_beta) << " (paper: " << e.paper_values << ")";
     }
     out << "\n";
   }

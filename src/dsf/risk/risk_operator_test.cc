@@ -60,15 +60,14 @@ TEST(RiskOperatorOnNormal, MeanVarianceIsMeanMinusBetaStd) {
 
 TEST(RiskOperatorOnNormal, VarIsTheQuantileAtBeta) {
   // μ + σΦ⁻¹(0.25) = -0.0234692505882452, μ + σΦ⁻¹(0.75) = 4.0234692505882462
-  EXPECT_NEAR(OnNormal("var(0.25)"), kMu + kSigma * NormalQuantile(0.25),
-              kTol);
+  EXPECT_NEAR(OnNormal("var(0.25)"), kMu + kSigma * NormalQuantile(0.25), kTol);
   EXPECT_NEAR(OnNormal("var(0.25)"), -0.0234692505882452, kTol);
   EXPECT_NEAR(OnNormal("var(0.75)"), 4.0234692505882462, kTol);
 }
 
 TEST(RiskOperatorOnNormal, WangIsMeanMinusBetaSigma) {
-  EXPECT_NEAR(OnNormal("wang(0.75)"), -0.25, kTol);   // 2 − 0.75·3
-  EXPECT_NEAR(OnNormal("wang(-0.75)"), 4.25, kTol);   // 2 + 0.75·3
+  EXPECT_NEAR(OnNormal("wang(0.75)"), -0.25, kTol);  // 2 − 0.75·3
+  EXPECT_NEAR(OnNormal("wang(-0.75)"), 4.25, kTol);  // 2 + 0.75·3
 }
 
 TEST(RiskOperatorOnNormal, CvarMatchesClosedForm) {
@@ -108,8 +107,8 @@ double OnFour(std::string_view spec) {
 }
 
 TEST(RiskOperatorByHand, CvarAveragesTheLowestFraction) {
-  EXPECT_DOUBLE_EQ(OnFour("cvar(0.5)"), 1.5);              // (1 + 2)/2
-  EXPECT_DOUBLE_EQ(OnFour("cvar(0.3)"), 0.35 / 0.3);       // (.25·1 + .05·2)/.3
+  EXPECT_DOUBLE_EQ(OnFour("cvar(0.5)"), 1.5);         // (1 + 2)/2
+  EXPECT_DOUBLE_EQ(OnFour("cvar(0.3)"), 0.35 / 0.3);  // (.25·1 + .05·2)/.3
   EXPECT_DOUBLE_EQ(OnFour("cvar(1)"), 2.5);
 }
 
@@ -248,8 +247,7 @@ TEST(RiskAdjustedVector, WritesIntoTheGivenSpan) {
   // cvar(0.25) of 16 sorted quantiles: mean of the lowest four rows
   for (int i = 0; i < 3; ++i) {
     const double lowest4 =
-        (c.q[0 * 3 + i] + c.q[1 * 3 + i] + c.q[2 * 3 + i] + c.q[3 * 3 + i]) /
-        4;
+        (c.q[0 * 3 + i] + c.q[1 * 3 + i] + c.q[2 * 3 + i] + c.q[3 * 3 + i]) / 4;
     EXPECT_NEAR(out[i], lowest4, 1e-12);
   }
 }
