@@ -1,1 +1,24 @@
-# Filled in by the owner of this layer.
+# envs: the Environment interface, the registry and the environments
+# (DESIGN.md §4). dsf_envs_tabular holds the tabular worlds and their exact
+# oracles; dsf_envs is the registry over every environment family.
+dsf_library(dsf_envs_tabular
+  SOURCES
+    tabular/tabular_model.cc
+    tabular/tabular_env.cc
+    tabular/deep_sea_treasure.cc
+    tabular/four_room.cc
+    tabular/random_mdp.cc
+    tabular/oracles.cc
+  DEPS dsf_core)
+dsf_library(dsf_envs SOURCES registry.cc DEPS dsf_envs_tabular)
+
+dsf_test(dsf_envs_tabular_test
+  SOURCES
+    tabular/tabular_model_test.cc
+    tabular/tabular_env_test.cc
+    tabular/deep_sea_treasure_test.cc
+    tabular/four_room_test.cc
+    tabular/random_mdp_test.cc
+    tabular/oracles_test.cc
+  DEPS dsf_envs_tabular)
+dsf_test(dsf_envs_test SOURCES registry_test.cc conformance_test.cc DEPS dsf_envs)

@@ -4,6 +4,8 @@
 //   MakeEnvironment("random_mdp(states=20,actions=3,features=2,seed=7)")
 //
 // Unknown names or parameters return an error that lists what exists.
+// Spec().name is the normalized spec: the name, then the parameters that
+// differ from their defaults in table order ("random_mdp(states=5,seed=7)").
 #ifndef DSF_ENVS_REGISTRY_H_
 #define DSF_ENVS_REGISTRY_H_
 

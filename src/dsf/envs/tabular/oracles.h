@@ -47,6 +47,9 @@ struct OptimalSolution {
 };
 
 // Value iteration to max-norm change < tol, then ψ of the greedy policy.
+// Sweeps are Gauss-Seidel in reverse state order; on deterministic models
+// whose optimal paths end (FourRoom, DeepSeaTreasure) they reach the exact
+// values in a few sweeps.
 OptimalSolution SolveOptimal(const TabularModel& model,
                              std::span<const double> w, double gamma,
                              double tol = 1e-10);
@@ -58,7 +61,7 @@ std::vector<double> InitialPsi(const TabularModel& model,
                                std::span<const double> psi);
 
 // Greedy action per state for task w from any ψ table [S*A*D] (lowest index
-// among ties within 1e-12).
+// among ties within 1e-12, relative to the best value where it exceeds 1).
 std::vector<int> GreedyPolicy(const TabularModel& model,
                               std::span<const double> psi,
                               std::span<const double> w);

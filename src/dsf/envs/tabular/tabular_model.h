@@ -10,6 +10,7 @@
 #include <span>
 #include <vector>
 
+#include "dsf/core/rng.h"
 #include "dsf/core/status.h"
 
 namespace dsf {
@@ -24,7 +25,9 @@ struct TabularModel {
   std::vector<double> initial;      // [S] start-state distribution
   std::vector<int> begin;           // [S*A + 1] outcome ranges
   std::vector<double> prob;         // [O] outcome probabilities
-  std::vector<int> next;            // [O] next state (ignored if terminal)
+  std::vector<int> next;            // [O] next state; for a terminal outcome
+                                    // the state whose observation ends the
+                                    // episode (never bootstrapped from)
   std::vector<uint8_t> terminal;    // [O] 1 if the outcome ends the episode
   std::vector<double> phi;          // [O*D] features of each outcome
 
@@ -35,10 +38,15 @@ struct TabularModel {
     return std::span<const double>(phi).subspan(o * feature_dim, feature_dim);
   }
 
-  // OK when sizes agree, probabilities are non-negative and sum to 1 per
-  // (s, a) and over `initial`, and next states are in range.
+  // OK when sizes agree, every (s, a) has at least one outcome,
+  // probabilities are non-negative and sum to 1 (within 1e-9) per (s, a) and
+  // over `initial`, features are finite and next states are in range.
   Status Validate() const;
 };
+
+// Draws one outcome index of (s, a) with probability prob[o]. Draws no random
+// number when (s, a) has a single outcome (deterministic models stay cheap).
+int SampleOutcome(const TabularModel& model, int s, int a, Rng& rng);
 
 }  // namespace dsf
 
