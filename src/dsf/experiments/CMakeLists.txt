@@ -1,4 +1,14 @@
-# Config files (TOML) need only core; the run loop needs every layer below.
+# Config files (TOML) need only core: dsf_config_io is kept apart so that its
+# tests build without the layers below. dsf_experiments is the run loop and
+# its outputs; it is the only layer that touches files (DESIGN.md §3).
 dsf_library(dsf_config_io SOURCES config_io.cc
             DEPS dsf_core tomlplusplus::tomlplusplus)
+dsf_library(dsf_experiments
+  SOURCES outputs.cc run.cc run_config.cc
+  DEPS dsf_config_io dsf_algorithms dsf_envs tomlplusplus::tomlplusplus
+       nlohmann_json::nlohmann_json)
+
 dsf_test(dsf_config_io_test SOURCES config_io_test.cc DEPS dsf_config_io)
+dsf_test(dsf_experiments_test
+  SOURCES outputs_test.cc run_config_test.cc run_test.cc
+  DEPS dsf_experiments)

@@ -1,0 +1,154 @@
+#include "dsf/experiments/run_config.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include "dsf/core/weights.h"
+#include "dsf/experiments/config_io.h"
+
+// FieldInfo is written with designated initializers that leave the other
+// members at their defaults; GCC 12 warns about that under -Wextra.
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+
+namespace dsf {
+
+void EvalConfig::Fields(FieldVisitor& v) {
+  v.Field("episodes", episodes,
+          {.help = "greedy (D)GPI episodes per evaluation; returns are their "
+                   "mean (paper: 5)",
+           .min = 1.0});
+  v.Field("eval_every", eval_every,
+          {.help = "training steps between evaluations of the current policy "
+                   "(rounded to train.log_every); 0 = only at the end",
+           .min = 0.0});
+}
+
+void RunConfig::Fields(FieldVisitor& v) {
+  v.Field("name", name,
+          {.help = "run directory name; empty = "
+                   "<env>__<learner kind>__<risk>__seed<k>"});
+  v.Field("seed", seed,
+          {.help = "seed of every random stream (training, evaluation)",
+           .min = 0.0});
+  v.Field("out_dir", out_dir,
+          {.help = "folder that holds the run directory (--out overrides)"});
+  v.Field("env", env,
+          {.help = "environment spec, e.g. \"four_room\" or "
+                   "\"random_mdp(states=20,seed=7)\" (see `dsf envs`)"});
+  v.Field("w", w,
+          {.help = "task weights w, one per feature, >= 0 and summing to 1; "
+                   "the reward is φᵀw",
+           .min = 0.0});
+  v.Field("gamma", gamma,
+          {.help = "discount γ in [0, 1); -1 = the environment's own γ "
+                   "(the resolved config records the value used)",
+           .min = kEnvGamma,
+           .max = 1.0,
+           .max_exclusive = true});
+  v.Field("risk", risk,
+          {.help = "risk operator spec for acting and predicted values, e.g. "
+                   "\"neutral\", \"cvar(0.25)\" (see `dsf risks`)"});
+  v.BeginSection("learner", "the learner: its kind and one section per kind");
+  learner.Fields(v);
+  v.EndSection();
+  v.BeginSection("train", "Algorithm 1: the training loop for the task w");
+  train.Fields(v);
+  v.EndSection();
+  v.BeginSection("eval", "evaluation of the greedy (D)GPI policy on w");
+  eval.Fields(v);
+  v.EndSection();
+}
+
+namespace {
+
+bool IsNameChar(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') ||
+         (c >= '0' && c <= '9') || c == '.' || c == '-' || c == '_';
+}
+
+}  // namespace
+
+Status ValidateRunConfig(const RunConfig& config) {
+  RunConfig copy = config;
+  DSF_RETURN_IF_ERROR(ValidateFields(FieldsOf(copy)));
+
+  // Required keys.
+  if (config.env.empty()) {
+    return Status::InvalidArgument(
+        "env is required: the environment spec, e.g. env = \"four_room\" "
+        "(`dsf envs` lists them)");
+  }
+  if (config.w.empty()) {
+    return Status::InvalidArgument(
+        "w is required: the task weights, one per feature, e.g. "
+        "w = [0.6, 0.3, 0.1]");
+  }
+  if (config.risk.empty()) {
+    return Status::InvalidArgument(
+        "risk must not be empty; use \"neutral\" for the mean");
+  }
+
+  // γ: [0, 1), or the sentinel for the environment's own.
+  if (config.gamma != kEnvGamma && config.gamma < 0.0) {
+    std::ostringstream m;
+    m << "gamma = " << config.gamma
+      << " is out of range; allowed: [0, 1), or -1 for the environment's γ";
+    return Status::InvalidArgument(m.str());
+  }
+
+  // Names that become paths.
+  if (!config.name.empty() &&
+      (!std::all_of(config.name.begin(), config.name.end(), IsNameChar) ||
+       config.name == "." || config.name == "..")) {
+    return Status::InvalidArgument(
+        "name = \"" + config.name +
+        "\" is not a usable directory name; use only letters, digits, '.', "
+        "'_' and '-' (e.g. \"" + SanitizeName(config.name) + "\")");
+  }
+  if (config.out_dir.empty()) {
+    return Status::InvalidArgument(
+        "out_dir must not be empty; use \".\" for the current folder");
+  }
+  return Status::Ok();
+}
+
+Status ValidateTask(const RunConfig& config, const EnvSpec& spec) {
+  return ValidateWeights(config.w, spec.feature_dim)
+      .WithContext("w = " + FormatWeights(config.w) + " for environment \"" +
+                   spec.name + "\"");
+}
+
+StatusOr<RunConfig> LoadRunConfig(const std::string& path,
+                                  std::span<const std::string> overrides) {
+  RunConfig config;
+  DSF_RETURN_IF_ERROR(ReadTomlFile(path, FieldsOf(config)));
+  DSF_RETURN_IF_ERROR(ApplyOverrides(overrides, FieldsOf(config)));
+  DSF_RETURN_IF_ERROR(ValidateRunConfig(config).WithContext(path));
+  return config;
+}
+
+std::string SanitizeName(std::string_view text) {
+  std::string out;
+  bool in_bad_run = false;
+  for (const char c : text) {
+    if (IsNameChar(c)) {
+      out += c;
+      in_bad_run = false;
+    } else if (!in_bad_run) {
+      out += '_';
+      in_bad_run = true;
+    }
+  }
+  const size_t a = out.find_first_not_of('_');
+  if (a == std::string::npos) return "";
+  return out.substr(a, out.find_last_not_of('_') - a + 1);
+}
+
+std::string RunName(const RunConfig& config) {
+  if (!config.name.empty()) return config.name;
+  return SanitizeName(config.env) + "__" + SanitizeName(config.learner.kind) +
+         "__" + SanitizeName(config.risk) + "__seed" +
+         std::to_string(config.seed);
+}
+
+}  // namespace dsf
