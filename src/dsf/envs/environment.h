@@ -17,13 +17,13 @@ struct TabularModel;
 
 // What a learner may know about an environment.
 struct EnvSpec {
-  std::string name;      // the registry string that made it, e.g. "four_room"
-  int obs_dim = 0;       // length of Observation::x
-  int num_actions = 0;   // actions are 0 .. num_actions-1
-  int feature_dim = 0;   // d: length of φ and of w
-  int num_states = 0;    // > 0 only for tabular envs (Observation::state valid)
-  int max_steps = 0;     // steps after which an episode is truncated
-  double gamma = 0.99;   // the discount the paper uses for this environment
+  std::string name;     // the registry string that made it, e.g. "four_room"
+  int obs_dim = 0;      // length of Observation::x
+  int num_actions = 0;  // actions are 0 .. num_actions-1
+  int feature_dim = 0;  // d: length of φ and of w
+  int num_states = 0;   // > 0 only for tabular envs (Observation::state valid)
+  int max_steps = 0;    // steps after which an episode is truncated
+  double gamma = 0.99;  // the discount the paper uses for this environment
 };
 
 struct Observation {

@@ -149,16 +149,15 @@ StatusOr<std::unique_ptr<Environment>> MakeEnvironment(std::string_view spec) {
   std::vector<bool> seen(entry->params.size(), false);
   for (const auto& [key, value] : parsed.args) {
     if (key.empty()) {
-      return Status::InvalidArgument("argument '" + value + "' of " +
-                                     entry->name + " needs a key (key=value); " +
-                                     NoParameters(*entry));
+      return Status::InvalidArgument(
+          "argument '" + value + "' of " + entry->name +
+          " needs a key (key=value); " + NoParameters(*entry));
     }
     size_t i = 0;
     while (i < entry->params.size() && entry->params[i].key != key) ++i;
     if (i == entry->params.size()) {
       return Status::InvalidArgument("unknown parameter '" + key + "' of " +
-                                     entry->name + "; " +
-                                     NoParameters(*entry));
+                                     entry->name + "; " + NoParameters(*entry));
     }
     if (seen[i]) {
       return Status::InvalidArgument("parameter '" + key + "' of " +

@@ -41,11 +41,9 @@ TEST(Registry, NormalizesTheNameToNonDefaultParameters) {
                 ->Spec()
                 .name,
             "random_mdp(states=5,seed=7)");
-  EXPECT_EQ(MakeEnvironment("random_mdp(seed=0,terminal=0.05)")
-                .value()
-                ->Spec()
-                .name,
-            "random_mdp");
+  EXPECT_EQ(
+      MakeEnvironment("random_mdp(seed=0,terminal=0.05)").value()->Spec().name,
+      "random_mdp");
   EXPECT_EQ(MakeEnvironment("random_mdp(terminal=0.1)").value()->Spec().name,
             "random_mdp(terminal=0.1)");
 }
@@ -54,9 +52,9 @@ TEST(Registry, UnknownNameListsEveryEnvironment) {
   auto env = MakeEnvironment("four_rooms");
   ASSERT_FALSE(env.ok());
   EXPECT_EQ(env.status().code(), StatusCode::kNotFound);
-  EXPECT_NE(env.status().message().find(
-                "deep_sea_treasure, four_room, random_mdp"),
-            std::string::npos)
+  EXPECT_NE(
+      env.status().message().find("deep_sea_treasure, four_room, random_mdp"),
+      std::string::npos)
       << env.status().message();
 }
 

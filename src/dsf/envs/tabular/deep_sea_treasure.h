@@ -47,7 +47,12 @@ inline constexpr int kDeepSeaTreasureSize = 11;
 inline constexpr int kDeepSeaTreasureMaxSteps = 100;
 inline constexpr double kDeepSeaTreasureGamma = 0.99;
 
-enum DeepSeaTreasureAction { kDstUp = 0, kDstDown = 1, kDstLeft = 2, kDstRight = 3 };
+enum DeepSeaTreasureAction {
+  kDstUp = 0,
+  kDstDown = 1,
+  kDstLeft = 2,
+  kDstRight = 3
+};
 
 // The state index of cell (row, col), or -1 for sea floor or off the grid.
 int DeepSeaTreasureState(int row, int col);

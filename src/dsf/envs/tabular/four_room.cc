@@ -1,5 +1,6 @@
 #include "dsf/envs/tabular/four_room.h"
 
+#include <mutex>
 #include <utility>
 
 #include "dsf/core/check.h"
@@ -146,11 +147,24 @@ std::shared_ptr<const FourRoomWorld> FourRoomWorld::Build() {
   return world;
 }
 
+std::shared_ptr<const FourRoomWorld> FourRoomWorld::Shared() {
+  // a cache, not state: it holds only a weak reference to an immutable world
+  static std::mutex mutex;
+  static std::weak_ptr<const FourRoomWorld> cached;
+  std::lock_guard<std::mutex> lock(mutex);
+  std::shared_ptr<const FourRoomWorld> world = cached.lock();
+  if (world == nullptr) {
+    world = Build();
+    cached = world;
+  }
+  return world;
+}
+
 int FourRoomWorld::StateIndex(int row, int col, uint32_t collected) const {
   if (row < 0 || row >= kSize || col < 0 || col >= kSize) return -1;
   if (collected > kBitMask) return -1;
-  const uint32_t k = static_cast<uint32_t>(row * kSize + col) << kBits |
-                     collected;
+  const uint32_t k =
+      static_cast<uint32_t>(row * kSize + col) << kBits | collected;
   return state_of_key_[k];
 }
 
@@ -176,7 +190,7 @@ void FourRoomWorld::Encode(int state, std::span<float> x) const {
 
 std::unique_ptr<Environment> MakeFourRoom(
     std::string name, std::shared_ptr<const FourRoomWorld> world) {
-  if (world == nullptr) world = FourRoomWorld::Build();
+  if (world == nullptr) world = FourRoomWorld::Shared();
   EnvSpec spec;
   spec.name = std::move(name);
   spec.obs_dim = kFourRoomObsDim;

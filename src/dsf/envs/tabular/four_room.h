@@ -72,6 +72,11 @@ class FourRoomWorld {
   // Enumerates the reachable states by BFS and builds the model (about
   // 0.6 M states; see four_room_test.cc for the count and the build time).
   static std::shared_ptr<const FourRoomWorld> Build();
+  // The world shared within the process: built on first use and kept while
+  // any caller holds it, so environments made together (training,
+  // evaluation) share one model. Thread-safe; the world is immutable, so
+  // sharing is invisible except in memory and time.
+  static std::shared_ptr<const FourRoomWorld> Shared();
 
   const std::shared_ptr<const TabularModel>& model() const { return model_; }
   int num_states() const { return static_cast<int>(key_.size()); }
@@ -93,8 +98,8 @@ class FourRoomWorld {
   std::vector<int32_t> state_of_key_;  // [cells << 12] state or -1
 };
 
-// An environment on `world` (built fresh when null); `name` becomes
-// Spec().name.
+// An environment on `world` (FourRoomWorld::Shared() when null); `name`
+// becomes Spec().name.
 std::unique_ptr<Environment> MakeFourRoom(
     std::string name = "four_room",
     std::shared_ptr<const FourRoomWorld> world = nullptr);

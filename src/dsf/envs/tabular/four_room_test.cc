@@ -77,6 +77,14 @@ TEST(FourRoom, BuildsTheModelInUnderASecond) {
   EXPECT_LT(seconds, 3.0);
 }
 
+TEST(FourRoom, SharedWorldIsBuiltOncePerLifetime) {
+  const auto a = FourRoomWorld::Shared();
+  const auto b = FourRoomWorld::Shared();
+  EXPECT_EQ(a.get(), b.get());
+  auto env = MakeFourRoom();
+  EXPECT_EQ(env->Model(), a->model().get());
+}
+
 TEST(FourRoom, ShapesWallsAndGoalFollowTheMap) {
   const FourRoomWorld& world = World();
   const TabularModel& m = *world.model();

@@ -120,7 +120,8 @@ std::vector<double> PolicyQ(const TabularModel& model,
                             double tol) {
   DSF_CHECK_EQ(w.size(), static_cast<size_t>(model.feature_dim));
   const std::vector<double> psi = PolicyPsi(model, policy, gamma, tol);
-  const size_t pairs = static_cast<size_t>(model.num_states) * model.num_actions;
+  const size_t pairs =
+      static_cast<size_t>(model.num_states) * model.num_actions;
   const int D = model.feature_dim;
   std::vector<double> q(pairs, 0.0);  // [S*A]
   for (size_t i = 0; i < pairs; ++i) {
@@ -236,9 +237,9 @@ std::vector<int> GreedyPolicy(const TabularModel& model,
 }
 
 std::vector<double> MonteCarloReturns(const TabularModel& model,
-                                      const TabularPolicy& policy, int s,
-                                      int a, double gamma, int episodes,
-                                      int horizon, Rng& rng) {
+                                      const TabularPolicy& policy, int s, int a,
+                                      double gamma, int episodes, int horizon,
+                                      Rng& rng) {
   CheckPolicy(model, policy);
   const int A = model.num_actions;
   const int D = model.feature_dim;

@@ -41,9 +41,9 @@ std::vector<double> PolicyQ(const TabularModel& model,
 
 // The optimal deterministic policy for task w and its exact SFs.
 struct OptimalSolution {
-  std::vector<int> policy;   // [S] greedy action (lowest index among ties)
-  std::vector<double> q;     // [S*A] Q*_w
-  std::vector<double> psi;   // [S*A*D] ψ of `policy`
+  std::vector<int> policy;  // [S] greedy action (lowest index among ties)
+  std::vector<double> q;    // [S*A] Q*_w
+  std::vector<double> psi;  // [S*A*D] ψ of `policy`
 };
 
 // Value iteration to max-norm change < tol, then ψ of the greedy policy.
@@ -70,9 +70,9 @@ std::vector<int> GreedyPolicy(const TabularModel& model,
 // from (s, a) and following π, each episode cut at `horizon` steps (choose
 // horizon so γ^horizon is negligible). Returns [episodes*D].
 std::vector<double> MonteCarloReturns(const TabularModel& model,
-                                      const TabularPolicy& policy, int s,
-                                      int a, double gamma, int episodes,
-                                      int horizon, Rng& rng);
+                                      const TabularPolicy& policy, int s, int a,
+                                      double gamma, int episodes, int horizon,
+                                      Rng& rng);
 
 }  // namespace dsf
 

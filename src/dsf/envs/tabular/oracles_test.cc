@@ -31,12 +31,11 @@ TEST(PolicyPsi, MatchesTheHandSolvedChain) {
   // ψ(s0, a1) = (0, 3); ψ(s1, ·) = (0, 2)
   const TabularModel m = Chain();
   const std::vector<int> actions = {0, 0};
-  const auto psi =
-      PolicyPsi(m, TabularPolicy::Deterministic(actions, 2), 0.9);
-  const std::vector<double> expected = {1.0, 1.8, 0.0, 3.0,
-                                        0.0, 2.0, 0.0, 2.0};
+  const auto psi = PolicyPsi(m, TabularPolicy::Deterministic(actions, 2), 0.9);
+  const std::vector<double> expected = {1.0, 1.8, 0.0, 3.0, 0.0, 2.0, 0.0, 2.0};
   ASSERT_EQ(psi.size(), expected.size());
-  for (size_t i = 0; i < psi.size(); ++i) EXPECT_NEAR(psi[i], expected[i], 1e-12);
+  for (size_t i = 0; i < psi.size(); ++i)
+    EXPECT_NEAR(psi[i], expected[i], 1e-12);
 }
 
 TEST(PolicyPsi, SolvesAStochasticSelfLoop) {
@@ -58,7 +57,8 @@ TEST(PolicyPsi, SolvesAStochasticSelfLoop) {
 
 TEST(PolicyPsi, SatisfiesTheBellmanEquationOnARandomMdp) {
   const auto m = MakeRandomMdpModel(RandomMdpConfig());
-  const TabularPolicy pi = TabularPolicy::Uniform(m->num_states, m->num_actions);
+  const TabularPolicy pi =
+      TabularPolicy::Uniform(m->num_states, m->num_actions);
   const auto psi = PolicyPsi(*m, pi, 0.9);
   const int A = m->num_actions, D = m->feature_dim;
   for (int s = 0; s < m->num_states; ++s) {
@@ -173,7 +173,8 @@ TEST(MonteCarloReturns, AgreesWithPolicyPsiOnARandomMdp) {
   // uniform policy on the default random MDP; horizon 250: 0.9^250 ≈ 4e-12.
   // The sample mean of each feature must be within 4 standard errors of ψ.
   const auto m = MakeRandomMdpModel(RandomMdpConfig());
-  const TabularPolicy pi = TabularPolicy::Uniform(m->num_states, m->num_actions);
+  const TabularPolicy pi =
+      TabularPolicy::Uniform(m->num_states, m->num_actions);
   const auto psi = PolicyPsi(*m, pi, 0.9);
   const int episodes = 20000;
   Rng rng(11);

@@ -15,8 +15,8 @@ namespace {
 
 Status OutOfRange(const std::string& key, const std::string& value,
                   const std::string& range) {
-  return Status::InvalidArgument("random_mdp parameter " + key + " = " +
-                                 value + " is out of range; use " + range);
+  return Status::InvalidArgument("random_mdp parameter " + key + " = " + value +
+                                 " is out of range; use " + range);
 }
 
 }  // namespace
@@ -32,9 +32,9 @@ Status RandomMdpConfig::Validate() const {
     return OutOfRange("features", std::to_string(features), "features >= 1");
   }
   if (branches < 1 || branches > states) {
-    return OutOfRange("branches", std::to_string(branches),
-                      "1 <= branches <= states (" + std::to_string(states) +
-                          ")");
+    return OutOfRange(
+        "branches", std::to_string(branches),
+        "1 <= branches <= states (" + std::to_string(states) + ")");
   }
   if (variants < 1) {
     return OutOfRange("variants", std::to_string(variants), "variants >= 1");

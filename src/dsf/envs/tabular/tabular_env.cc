@@ -40,8 +40,8 @@ void TabularEnv::Reset(Rng& rng, TimeStep* out) {
     const double u = rng_.Uniform() * start_cumsum_.back();
     const auto it =
         std::upper_bound(start_cumsum_.begin(), start_cumsum_.end(), u);
-    const size_t i = std::min<size_t>(it - start_cumsum_.begin(),
-                                      start_states_.size() - 1);
+    const size_t i =
+        std::min<size_t>(it - start_cumsum_.begin(), start_states_.size() - 1);
     start = start_states_[i];
   }
   state_ = start;

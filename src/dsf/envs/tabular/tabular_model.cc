@@ -3,7 +3,6 @@
 #include <cmath>
 #include <string>
 
-
 namespace dsf {
 namespace {
 
@@ -17,20 +16,21 @@ Status TabularModel::Validate() const {
   // dimensions
   if (num_states <= 0 || num_actions <= 0 || feature_dim <= 0) {
     return Status::InvalidArgument(
-        "tabular model needs num_states, num_actions and feature_dim > 0 (got " +
-        std::to_string(num_states) + ", " + std::to_string(num_actions) +
-        ", " + std::to_string(feature_dim) + ")");
+        "tabular model needs num_states, num_actions and feature_dim > 0 "
+        "(got " +
+        std::to_string(num_states) + ", " + std::to_string(num_actions) + ", " +
+        std::to_string(feature_dim) + ")");
   }
   const size_t pairs = static_cast<size_t>(num_states) * num_actions;
   if (initial.size() != static_cast<size_t>(num_states)) {
-    return Status::InvalidArgument("initial has " + Size(initial.size()) +
-                                   " entries, expected num_states = " +
-                                   std::to_string(num_states));
+    return Status::InvalidArgument(
+        "initial has " + Size(initial.size()) +
+        " entries, expected num_states = " + std::to_string(num_states));
   }
   if (begin.size() != pairs + 1) {
-    return Status::InvalidArgument("begin has " + Size(begin.size()) +
-                                   " entries, expected S*A + 1 = " +
-                                   Size(pairs + 1));
+    return Status::InvalidArgument(
+        "begin has " + Size(begin.size()) +
+        " entries, expected S*A + 1 = " + Size(pairs + 1));
   }
   const size_t outcomes = prob.size();
   if (next.size() != outcomes || terminal.size() != outcomes ||
@@ -56,9 +56,8 @@ Status TabularModel::Validate() const {
     initial_total += initial[s];
   }
   if (std::abs(initial_total - 1.0) > kProbabilityTolerance) {
-    return Status::InvalidArgument("initial sums to " +
-                                   std::to_string(initial_total) +
-                                   ", expected 1");
+    return Status::InvalidArgument(
+        "initial sums to " + std::to_string(initial_total) + ", expected 1");
   }
 
   // outcomes of every (s, a)
@@ -73,14 +72,14 @@ Status TabularModel::Validate() const {
     double total = 0.0;
     for (int o = begin[i]; o < begin[i + 1]; ++o) {
       if (!(prob[o] >= 0.0) || !std::isfinite(prob[o])) {
-        return Status::InvalidArgument(where() + " outcome " + std::to_string(o) +
+        return Status::InvalidArgument(where() + " outcome " +
+                                       std::to_string(o) +
                                        " has a negative or non-finite prob");
       }
       if (next[o] < 0 || next[o] >= num_states) {
-        return Status::InvalidArgument(where() + " outcome " + std::to_string(o) +
-                                       " has next state " +
-                                       std::to_string(next[o]) +
-                                       " out of range");
+        return Status::InvalidArgument(
+            where() + " outcome " + std::to_string(o) + " has next state " +
+            std::to_string(next[o]) + " out of range");
       }
       for (int d = 0; d < feature_dim; ++d) {
         if (!std::isfinite(phi[static_cast<size_t>(o) * feature_dim + d])) {

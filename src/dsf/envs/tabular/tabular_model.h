@@ -19,17 +19,17 @@ namespace dsf {
 // Each outcome o has a probability, a next state, a terminal flag and its own
 // feature vector φ_o, so features may be stochastic given (s, a, s').
 struct TabularModel {
-  int num_states = 0;               // S
-  int num_actions = 0;              // A
-  int feature_dim = 0;              // D
-  std::vector<double> initial;      // [S] start-state distribution
-  std::vector<int> begin;           // [S*A + 1] outcome ranges
-  std::vector<double> prob;         // [O] outcome probabilities
-  std::vector<int> next;            // [O] next state; for a terminal outcome
-                                    // the state whose observation ends the
-                                    // episode (never bootstrapped from)
-  std::vector<uint8_t> terminal;    // [O] 1 if the outcome ends the episode
-  std::vector<double> phi;          // [O*D] features of each outcome
+  int num_states = 0;             // S
+  int num_actions = 0;            // A
+  int feature_dim = 0;            // D
+  std::vector<double> initial;    // [S] start-state distribution
+  std::vector<int> begin;         // [S*A + 1] outcome ranges
+  std::vector<double> prob;       // [O] outcome probabilities
+  std::vector<int> next;          // [O] next state; for a terminal outcome
+                                  // the state whose observation ends the
+                                  // episode (never bootstrapped from)
+  std::vector<uint8_t> terminal;  // [O] 1 if the outcome ends the episode
+  std::vector<double> phi;        // [O*D] features of each outcome
 
   int NumOutcomes() const { return static_cast<int>(prob.size()); }
   int Begin(int s, int a) const { return begin[s * num_actions + a]; }
