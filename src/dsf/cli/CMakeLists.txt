@@ -1,1 +1,12 @@
-# Filled in by the owner of this layer.
+# The `dsf` binary, placed at <build>/dsf so that `build/dsf` works.
+add_executable(dsf main.cc)
+target_link_libraries(dsf PRIVATE dsf_experiments CLI11::CLI11)
+set_target_properties(dsf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+# Runs the real binary: exit codes and messages for bad input, and a smoke
+# run of the main job with a tiny budget.
+dsf_test(dsf_cli_test SOURCES cli_test.cc DEPS dsf_experiments)
+if(TARGET dsf_cli_test)
+  target_compile_definitions(dsf_cli_test PRIVATE DSF_BINARY="$<TARGET_FILE:dsf>")
+  add_dependencies(dsf_cli_test dsf)
+endif()

@@ -112,6 +112,17 @@ std::string FormatDuration(double seconds) {
   return buf;
 }
 
+// "[0.6, 0.3, 0.1]": short, for people (files keep every digit).
+std::string ShortWeights(std::span<const double> w) {
+  std::string out = "[";
+  for (size_t i = 0; i < w.size(); ++i) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%s%.6g", i > 0 ? ", " : "", w[i]);
+    out += buf;
+  }
+  return out + "]";
+}
+
 std::string Printf(const char* format, double a) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), format, a);
@@ -315,7 +326,7 @@ void PrintSummary(const RunResult& r, const std::string& name,
   };
   console.Line("");
   console.Line("run " + name);
-  row("task w", FormatWeights(r.resolved.w));
+  row("task w", ShortWeights(r.resolved.w));
   row("return", Printf("%.4f", e.scalar_return) +
                     "   wᵀG discounted (γ = " + Printf("%g", r.resolved.gamma) +
                     "), mean of " + std::to_string(e.episodes) +
@@ -371,7 +382,7 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
   Console console(out, style, files.log());
   console.Line("run " + name + ": " + rc.learner.kind + " on " + rc.env +
                " (γ = " + Printf("%g", spec.gamma) + "), w = " +
-               FormatWeights(rc.w) + ", risk " + rc.risk + ", " +
+               ShortWeights(rc.w) + ", risk " + rc.risk + ", " +
                std::to_string(rc.train.steps) + " steps");
 
   // Random streams: training, and one evaluation seed reused by every

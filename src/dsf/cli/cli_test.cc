@@ -1,0 +1,236 @@
+// Runs the real `dsf` binary (DSF_BINARY): every user error exits with 2
+// and a message on stderr that starts with "error: " and names the problem;
+// a smoke run of the main job config with a tiny budget succeeds.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/outputs.h"
+#include "dsf/experiments/run_config.h"
+
+namespace dsf {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+  int code = -1;  // exit status; -1 when killed by a signal (a crash)
+  std::string out;
+  std::string err;
+};
+
+class DsfBinary : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = (fs::temp_directory_path() /
+            ("dsf_cli_test_" + std::to_string(::getpid()) + "_" +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name()))
+               .string();
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // Runs `dsf args` (args already shell-quoted where needed).
+  Outcome Dsf(const std::string& args) {
+    const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
+    const std::string command = std::string("'") + DSF_BINARY + "' " + args +
+                                " >'" + out + "' 2>'" + err + "'";
+    const int status = std::system(command.c_str());
+    Outcome o;
+    o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    o.out = ReadFile(out).ok() ? *ReadFile(out) : "";
+    o.err = ReadFile(err).ok() ? *ReadFile(err) : "";
+    return o;
+  }
+
+  // Writes a config file into the test folder and returns its quoted path.
+  std::string Config(const std::string& text, const std::string& name = "c.toml") {
+    std::ofstream(dir_ + "/" + name) << text;
+    return "'" + dir_ + "/" + name + "'";
+  }
+
+  // A valid config on a small, quick world.
+  std::string Valid(const std::string& extra = "") {
+    return Config("env = \"deep_sea_treasure\"\nw = [0.5, 0.5]\n" + extra +
+                  "[learner]\nkind = \"tabular_sf\"\n[train]\nsteps = 1000\n"
+                  "log_every = 500\n");
+  }
+
+  // Expects a user error whose message contains every part.
+  void ExpectUserError(const Outcome& o,
+                       std::initializer_list<std::string> parts) {
+    EXPECT_EQ(o.code, 2) << o.err;
+    EXPECT_EQ(o.err.rfind("error: ", 0), 0u) << o.err;
+    for (const std::string& part : parts) {
+      EXPECT_NE(o.err.find(part), std::string::npos)
+          << "missing '" << part << "' in: " << o.err;
+    }
+  }
+
+  std::string Out() const { return "--out '" + dir_ + "/runs'"; }
+
+  std::string dir_;
+};
+
+TEST_F(DsfBinary, MissingConfigFileIsAUserError) {
+  ExpectUserError(Dsf("train '" + dir_ + "/absent.toml'"),
+                  {"cannot open config file", "absent.toml"});
+}
+
+TEST_F(DsfBinary, MalformedTomlNamesFileLineAndColumn) {
+  ExpectUserError(Dsf("train " + Config("env = \"four_room\"\nw = [0.5, 0.5\n",
+                                        "bad.toml")),
+                  {"bad.toml:", "TOML syntax error"});
+}
+
+TEST_F(DsfBinary, UnknownKeyListsTheValidKeysOfItsSection) {
+  ExpectUserError(
+      Dsf("train " + Config("env = \"deep_sea_treasure\"\nw = [0.5, 0.5]\n"
+                            "[train]\nstep = 5\n")),
+      {"unknown key 'train.step'", "steps, epsilon, log_every"});
+  ExpectUserError(Dsf("train " + Valid("colour = \"red\"\n")),
+                  {"unknown key 'colour'"});
+  ExpectUserError(Dsf("train " + Valid() + " --set learner.tabular_sf.alpha=1"),
+                  {"unknown key 'learner.tabular_sf.alpha'", "lr"});
+}
+
+TEST_F(DsfBinary, NegativeWeightIsRejected) {
+  ExpectUserError(
+      Dsf("train " + Config("env = \"deep_sea_treasure\"\nw = [-0.5, 1.5]\n")),
+      {"w[0] = -0.5 is out of range"});
+  ExpectUserError(Dsf("train " + Valid() + " --set 'w=[1.5,-0.5]'"),
+                  {"w[1] = -0.5 is out of range"});
+}
+
+TEST_F(DsfBinary, WeightOfTheWrongDimensionIsRejected) {
+  ExpectUserError(Dsf("train " + Valid() + " --set 'w=[0.2,0.3,0.5]' " + Out()),
+                  {"weight vector has 3 entries but the environment has 2 "
+                   "features"});
+  ExpectUserError(Dsf("train " + Valid() + " --set 'w=[0.2,0.3]' " + Out()),
+                  {"weights sum to 0.5"});
+}
+
+TEST_F(DsfBinary, UnknownEnvironmentListsTheRegisteredOnes) {
+  ExpectUserError(Dsf("train " + Valid() + " --set env=nowhere " + Out()),
+                  {"unknown environment 'nowhere'", "four_room"});
+}
+
+TEST_F(DsfBinary, UnknownRiskOperatorIsRejected) {
+  ExpectUserError(Dsf("train " + Valid("risk = \"panic\"\n") + " " + Out()),
+                  {"unknown risk operator 'panic'"});
+}
+
+TEST_F(DsfBinary, OutOfRangeOverridesAreRejected) {
+  ExpectUserError(Dsf("train " + Valid() + " --set gamma=1.5"),
+                  {"gamma = 1.5 is out of range"});
+  ExpectUserError(Dsf("train " + Valid() + " --set gamma=-0.5"),
+                  {"gamma = -0.5 is out of range"});
+  ExpectUserError(Dsf("train " + Valid() + " --set train.epsilon=2"),
+                  {"train.epsilon = 2 is out of range", "[0, 1]"});
+  ExpectUserError(Dsf("train " + Valid() + " --set learner.kind=dqn"),
+                  {"learner.kind = \"dqn\"", "exact, tabular_sf, tabular_dsf"});
+}
+
+TEST_F(DsfBinary, NegativeStepCountIsRejected) {
+  ExpectUserError(Dsf("train " + Valid() + " --set train.steps=-10"),
+                  {"train.steps = -10 is out of range"});
+  ExpectUserError(Dsf("train " + Config("env = \"deep_sea_treasure\"\n"
+                                        "w = [0.5, 0.5]\n[eval]\n"
+                                        "episodes = -1\n")),
+                  {"eval.episodes = -1 is out of range"});
+}
+
+TEST_F(DsfBinary, WrongTypesNameKeyAndTypes) {
+  ExpectUserError(Dsf("train " + Valid() + " --set train.steps=many"),
+                  {"expected an integer, got 'many'"});
+  ExpectUserError(Dsf("train " + Config("env = 3\n")),
+                  {"env has the wrong type: expected a string, got an integer"});
+}
+
+TEST_F(DsfBinary, BadCommandLinesAreUserErrors) {
+  ExpectUserError(Dsf(""), {"subcommand"});
+  ExpectUserError(Dsf("fly"), {});
+  ExpectUserError(Dsf("train"), {"CONFIG"});
+  ExpectUserError(Dsf("train " + Valid() + " --set trainsteps"),
+                  {"must be key=value"});
+  ExpectUserError(Dsf("train " + Valid() + " --progress loud"), {"loud"});
+}
+
+TEST_F(DsfBinary, ListsEnvironmentsRisksAndLearners) {
+  const Outcome envs = Dsf("envs");
+  EXPECT_EQ(envs.code, 0) << envs.err;
+  for (const char* part : {"four_room", "deep_sea_treasure", "random_mdp",
+                           "gamma", "0.95", "states=20"}) {
+    EXPECT_NE(envs.out.find(part), std::string::npos) << part << envs.out;
+  }
+  const Outcome risks = Dsf("risks");
+  EXPECT_EQ(risks.code, 0);
+  EXPECT_NE(risks.out.find("cvar"), std::string::npos) << risks.out;
+  const Outcome learners = Dsf("learners");
+  EXPECT_EQ(learners.code, 0);
+  EXPECT_NE(learners.out.find("tabular_dsf"), std::string::npos);
+}
+
+TEST_F(DsfBinary, HelpDescribesEveryConfigKey) {
+  const Outcome help = Dsf("train --help");
+  EXPECT_EQ(help.code, 0) << help.err;
+  for (const char* part : {"--set", "train.steps", "learner.tabular_dsf.lr",
+                           "eval.eval_every", "cvar(beta)"}) {
+    EXPECT_NE(help.out.find(part), std::string::npos) << part;
+  }
+  const Outcome keys = Dsf("config");
+  EXPECT_EQ(keys.code, 0);
+  EXPECT_NE(keys.out.find("eval.episodes"), std::string::npos);
+}
+
+TEST_F(DsfBinary, ConfigPrintsTheResolvedConfig) {
+  const Outcome o = Dsf("config " + Valid() + " --set seed=7");
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.out.find("seed = 7\n"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("gamma = 0.99\n"), std::string::npos) << o.out;
+  RunConfig back;
+  EXPECT_TRUE(ReadToml(o.out, "stdout", FieldsOf(back)).ok());
+}
+
+TEST_F(DsfBinary, SmokeRunOfTheMainJobWritesARunDirectory) {
+  const char* source = std::getenv("DSF_SOURCE_DIR");
+  ASSERT_NE(source, nullptr) << "DSF_SOURCE_DIR is set by ctest";
+  const std::string config = std::string(source) + "/configs/four_room_dsf.toml";
+  const Outcome o = Dsf("train '" + config + "' --set train.steps=2000 " + Out());
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.out.find("bias"), std::string::npos) << o.out;
+  const std::string run = dir_ + "/runs/four_room__tabular_dsf__neutral__seed0";
+
+  // config.toml reads back as a valid config of the same run
+  auto back = LoadRunConfig(run + "/config.toml", {});
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->train.steps, 2000);
+  EXPECT_EQ(back->gamma, 0.95);
+  EXPECT_EQ(back->out_dir, dir_ + "/runs");
+
+  // metrics.csv: header, then the final evaluation among the rows
+  const std::string metrics = *ReadFile(run + "/metrics.csv");
+  EXPECT_EQ(metrics.rfind("iteration,step,key,value\n", 0), 0u) << metrics;
+  for (const char* key : {"0,2000,eval/return,", "0,2000,eval/predicted,",
+                          "0,2000,eval/bias,", "0,2000,eval/return_2,"}) {
+    EXPECT_NE(metrics.find(key), std::string::npos) << key << "\n" << metrics;
+  }
+  EXPECT_FALSE(ReadFile(run + "/log.txt")->empty());
+
+  // the same run again needs --overwrite
+  const Outcome again =
+      Dsf("train '" + config + "' --set train.steps=2000 " + Out());
+  ExpectUserError(again, {"--overwrite"});
+}
+
+}  // namespace
+}  // namespace dsf

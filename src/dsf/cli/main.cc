@@ -1,0 +1,237 @@
+// The `dsf` command line (DESIGN.md §3, §9).
+//
+//   dsf envs                       environments: dims, γ, limits, parameters
+//   dsf risks                      risk operators and their parameters
+//   dsf learners                   learner kinds
+//   dsf config [CONFIG] [--set k=v]...
+//                                  every config key, or a resolved config
+//   dsf train CONFIG [--set k=v]... [--out DIR] [--overwrite]
+//
+// Exit codes: 0 success, 2 any user error (bad arguments, config, name or
+// file; the message on stderr starts with "error: "), 1 an internal failure.
+// This is the only place a Status becomes an exit code.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <exception>
+#include <iostream>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/learners.h"
+#include "dsf/core/status.h"
+#include "dsf/envs/registry.h"
+#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/run.h"
+#include "dsf/experiments/run_config.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitUser = 2;
+
+int Fail(const Status& status) {
+  std::cerr << "error: " << status.message() << "\n";
+  return status.code() == StatusCode::kInternal ? kExitInternal : kExitUser;
+}
+
+// Left-aligned columns, two blanks apart; the last column is not padded.
+std::string Table(const std::vector<std::vector<std::string>>& rows) {
+  std::vector<size_t> width;
+  for (const auto& row : rows) {
+    width.resize(std::max(width.size(), row.size()), 0);
+    for (size_t c = 0; c + 1 < row.size(); ++c) {
+      width[c] = std::max(width[c], row[c].size());
+    }
+  }
+  std::string out;
+  for (const auto& row : rows) {
+    std::string line = " ";
+    for (size_t c = 0; c < row.size(); ++c) {
+      line += " " + row[c];
+      if (c + 1 < row.size()) line += std::string(width[c] - row[c].size() + 1, ' ');
+    }
+    out += line + "\n";
+  }
+  return out;
+}
+
+std::string Number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", x);
+  return buf;
+}
+
+int ListEnvs() {
+  std::vector<std::vector<std::string>> rows = {
+      {"name", "obs", "actions", "features", "states", "gamma", "max steps",
+       "parameters (defaults)"}};
+  std::string help;
+  for (const EnvInfo& info : ListEnvironments()) {
+    auto env = MakeEnvironment(info.name);
+    if (!env.ok()) return Fail(env.status().WithContext(info.name));
+    const EnvSpec& s = (*env)->Spec();
+    rows.push_back({info.name, std::to_string(s.obs_dim),
+                    std::to_string(s.num_actions), std::to_string(s.feature_dim),
+                    s.num_states > 0 ? std::to_string(s.num_states) : "-",
+                    Number(s.gamma), std::to_string(s.max_steps),
+                    info.parameters.empty() ? "-" : info.parameters});
+    help += "  " + info.name + ": " + info.help + "\n";
+  }
+  std::cout << Table(rows) << "\n" << help
+            << "\nUse in a config as env = \"name\" or "
+               "env = \"name(key=value,...)\".\n";
+  return kExitOk;
+}
+
+int ListRisks() {
+  std::cout << RiskOperatorHelp()
+            << "\nUse in a config as risk = \"name\" or risk = \"name(beta)\".\n";
+  return kExitOk;
+}
+
+int ListLearnerKinds() {
+  std::vector<std::vector<std::string>> rows = {
+      {"kind", "distributional", "meaning"}};
+  for (const LearnerInfo& info : ListLearners()) {
+    rows.push_back({info.kind, info.distributional ? "yes" : "no", info.help});
+  }
+  std::cout << Table(rows)
+            << "\nUse in a config as [learner] kind = \"...\"; each kind's "
+               "settings are in [learner.<kind>] (see `dsf config`).\n";
+  return kExitOk;
+}
+
+std::string ConfigKeysHelp() {
+  RunConfig defaults;
+  return "Config keys (in the file, or --set section.key=value):\n" +
+         DescribeFields(FieldsOf(defaults));
+}
+
+// The config file with overrides and --out applied, validated.
+StatusOr<RunConfig> Load(const std::string& path,
+                         const std::vector<std::string>& sets,
+                         const std::string& out_dir) {
+  std::vector<std::string> all = sets;
+  if (!out_dir.empty()) all.push_back("out_dir=" + out_dir);
+  return LoadRunConfig(path, all);
+}
+
+int ShowConfig(const std::string& path, const std::vector<std::string>& sets,
+               const std::string& out_dir) {
+  if (path.empty()) {
+    if (!sets.empty() || !out_dir.empty()) {
+      return Fail(Status::InvalidArgument(
+          "--set and --out need a CONFIG file to apply to"));
+    }
+    std::cout << ConfigKeysHelp();
+    return kExitOk;
+  }
+  auto config = Load(path, sets, out_dir);
+  if (!config.ok()) return Fail(config.status());
+  auto resolved = ResolveRunConfig(*config);
+  if (!resolved.ok()) return Fail(resolved.status().WithContext(path));
+  std::cout << WriteToml(FieldsOf(*resolved),
+                         "Resolved config of " + path +
+                             " (run " + RunName(*resolved) + ")");
+  return kExitOk;
+}
+
+int Train(const std::string& path, const std::vector<std::string>& sets,
+          const std::string& out_dir, bool overwrite,
+          const std::string& progress) {
+  auto config = Load(path, sets, out_dir);
+  if (!config.ok()) return Fail(config.status());
+  RunOptions options;
+  options.overwrite = overwrite;
+  if (progress == "tty") options.progress = ProgressStyle::kTty;
+  if (progress == "plain") options.progress = ProgressStyle::kPlain;
+  if (progress == "none") options.progress = ProgressStyle::kNone;
+  auto result = RunOne(*config, options);
+  if (!result.ok()) return Fail(result.status().WithContext(path));
+  return kExitOk;
+}
+
+int Main(int argc, char** argv) {
+  CLI::App app{
+      "dsf: distributional successor features. Train learners on tasks w, "
+      "act with (D)GPI under risk operators, measure the underestimation "
+      "bias of the predicted values."};
+  app.require_subcommand(1);
+
+  CLI::App* envs = app.add_subcommand("envs", "List the environments");
+  CLI::App* risks = app.add_subcommand("risks", "List the risk operators");
+  CLI::App* learners = app.add_subcommand("learners", "List the learner kinds");
+
+  std::string config_path;
+  std::vector<std::string> sets;
+  std::string out_dir;
+  bool overwrite = false;
+  std::string progress = "auto";
+
+  CLI::App* config = app.add_subcommand(
+      "config",
+      "Without CONFIG: every config key with its type, default and meaning. "
+      "With CONFIG: the resolved config (overrides applied, everything "
+      "validated, environment made) as TOML, without running");
+  config->add_option("CONFIG", config_path, "TOML config file");
+  config->add_option("-s,--set", sets, "Override one key: section.key=value")
+      ->allow_extra_args(false);
+  config->add_option("-o,--out", out_dir, "Folder for the run directory");
+
+  CLI::App* train = app.add_subcommand(
+      "train", "Train one learner on one task w and evaluate it");
+  train->add_option("CONFIG", config_path, "TOML config file (see configs/)")
+      ->required();
+  train->add_option("-s,--set", sets,
+                    "Override one key, e.g. --set train.steps=2000 "
+                    "(repeatable)")
+      ->allow_extra_args(false);
+  train->add_option("-o,--out", out_dir,
+                    "Folder that holds the run directory (sets out_dir)");
+  train->add_flag("--overwrite", overwrite,
+                  "Replace an earlier run in the same run directory");
+  train->add_option("--progress", progress,
+                    "Progress lines: auto (rewritten line on a terminal, "
+                    "plain lines otherwise), tty, plain or none")
+      ->check(CLI::IsMember({"auto", "tty", "plain", "none"}));
+  train->footer("\n" + ConfigKeysHelp() + "\nRisk operators (risk = ...):\n" +
+                RiskOperatorHelp());
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == static_cast<int>(CLI::ExitCodes::Success)) {
+      return app.exit(e);
+    }
+    std::cerr << "error: " << e.what() << "\nRun 'dsf --help' or 'dsf "
+              << "<command> --help' for usage.\n";
+    return kExitUser;
+  }
+
+  if (envs->parsed()) return ListEnvs();
+  if (risks->parsed()) return ListRisks();
+  if (learners->parsed()) return ListLearnerKinds();
+  if (config->parsed()) return ShowConfig(config_path, sets, out_dir);
+  return Train(config_path, sets, out_dir, overwrite, progress);
+}
+
+}  // namespace
+}  // namespace dsf
+
+int main(int argc, char** argv) {
+  try {
+    return dsf::Main(argc, argv);
+  } catch (const std::bad_alloc&) {
+    std::cerr << "error: out of memory; use a smaller environment, fewer "
+                 "quantiles or a smaller budget\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "error: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
