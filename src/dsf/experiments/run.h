@@ -24,7 +24,7 @@ enum class ProgressStyle {
   kAuto,   // kTty when the console is a terminal, else kPlain
   kTty,    // one line rewritten in place (carriage return)
   kPlain,  // one line per report
-  kNone,   // no progress lines (the summary is still printed)
+  kNone,   // no progress lines (evaluations and the summary still print)
 };
 
 struct RunOptions {
