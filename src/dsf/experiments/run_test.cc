@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -157,6 +158,22 @@ TEST(ResolveRunConfig, NamesTheComponentThatCannotBeMade) {
   auto resolved = ResolveRunConfig(c);
   ASSERT_TRUE(resolved.ok());
   EXPECT_EQ(resolved->gamma, 0.8);
+}
+
+TEST(ShippedConfigs, EveryConfigFileLoadsAndResolves) {
+  const char* source = std::getenv("DSF_SOURCE_DIR");
+  ASSERT_NE(source, nullptr) << "DSF_SOURCE_DIR is set by ctest";
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(source) / "configs")) {
+    if (entry.path().extension() != ".toml") continue;
+    ++count;
+    auto config = LoadRunConfig(entry.path().string(), {});
+    ASSERT_TRUE(config.ok()) << config.status().message();
+    auto resolved = ResolveRunConfig(*config);
+    EXPECT_TRUE(resolved.ok()) << entry.path() << ": "
+                               << resolved.status().message();
+  }
+  EXPECT_GE(count, 2);
 }
 
 }  // namespace
