@@ -124,6 +124,11 @@ const TabularDsfPolicy& TabularDsfLearner::current_policy() const {
   return *current_;
 }
 
+TabularDsfPolicy& TabularDsfLearner::mutable_current_policy() {
+  DSF_CHECK_MSG(current_ != nullptr, "no task in progress: call BeginTask");
+  return *current_;
+}
+
 void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   DSF_CHECK_MSG(current_ != nullptr, "Observe outside a task");
   const int s = t.obs.state;

@@ -86,6 +86,8 @@ class TabularDsfLearner final : public Learner {
 
   // The policy being learned (its quantile table). REQUIRES: inside a task.
   const TabularDsfPolicy& current_policy() const;
+  // The same, writable (tests, warm starts). REQUIRES: inside a task.
+  TabularDsfPolicy& mutable_current_policy();
 
  private:
   TabularDsfConfig config_;

@@ -76,6 +76,11 @@ const TabularSfPolicy& TabularSfLearner::current_policy() const {
   return *current_;
 }
 
+TabularSfPolicy& TabularSfLearner::mutable_current_policy() {
+  DSF_CHECK_MSG(current_ != nullptr, "no task in progress: call BeginTask");
+  return *current_;
+}
+
 void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
   DSF_CHECK_MSG(current_ != nullptr, "Observe outside a task");
   const int s = t.obs.state;

@@ -74,6 +74,8 @@ class TabularSfLearner final : public Learner {
 
   // The policy being learned (its ψ table). REQUIRES: inside a task.
   const TabularSfPolicy& current_policy() const;
+  // The same, writable (tests, warm starts). REQUIRES: inside a task.
+  TabularSfPolicy& mutable_current_policy();
   // Updates so far of each (s, a) in this task [S*A].
   std::span<const int64_t> update_counts() const { return counts_; }
 

@@ -1,0 +1,182 @@
+#include "dsf/agents/learners.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/tabular_dsf.h"
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/envs/tabular/deep_sea_treasure.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+// Records every field's key path and info.
+class Recorder final : public FieldVisitor {
+ public:
+  void Field(std::string_view key, double& value,
+             const FieldInfo& info) override {
+    Add(key, info);
+  }
+  void Field(std::string_view key, int& value, const FieldInfo& info) override {
+    Add(key, info);
+  }
+  void Field(std::string_view key, int64_t& value,
+             const FieldInfo& info) override {
+    Add(key, info);
+  }
+  void Field(std::string_view key, bool& value,
+             const FieldInfo& info) override {
+    Add(key, info);
+  }
+  void Field(std::string_view key, std::string& value,
+             const FieldInfo& info) override {
+    Add(key, info);
+  }
+  void Field(std::string_view key, std::vector<double>& value,
+             const FieldInfo& info) override {
+    Add(key, info);
+  }
+  void BeginSection(std::string_view name, std::string_view help) override {
+    sections_.emplace_back(name);
+  }
+  void EndSection() override { sections_.pop_back(); }
+  std::map<std::string, FieldInfo> fields;
+
+ private:
+  void Add(std::string_view key, const FieldInfo& info) {
+    std::string path;
+    for (const std::string& s : sections_) path += s + ".";
+    fields[path + std::string(key)] = info;
+  }
+  std::vector<std::string> sections_;
+};
+
+const RiskOperator& Neutral() {
+  static const auto op = std::move(MakeRiskOperator("neutral").value());
+  return *op;
+}
+
+EnvSpec ContinuousSpec() {
+  EnvSpec spec;
+  spec.name = "reacher";
+  spec.obs_dim = 6;
+  spec.num_actions = 9;
+  spec.feature_dim = 4;
+  return spec;
+}
+
+TEST(LearnerConfig, ListsEveryFieldWithHelpAndRanges) {
+  LearnerConfig config;
+  Recorder recorder;
+  config.Fields(recorder);
+  const std::vector<std::string> expected = {
+      "kind",           "exact.tol",
+      "tabular_sf.lr",  "tabular_sf.lr_power",
+      "tabular_sf.init", "tabular_dsf.num_quantiles",
+      "tabular_dsf.lr", "tabular_dsf.lr_power",
+      "tabular_dsf.kappa", "tabular_dsf.loss",
+      "tabular_dsf.init"};
+  EXPECT_EQ(recorder.fields.size(), expected.size());
+  for (const std::string& key : expected) {
+    ASSERT_TRUE(recorder.fields.count(key)) << key;
+    EXPECT_FALSE(recorder.fields[key].help.empty()) << key;
+  }
+  EXPECT_EQ(recorder.fields["kind"].choices,
+            (std::vector<std::string>{"exact", "tabular_sf", "tabular_dsf"}));
+  EXPECT_EQ(recorder.fields["tabular_dsf.loss"].choices,
+            (std::vector<std::string>{"marginal", "projected", "both"}));
+  EXPECT_EQ(*recorder.fields["tabular_sf.lr"].min, 0.0);
+  EXPECT_TRUE(recorder.fields["tabular_sf.lr"].min_exclusive);
+  EXPECT_EQ(*recorder.fields["tabular_sf.lr_power"].max, 1.0);
+}
+
+TEST(ListLearners, NamesEachKindOnceAndFlagsTheDistributionalOne) {
+  const std::vector<LearnerInfo> kinds = ListLearners();
+  ASSERT_EQ(kinds.size(), 3u);
+  EXPECT_EQ(kinds[0].kind, "exact");
+  EXPECT_FALSE(kinds[1].distributional);
+  EXPECT_TRUE(kinds[2].distributional);
+  for (const auto& k : kinds) EXPECT_FALSE(k.help.empty());
+}
+
+TEST(MakeLearner, MakesEveryKindOnATabularEnvironment) {
+  auto env = MakeDeepSeaTreasure();
+  for (const std::string kind : {"exact", "tabular_sf", "tabular_dsf"}) {
+    LearnerConfig config;
+    config.kind = kind;
+    auto learner = MakeLearner(config, env->Spec(), env->Model(), Neutral());
+    ASSERT_TRUE(learner.ok()) << kind << ": " << learner.status().message();
+    EXPECT_EQ((*learner)->LearnsFromExperience(), kind != "exact");
+  }
+}
+
+TEST(MakeLearner, UnknownKindListsTheKinds) {
+  LearnerConfig config;
+  config.kind = "tabular_qr";
+  auto env = MakeDeepSeaTreasure();
+  auto learner = MakeLearner(config, env->Spec(), env->Model(), Neutral());
+  ASSERT_FALSE(learner.ok());
+  EXPECT_EQ(learner.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(learner.status().message().find("tabular_qr"), std::string::npos);
+  EXPECT_NE(learner.status().message().find("exact, tabular_sf, tabular_dsf"),
+            std::string::npos)
+      << learner.status().message();
+}
+
+TEST(MakeLearner, TabularKindsRefuseAnEnvironmentWithoutStates) {
+  for (const std::string kind : {"tabular_sf", "tabular_dsf", "exact"}) {
+    LearnerConfig config;
+    config.kind = kind;
+    auto learner = MakeLearner(config, ContinuousSpec(), nullptr, Neutral());
+    ASSERT_FALSE(learner.ok()) << kind;
+    EXPECT_EQ(learner.status().code(), StatusCode::kFailedPrecondition);
+    EXPECT_NE(learner.status().message().find("reacher"), std::string::npos)
+        << learner.status().message();
+  }
+}
+
+TEST(MakeLearner, ExactRefusesAnEnvironmentWithoutAModel) {
+  auto env = MakeDeepSeaTreasure();
+  LearnerConfig config;
+  config.kind = "exact";
+  auto learner = MakeLearner(config, env->Spec(), nullptr, Neutral());
+  ASSERT_FALSE(learner.ok());
+  EXPECT_NE(learner.status().message().find("has none"), std::string::npos)
+      << learner.status().message();
+}
+
+TEST(MakeLearner, OutOfRangeValuesNameTheField) {
+  auto env = MakeDeepSeaTreasure();
+  LearnerConfig config;
+  config.tabular_sf.lr = 0.0;
+  auto learner = MakeLearner(config, env->Spec(), env->Model(), Neutral());
+  ASSERT_FALSE(learner.ok());
+  EXPECT_EQ(learner.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(learner.status().message().find("tabular_sf.lr"),
+            std::string::npos)
+      << learner.status().message();
+
+  LearnerConfig dsf;
+  dsf.kind = "tabular_dsf";
+  dsf.tabular_dsf.loss = "huber";
+  learner = MakeLearner(dsf, env->Spec(), env->Model(), Neutral());
+  ASSERT_FALSE(learner.ok());
+  EXPECT_NE(learner.status().message().find("marginal projected both"),
+            std::string::npos)
+      << learner.status().message();
+
+  dsf.tabular_dsf.loss = "both";
+  dsf.tabular_dsf.num_quantiles = 0;
+  learner = MakeLearner(dsf, env->Spec(), env->Model(), Neutral());
+  ASSERT_FALSE(learner.ok());
+  EXPECT_NE(learner.status().message().find("num_quantiles"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace dsf

@@ -1,0 +1,261 @@
+#include "dsf/agents/tabular_dsf.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dsf/distributional/distance.h"
+#include "dsf/envs/tabular/oracles.h"
+#include "dsf/envs/tabular/random_mdp.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+EnvSpec TinySpec(int states, int actions, int features, double gamma) {
+  EnvSpec spec;
+  spec.name = "tiny";
+  spec.obs_dim = 1;
+  spec.num_states = states;
+  spec.num_actions = actions;
+  spec.feature_dim = features;
+  spec.gamma = gamma;
+  return spec;
+}
+
+Observation State(int s) {
+  Observation obs;
+  obs.x = {static_cast<float>(s)};
+  obs.state = s;
+  return obs;
+}
+
+std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
+  return std::move(MakeRiskOperator(spec).value());
+}
+
+TEST(SortQuantileColumns, SortsEachFeatureIndependently) {
+  // [N=3, D=2]: column 0 = (3, 1, 2) → (1, 2, 3); column 1 = (0, 5, -1) →
+  // (-1, 0, 5).
+  std::vector<double> q = {3, 0, 1, 5, 2, -1};
+  SortQuantileColumns(q, 3, 2);
+  EXPECT_EQ(q, (std::vector<double>{1, -1, 2, 0, 3, 5}));
+}
+
+TEST(TabularDsfPolicy, QuantilesAreSortedAndPsiIsTheirMean) {
+  // One state, one action, N = 2, D = 2; raw quantiles cross in feature 1.
+  const std::vector<double> table = {1.0, 4.0, 3.0, 2.0};
+  TabularDsfPolicy policy(1, 1, 2, 2, {0.5, 0.5}, table);
+  std::vector<double> q(4), psi(2);
+  policy.Quantiles(State(0), q);
+  EXPECT_EQ(q, (std::vector<double>{1.0, 2.0, 3.0, 4.0}));
+  policy.Psi(State(0), psi);
+  // Masses 1/2 each: ψ = ((1+3)/2, (4+2)/2) = (2, 3).
+  EXPECT_EQ(psi, (std::vector<double>{2.0, 3.0}));
+  EXPECT_EQ(policy.EvalFractions().tau_hat, (std::vector<double>{0.25, 0.75}));
+}
+
+// A safe action (point mass at 1) and a risky one (atoms −2 and 5, mean 1.5)
+// at s' = 1. One pinball step from D(0,0) = 0 with α = 1, γ = 0.5, φ = 0:
+//   ∂J/∂p_k = −Σ_j ½ (τ̂_k − 1{t_j < p_k}), τ̂ = (0.25, 0.75).
+// Neutral bootstraps from the risky action, targets (−1, 2.5):
+//   p_0 = −α·½((−0.75) + 0.25)·(−1) = −0.25, p_1 = +0.25.
+// CVaR(0.5) bootstraps from the safe action, targets (0.5, 0.5):
+//   p_0 = 0.25, p_1 = 0.75.
+void ExpectTargetActionUnderRisk(const std::string& risk_spec, double p0,
+                                 double p1) {
+  const auto risk = Risk(risk_spec);
+  TabularDsfConfig config;
+  config.num_quantiles = 2;
+  config.lr = 1.0;
+  config.loss = "marginal";
+  TabularDsfLearner learner(config, TinySpec(2, 2, 1, 0.5), *risk);
+  const std::vector<double> w = {1.0};
+  learner.BeginTask(w);
+  Rng rng(1);
+  auto raw = learner.mutable_current_policy().mutable_quantile_table();
+  // [S=2, A=2, N=2, D=1]: state 1, action 0 = (1, 1); action 1 = (−2, 5).
+  raw[4] = 1.0;
+  raw[5] = 1.0;
+  raw[6] = -2.0;
+  raw[7] = 5.0;
+  const std::vector<double> phi = {0.0};
+  learner.Observe({State(0), 0, phi, State(1), false}, rng);
+  const auto block = learner.current_policy().Block(0, 0);
+  EXPECT_DOUBLE_EQ(block[0], p0) << risk_spec;
+  EXPECT_DOUBLE_EQ(block[1], p1) << risk_spec;
+}
+
+TEST(TabularDsfLearner, NeutralTargetActionBootstrapsFromTheHigherMean) {
+  ExpectTargetActionUnderRisk("neutral", -0.25, 0.25);
+}
+
+TEST(TabularDsfLearner, CvarTargetActionBootstrapsFromTheSafeAction) {
+  ExpectTargetActionUnderRisk("cvar(0.5)", 0.25, 0.75);
+}
+
+TEST(TabularDsfLearner, TerminalTargetIsThePointMassAtPhi) {
+  const auto risk = Risk("neutral");
+  TabularDsfConfig config;
+  config.num_quantiles = 2;
+  config.lr = 0.5;
+  TabularDsfLearner learner(config, TinySpec(1, 1, 2, 0.9), *risk);
+  const std::vector<double> w = {0.5, 0.5};
+  learner.BeginTask(w);
+  Rng rng(1);
+  const std::vector<double> phi = {1.0, -1.0};
+  learner.Observe({State(0), 0, phi, State(0), true}, rng);
+  // Feature 0 targets 1 > 0: p_k += α·τ̂_k = 0.5·(0.25, 0.75).
+  // Feature 1 targets −1 < 0: p_k −= α·(1 − τ̂_k) = −0.5·(0.75, 0.25).
+  const auto block = learner.current_policy().Block(0, 0);
+  EXPECT_DOUBLE_EQ(block[0], 0.125);
+  EXPECT_DOUBLE_EQ(block[2], 0.375);
+  EXPECT_DOUBLE_EQ(block[1], -0.375);
+  EXPECT_DOUBLE_EQ(block[3], -0.125);
+}
+
+TEST(TabularDsfLearner, BothLossAddsTheProjectedGradient) {
+  const auto risk = Risk("neutral");
+  TabularDsfConfig config;
+  config.num_quantiles = 1;
+  config.lr = 0.5;
+  config.loss = "both";
+  TabularDsfLearner learner(config, TinySpec(1, 1, 2, 0.9), *risk);
+  const std::vector<double> w = {0.25, 0.75};
+  learner.BeginTask(w);
+  Rng rng(1);
+  const std::vector<double> phi = {1.0, 2.0};
+  learner.Observe({State(0), 0, phi, State(0), true}, rng);
+  // N = 1, τ̂ = 0.5, targets above 0: marginal gradient −0.5 per feature;
+  // projected: Dᵀw target 1.75 > 0, gradient −0.5·w_i. Step α = 0.5:
+  // p_i = 0.5·(0.5 + 0.5·w_i) = (0.3125, 0.4375).
+  const auto block = learner.current_policy().Block(0, 0);
+  EXPECT_DOUBLE_EQ(block[0], 0.3125);
+  EXPECT_DOUBLE_EQ(block[1], 0.4375);
+}
+
+// Per-feature quantile regression from uniform random behaviour on the
+// stochastic random MDP of the SF test (seed 50, γ = 0.6): the quantile mean
+// converges to the oracle ψ of the learned greedy policy, and each feature's
+// quantiles to the Monte Carlo distribution of that feature's discounted
+// sum under that policy. Measured: mean error 2.7% of the ψ range (3%
+// tolerance: the quantile step noise scales with the return spread, about
+// 3× the ψ range here, and 2% needs ~10× the steps), W1 at most 2.0% of the
+// feature's range (5% tolerance).
+TEST(TabularDsfLearner, ConvergesToOraclePsiAndMonteCarloDistributions) {
+  RandomMdpConfig mdp;
+  mdp.states = 20;
+  mdp.actions = 3;
+  mdp.features = 2;
+  mdp.branches = 3;
+  mdp.variants = 2;
+  mdp.terminal = 0.05;
+  mdp.seed = 50;
+  auto env = MakeRandomMdp(mdp).value();
+  const TabularModel& model = *env->Model();
+  EnvSpec spec = env->Spec();
+  spec.gamma = 0.6;
+  const std::vector<double> w = {0.3, 0.7};
+  const auto risk = Risk("neutral");
+
+  TabularDsfConfig config;
+  config.num_quantiles = 16;
+  config.lr = 0.5;
+  config.lr_power = 0.6;
+  config.loss = "marginal";
+  TabularDsfLearner learner(config, spec, *risk);
+  learner.BeginTask(w);
+  Rng rng(5);
+  TimeStep current, next;
+  env->Reset(rng, &current);
+  for (int step = 0; step < 1500000; ++step) {
+    const int action = rng.UniformInt(spec.num_actions);
+    env->Step(action, &next);
+    learner.Observe({current.obs, action, next.phi, next.obs, next.terminated},
+                    rng);
+    if (next.terminated || next.truncated) {
+      env->Reset(rng, &current);
+    } else {
+      std::swap(current, next);
+    }
+  }
+
+  // Oracle ψ of the learned greedy policy (from the quantile means).
+  const TabularDsfPolicy& policy = learner.current_policy();
+  const int S = spec.num_states, A = spec.num_actions, D = spec.feature_dim;
+  const int N = config.num_quantiles;
+  std::vector<double> learned_psi(static_cast<size_t>(S) * A * D);
+  std::vector<double> quantiles(static_cast<size_t>(S) * A * N * D);
+  for (int s = 0; s < S; ++s) {
+    Observation obs;
+    obs.state = s;
+    policy.Psi(obs, std::span<double>(learned_psi).subspan(s * A * D, A * D));
+    policy.Quantiles(
+        obs, std::span<double>(quantiles).subspan(s * A * N * D, A * N * D));
+  }
+  const std::vector<int> greedy = GreedyPolicy(model, learned_psi, w);
+  const TabularPolicy pi = TabularPolicy::Deterministic(greedy, A);
+  const std::vector<double> oracle = PolicyPsi(model, pi, spec.gamma);
+  const auto [lo, hi] = std::minmax_element(oracle.begin(), oracle.end());
+  const double psi_range = *hi - *lo;
+  double max_psi_error = 0.0;
+  for (size_t k = 0; k < oracle.size(); ++k) {
+    max_psi_error =
+        std::max(max_psi_error, std::abs(learned_psi[k] - oracle[k]));
+  }
+  // Tolerance: 3% of the oracle ψ range (see above).
+  EXPECT_LE(max_psi_error, 0.03 * psi_range)
+      << "max |mean D − ψ_oracle| = " << max_psi_error << ", range "
+      << psi_range;
+
+  // Monte Carlo returns of every (s, a) under the learned greedy policy.
+  Rng mc_rng(17);
+  const int episodes = 2000;
+  std::vector<std::vector<double>> samples(static_cast<size_t>(S) * A * D);
+  std::vector<double> feature_lo(D, INFINITY), feature_hi(D, -INFINITY);
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      const std::vector<double> mc = MonteCarloReturns(
+          model, pi, s, a, spec.gamma, episodes, /*horizon=*/200, mc_rng);
+      for (int i = 0; i < D; ++i) {
+        auto& column = samples[(s * A + a) * D + i];
+        for (int e = 0; e < episodes; ++e) column.push_back(mc[e * D + i]);
+        const auto [mlo, mhi] = std::minmax_element(column.begin(), column.end());
+        feature_lo[i] = std::min(feature_lo[i], *mlo);
+        feature_hi[i] = std::max(feature_hi[i], *mhi);
+      }
+    }
+  }
+  // Tolerance: W1 ≤ 5% of the feature's range of discounted sums (over all
+  // Monte Carlo samples of all (s, a)), for every (s, a) and feature.
+  const Fractions& fractions = policy.EvalFractions();
+  double worst = 0.0;
+  std::vector<double> z(N);
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      for (int i = 0; i < D; ++i) {
+        for (int k = 0; k < N; ++k) {
+          z[k] = quantiles[((static_cast<size_t>(s) * A + a) * N + k) * D + i];
+        }
+        const double w1 = Wasserstein1ToSamples(
+            z, fractions.tau, samples[(s * A + a) * D + i]);
+        const double relative = w1 / (feature_hi[i] - feature_lo[i]);
+        worst = std::max(worst, relative);
+        EXPECT_LE(relative, 0.05) << "s=" << s << " a=" << a << " i=" << i
+                                  << " W1=" << w1;
+      }
+    }
+  }
+  RecordProperty("max_psi_error_over_range",
+                 std::to_string(max_psi_error / psi_range));
+  RecordProperty("max_w1_over_range", std::to_string(worst));
+  std::printf("max |ψ error|/range = %.4f, max W1/range = %.4f\n",
+              max_psi_error / psi_range, worst);
+}
+
+}  // namespace
+}  // namespace dsf

@@ -1,0 +1,176 @@
+#include "dsf/agents/tabular_sf.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "dsf/agents/learners.h"
+#include "dsf/envs/tabular/oracles.h"
+#include "dsf/envs/tabular/random_mdp.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+EnvSpec TinySpec(int states, int actions, int features, double gamma) {
+  EnvSpec spec;
+  spec.name = "tiny";
+  spec.obs_dim = 1;
+  spec.num_states = states;
+  spec.num_actions = actions;
+  spec.feature_dim = features;
+  spec.gamma = gamma;
+  return spec;
+}
+
+Observation State(int s) {
+  Observation obs;
+  obs.x = {static_cast<float>(s)};
+  obs.state = s;
+  return obs;
+}
+
+TEST(StepSize, FollowsThePowerLawOfTheUpdateCount) {
+  // α_n = lr·(1+n)^(−p): 0.5·1 = 0.5 at n = 0, 0.5·4^(−1) = 0.125 at n = 3.
+  EXPECT_DOUBLE_EQ(StepSize(0.5, 1.0, 0), 0.5);
+  EXPECT_DOUBLE_EQ(StepSize(0.5, 1.0, 3), 0.125);
+  EXPECT_DOUBLE_EQ(StepSize(0.5, 0.5, 3), 0.25);
+  EXPECT_DOUBLE_EQ(StepSize(0.3, 0.0, 1000), 0.3);
+}
+
+TEST(TabularSfLearner, TerminalUpdateMovesTowardPhiOnly) {
+  TabularSfConfig config;
+  config.lr = 0.5;
+  TabularSfLearner learner(config, TinySpec(2, 2, 2, 0.9));
+  const std::vector<double> w = {0.5, 0.5};
+  learner.BeginTask(w);
+  const Observation s0 = State(0), s1 = State(1);
+  const std::vector<double> phi = {1.0, 2.0};
+  Rng rng(1);
+  learner.Observe({s0, 1, phi, s1, /*terminated=*/true}, rng);
+  // ψ(0,1) = 0 + 0.5·(φ − 0) = (0.5, 1.0); every other entry stays 0.
+  const auto table = learner.current_policy().psi_table();
+  const std::vector<double> expected = {0, 0, 0.5, 1.0, 0, 0, 0, 0};
+  EXPECT_EQ(std::vector<double>(table.begin(), table.end()), expected);
+  EXPECT_EQ(learner.update_counts()[1], 1);
+}
+
+TEST(TabularSfLearner, BootstrapsFromTheGreedyNextActionForW) {
+  TabularSfConfig config;
+  config.lr = 1.0;
+  TabularSfLearner learner(config, TinySpec(2, 2, 2, 0.5));
+  const std::vector<double> w = {1.0, 0.0};
+  learner.BeginTask(w);
+  const Observation s0 = State(0), s1 = State(1);
+  Rng rng(1);
+  // With α = 1 a terminal update writes φ: ψ(1,0) = (1, 9), ψ(1,1) = (3, 0).
+  const std::vector<double> phi_a = {1.0, 9.0}, phi_b = {3.0, 0.0};
+  learner.Observe({s1, 0, phi_a, s0, true}, rng);
+  learner.Observe({s1, 1, phi_b, s0, true}, rng);
+  // Q_w(1,·) = (1, 3): a' = 1, so ψ(0,0) = φ + 0.5·(3, 0) = (2, 1) for φ = (0.5, 1).
+  const std::vector<double> phi = {0.5, 1.0};
+  learner.Observe({s0, 0, phi, s1, false}, rng);
+  const auto psi = learner.current_policy().StateRow(0);
+  EXPECT_DOUBLE_EQ(psi[0], 2.0);
+  EXPECT_DOUBLE_EQ(psi[1], 1.0);
+}
+
+TEST(TabularSfLearner, TiesInTheTargetGoToTheLowestAction) {
+  TabularSfConfig config;
+  config.lr = 1.0;
+  TabularSfLearner learner(config, TinySpec(2, 2, 2, 1.0));
+  const std::vector<double> w = {1.0, 0.0};
+  learner.BeginTask(w);
+  const Observation s0 = State(0), s1 = State(1);
+  Rng rng(1);
+  // Q_w(1,·) = (1, 1) but ψ_1 differs: ψ(1,0) = (1, 4), ψ(1,1) = (1, 7).
+  const std::vector<double> phi_a = {1.0, 4.0}, phi_b = {1.0, 7.0};
+  learner.Observe({s1, 0, phi_a, s0, true}, rng);
+  learner.Observe({s1, 1, phi_b, s0, true}, rng);
+  const std::vector<double> zero = {0.0, 0.0};
+  learner.Observe({s0, 1, zero, s1, false}, rng);
+  // a' = 0 (lowest among ties): ψ(0,1) = (1, 4).
+  const auto psi = learner.current_policy().StateRow(0);
+  EXPECT_DOUBLE_EQ(psi[2], 1.0);
+  EXPECT_DOUBLE_EQ(psi[3], 4.0);
+}
+
+TEST(TabularSfLearner, FinishTaskHandsOverTheLearnedTable) {
+  TabularSfConfig config;
+  config.init = 0.25;
+  TabularSfLearner learner(config, TinySpec(3, 2, 1, 0.9));
+  const std::vector<double> w = {1.0};
+  learner.BeginTask(w);
+  std::unique_ptr<Policy> policy = learner.FinishTask();
+  ASSERT_NE(policy, nullptr);
+  EXPECT_EQ(policy->NumQuantiles(), 0);
+  EXPECT_EQ(policy->Task()[0], 1.0);
+  std::vector<double> psi(2);
+  policy->Psi(State(2), psi);
+  EXPECT_EQ(psi, (std::vector<double>{0.25, 0.25}));
+}
+
+// Q-learning on ψ from uniform random behaviour (ε = 1) on a stochastic
+// random MDP converges to the DP oracle's ψ of its own greedy policy. The
+// learner and the oracle use γ = 0.6 (the MDP's own 0.9 needs far more
+// steps for 2%); seed 50's optimal action gaps are ≥ 0.03, so the greedy
+// policy settles. Measured: max error 1.0% of the range.
+TEST(TabularSfLearner, ConvergesToTheOraclePsiOfItsGreedyPolicy) {
+  RandomMdpConfig mdp;
+  mdp.states = 20;
+  mdp.actions = 3;
+  mdp.features = 2;
+  mdp.branches = 3;
+  mdp.variants = 2;
+  mdp.terminal = 0.05;
+  mdp.seed = 50;
+  auto env = MakeRandomMdp(mdp).value();
+  const TabularModel& model = *env->Model();
+  EnvSpec spec = env->Spec();
+  spec.gamma = 0.6;
+  const std::vector<double> w = {0.3, 0.7};
+
+  TabularSfConfig config;
+  config.lr = 1.0;
+  config.lr_power = 0.8;
+  TabularSfLearner learner(config, spec);
+  learner.BeginTask(w);
+  Rng rng(5);
+  TimeStep current, next;
+  env->Reset(rng, &current);
+  for (int step = 0; step < 3000000; ++step) {
+    const int action = rng.UniformInt(spec.num_actions);
+    env->Step(action, &next);
+    learner.Observe({current.obs, action, next.phi, next.obs, next.terminated},
+                    rng);
+    if (next.terminated || next.truncated) {
+      env->Reset(rng, &current);
+    } else {
+      std::swap(current, next);
+    }
+  }
+
+  // Oracle: ψ of the learned greedy policy, by dynamic programming.
+  const auto learned = learner.current_policy().psi_table();
+  const std::vector<int> greedy = GreedyPolicy(model, learned, w);
+  const std::vector<double> oracle = PolicyPsi(
+      model, TabularPolicy::Deterministic(greedy, spec.num_actions),
+      spec.gamma);
+  const auto [lo, hi] = std::minmax_element(oracle.begin(), oracle.end());
+  const double range = *hi - *lo;
+  double max_error = 0.0;
+  for (size_t k = 0; k < oracle.size(); ++k) {
+    max_error = std::max(max_error, std::abs(learned[k] - oracle[k]));
+  }
+  // Tolerance: 2% of the oracle ψ range over all (s, a) and features.
+  EXPECT_GT(range, 0.1);
+  EXPECT_LE(max_error, 0.02 * range)
+      << "max |ψ − ψ_oracle| = " << max_error << ", range " << range;
+  RecordProperty("max_error_over_range", std::to_string(max_error / range));
+}
+
+}  // namespace
+}  // namespace dsf

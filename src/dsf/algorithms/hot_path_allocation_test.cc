@@ -1,0 +1,102 @@
+// Checks that the per-step hot path of Algorithm 1 (GPI action selection,
+// the environment step and the learners' Observe) allocates nothing once
+// warmed up, by counting calls to the global operator new.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <vector>
+
+#include "dsf/agents/learners.h"
+#include "dsf/algorithms/gpi.h"
+#include "dsf/envs/tabular/four_room.h"
+#include "dsf/envs/tabular/random_mdp.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace {
+std::atomic<long> allocations{0};
+}  // namespace
+
+// GCC 12 misreads the replaced operator new as a mismatch with free.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+void* operator new(std::size_t size) {
+  allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace dsf {
+namespace {
+
+// Runs `steps` ε-greedy GPI steps with learning and returns the number of
+// allocations made after the first `warmup` steps.
+long AllocationsOfHotPath(Environment& env, Learner& learner,
+                          const std::vector<const Policy*>& library,
+                          const RiskOperator& risk, int warmup, int steps) {
+  const EnvSpec& spec = env.Spec();
+  const std::vector<double> w(spec.feature_dim, 1.0 / spec.feature_dim);
+  learner.BeginTask(w);
+  std::vector<const Policy*> policies = library;
+  policies.push_back(&learner.Current());
+  GpiEvaluator gpi(spec.num_actions, spec.feature_dim);
+  Rng rng(1);
+  TimeStep current, next;
+  env.Reset(rng, &current);
+  long before = 0;
+  for (int step = 0; step < warmup + steps; ++step) {
+    if (step == warmup) before = allocations.load();
+    const int action =
+        rng.Bernoulli(0.3) ? rng.UniformInt(spec.num_actions)
+                           : gpi.Choose(policies, current.obs, w, risk).action;
+    env.Step(action, &next);
+    learner.Observe({current.obs, action, next.phi, next.obs, next.terminated},
+                    rng);
+    if (next.terminated || next.truncated) {
+      env.Reset(rng, &current);
+    } else {
+      std::swap(current, next);
+    }
+  }
+  return allocations.load() - before;
+}
+
+TEST(HotPath, TabularSfStepAllocatesNothing) {
+  auto env = MakeFourRoom();
+  const auto risk = std::move(MakeRiskOperator("neutral").value());
+  LearnerConfig config;
+  config.kind = "tabular_sf";
+  auto learner = std::move(
+      MakeLearner(config, env->Spec(), env->Model(), *risk).value());
+  EXPECT_EQ(AllocationsOfHotPath(*env, *learner, {}, *risk, 1000, 20000), 0);
+}
+
+TEST(HotPath, TabularDsfStepWithDgpiAllocatesNothing) {
+  RandomMdpConfig mdp;
+  mdp.states = 20;
+  auto env = MakeRandomMdp(mdp).value();
+  for (const char* spec : {"neutral", "cvar(0.25)", "wang(0.75)",
+                           "mean_variance(0.1)", "var(0.25)"}) {
+    const auto risk = std::move(MakeRiskOperator(spec).value());
+    LearnerConfig config;
+    config.kind = "tabular_dsf";
+    config.tabular_dsf.loss = "both";
+    config.tabular_dsf.kappa = 1.0;
+    auto learner = std::move(
+        MakeLearner(config, env->Spec(), env->Model(), *risk).value());
+    // A previously learned member in the library.
+    learner->BeginTask(std::vector<double>{0.5, 0.5});
+    std::unique_ptr<Policy> member = learner->FinishTask();
+    EXPECT_EQ(AllocationsOfHotPath(*env, *learner, {member.get()}, *risk, 1000,
+                                   5000),
+              0)
+        << spec;
+  }
+}
+
+}  // namespace
+}  // namespace dsf

@@ -1,0 +1,203 @@
+#include "dsf/algorithms/train_task.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/learners.h"
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/envs/tabular/deep_sea_treasure.h"
+#include "dsf/envs/tabular/oracles.h"
+#include "dsf/envs/tabular/random_mdp.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+const RiskOperator& Neutral() {
+  static const auto op = std::move(MakeRiskOperator("neutral").value());
+  return *op;
+}
+
+// A 3-state chain that never terminates: action 0 moves right (wrapping),
+// φ = (state index). Truncated after 4 steps.
+class ChainEnv final : public Environment {
+ public:
+  ChainEnv() {
+    spec_.name = "chain";
+    spec_.obs_dim = 1;
+    spec_.num_actions = 2;
+    spec_.feature_dim = 1;
+    spec_.num_states = 3;
+    spec_.max_steps = 4;
+    spec_.gamma = 0.5;
+  }
+  const EnvSpec& Spec() const override { return spec_; }
+  void Reset(Rng& rng, TimeStep* out) override {
+    state_ = 0;
+    steps_ = 0;
+    ++resets;
+    Write(out);
+  }
+  void Step(int action, TimeStep* out) override {
+    if (action == 0) state_ = (state_ + 1) % 3;
+    ++steps_;
+    Write(out);
+    out->phi.assign(1, static_cast<double>(state_));
+    out->truncated = steps_ >= spec_.max_steps;
+  }
+  int resets = 0;
+
+ private:
+  void Write(TimeStep* out) const {
+    out->obs.x.assign(1, static_cast<float>(state_));
+    out->obs.state = state_;
+    out->phi.assign(1, 0.0);
+    out->terminated = false;
+    out->truncated = false;
+  }
+  EnvSpec spec_;
+  int state_ = 0;
+  int steps_ = 0;
+};
+
+// Records transitions; its policy prefers action 0 everywhere.
+class RecordingLearner final : public Learner {
+ public:
+  struct Seen {
+    int state, action, next_state;
+    double phi;
+    bool terminated;
+  };
+  void BeginTask(std::span<const double> w) override {
+    ++begun;
+    policy_ = std::make_unique<TabularSfPolicy>(
+        3, 2, 1, std::vector<double>(w.begin(), w.end()),
+        std::vector<double>{1, 0, 1, 0, 1, 0});
+  }
+  const Policy& Current() const override { return *policy_; }
+  void Observe(const Transition& t, Rng& rng) override {
+    seen.push_back({t.obs.state, t.action, t.next_obs.state, t.phi[0],
+                    t.terminated});
+  }
+  std::unique_ptr<Policy> FinishTask() override { return std::move(policy_); }
+  int begun = 0;
+  std::vector<Seen> seen;
+
+ private:
+  std::unique_ptr<TabularSfPolicy> policy_;
+};
+
+TEST(TrainTask, PassesTruncatedStepsAsNonTerminalAndResets) {
+  ChainEnv env;
+  RecordingLearner learner;
+  Library library;
+  TrainTaskConfig config;
+  config.steps = 10;
+  config.epsilon = 0.0;
+  config.log_every = 5;
+  std::vector<TrainProgress> reports;
+  Rng rng(3);
+  const std::vector<double> w = {1.0};
+  const TrainTaskResult result =
+      TrainTask(env, learner, library, w, Neutral(), config, rng,
+                [&](const TrainProgress& p) { reports.push_back(p); });
+
+  EXPECT_EQ(learner.begun, 1);
+  ASSERT_EQ(learner.seen.size(), 10u);
+  // Greedy action 0 walks 0→1→2→0→1, truncated at the 4th step; then reset.
+  const std::vector<int> states = {0, 1, 2, 0, 0, 1, 2, 0, 0, 1};
+  for (int k = 0; k < 10; ++k) {
+    EXPECT_EQ(learner.seen[k].state, states[k]) << k;
+    EXPECT_EQ(learner.seen[k].action, 0);
+    EXPECT_EQ(learner.seen[k].next_state, (states[k] + 1) % 3);
+    EXPECT_FALSE(learner.seen[k].terminated);
+  }
+  // 2 episodes of 4 steps, each with return φ = 1, 2, 0, 1 discounted by
+  // 0.5^t: 1 + 1 + 0 + 0.125 = 2.125.
+  EXPECT_EQ(result.steps, 10);
+  EXPECT_EQ(result.episodes, 2);
+  EXPECT_DOUBLE_EQ(result.mean_episode_return, 2.125);
+  EXPECT_EQ(env.resets, 3);
+  ASSERT_EQ(reports.size(), 2u);
+  EXPECT_EQ(reports[0].step, 5);
+  EXPECT_EQ(reports[0].episodes, 1);
+  EXPECT_DOUBLE_EQ(reports[0].last_episode_return, 2.125);
+  EXPECT_EQ(reports[1].step, 10);
+  EXPECT_EQ(reports[1].total_steps, 10);
+}
+
+TEST(TrainTask, ExploresUniformlyWithEpsilonOne) {
+  ChainEnv env;
+  RecordingLearner learner;
+  Library library;
+  TrainTaskConfig config;
+  config.steps = 4000;
+  config.epsilon = 1.0;
+  Rng rng(3);
+  const std::vector<double> w = {1.0};
+  TrainTask(env, learner, library, w, Neutral(), config, rng);
+  int ones = 0;
+  for (const auto& s : learner.seen) ones += s.action;
+  // Binomial(4000, 1/2): mean 2000, sd 32.
+  EXPECT_NEAR(ones, 2000, 160);
+}
+
+TEST(TrainTask, OnlyBeginsTheTaskOfTheExactLearner) {
+  auto env = MakeDeepSeaTreasure();
+  LearnerConfig config;
+  config.kind = "exact";
+  auto learner =
+      std::move(MakeLearner(config, env->Spec(), env->Model(), Neutral()).value());
+  Library library;
+  TrainTaskConfig train;
+  Rng rng(1);
+  const std::vector<double> w = {0.5, 0.5};
+  const TrainTaskResult result =
+      TrainTask(*env, *learner, library, w, Neutral(), train, rng);
+  EXPECT_EQ(result.steps, 0);
+  EXPECT_EQ(learner->Current().Task()[0], 0.5);
+}
+
+// Algorithm 1 with the tabular SF learner on a random MDP finds the optimal
+// policy of value iteration (the learned greedy policy's value equals V*).
+TEST(TrainTask, TabularSfReachesTheOptimalValueOnARandomMdp) {
+  RandomMdpConfig mdp;
+  mdp.states = 20;
+  mdp.seed = 4;
+  auto env = MakeRandomMdp(mdp).value();
+  const TabularModel& model = *env->Model();
+  LearnerConfig config;
+  config.kind = "tabular_sf";
+  config.tabular_sf.lr = 1.0;
+  config.tabular_sf.lr_power = 0.7;
+  auto learner =
+      std::move(MakeLearner(config, env->Spec(), &model, Neutral()).value());
+  Library library;
+  TrainTaskConfig train;
+  train.steps = 300000;
+  train.epsilon = 0.5;
+  Rng rng(8);
+  const std::vector<double> w = {0.6, 0.4};
+  TrainTask(*env, *learner, library, w, Neutral(), train, rng);
+  std::unique_ptr<Policy> policy = learner->FinishTask();
+  const auto& table = static_cast<const TabularSfPolicy&>(*policy).psi_table();
+
+  const OptimalSolution best = SolveOptimal(model, w, env->Spec().gamma);
+  const std::vector<int> greedy = GreedyPolicy(model, table, w);
+  const std::vector<double> q = PolicyQ(
+      model, TabularPolicy::Deterministic(greedy, model.num_actions), w,
+      env->Spec().gamma);
+  // Values within 1% of V* in every state (near-ties may pick another action).
+  for (int s = 0; s < model.num_states; ++s) {
+    const double v_star = best.q[s * model.num_actions + best.policy[s]];
+    EXPECT_NEAR(q[s * model.num_actions + greedy[s]], v_star,
+                0.01 * std::abs(v_star))
+        << s;
+  }
+}
+
+}  // namespace
+}  // namespace dsf
