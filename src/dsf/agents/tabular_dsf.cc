@@ -29,7 +29,7 @@ void SortQuantileColumns(std::span<double> q, int n, int d) {
 TabularDsfPolicy::TabularDsfPolicy(int num_states, int num_actions,
                                    int feature_dim, int num_quantiles,
                                    std::vector<double> w,
-                                   std::vector<double> table)
+                                   std::span<const double> table)
     : num_states_(num_states),
       num_actions_(num_actions),
       feature_dim_(feature_dim),
@@ -37,7 +37,7 @@ TabularDsfPolicy::TabularDsfPolicy(int num_states, int num_actions,
       block_size_(static_cast<size_t>(num_quantiles) * feature_dim),
       fractions_(FixedFractions(num_quantiles)),
       w_(std::move(w)),
-      table_(std::move(table)) {
+      table_(table) {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
@@ -45,6 +45,25 @@ TabularDsfPolicy::TabularDsfPolicy(int num_states, int num_actions,
   DSF_CHECK_EQ(w_.size(), static_cast<size_t>(feature_dim_));
   DSF_CHECK_EQ(table_.size(),
                static_cast<size_t>(num_states_) * num_actions_ * block_size_);
+}
+
+TabularDsfPolicy::TabularDsfPolicy(int num_states, int num_actions,
+                                   int feature_dim, int num_quantiles,
+                                   std::vector<double> w, double init)
+    : num_states_(num_states),
+      num_actions_(num_actions),
+      feature_dim_(feature_dim),
+      num_quantiles_(num_quantiles),
+      block_size_(static_cast<size_t>(num_quantiles) * feature_dim),
+      fractions_(FixedFractions(num_quantiles)),
+      w_(std::move(w)),
+      table_(static_cast<size_t>(num_states) * num_actions * block_size_,
+             init) {
+  DSF_CHECK_GT(num_states_, 0);
+  DSF_CHECK_GT(num_actions_, 0);
+  DSF_CHECK_GT(feature_dim_, 0);
+  DSF_CHECK_GT(num_quantiles_, 0);
+  DSF_CHECK_EQ(w_.size(), static_cast<size_t>(feature_dim_));
 }
 
 void TabularDsfPolicy::Psi(const Observation& s, std::span<double> out) const {
@@ -112,8 +131,7 @@ void TabularDsfLearner::BeginTask(std::span<const double> w) {
   const size_t pairs = static_cast<size_t>(num_states_) * num_actions_;
   current_ = std::make_unique<TabularDsfPolicy>(
       num_states_, num_actions_, feature_dim_, num_quantiles_, w_,
-      std::vector<double>(pairs * num_quantiles_ * feature_dim_,
-                          config_.init));
+      config_.init);
   counts_.assign(pairs, 0);
 }
 

@@ -14,6 +14,7 @@
 #include "dsf/agents/learner.h"
 #include "dsf/agents/learners.h"
 #include "dsf/agents/policy.h"
+#include "dsf/agents/table_buffer.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/risk/risk_operator.h"
 
@@ -31,7 +32,10 @@ class TabularDsfPolicy final : public Policy {
   // REQUIRES: w.size() == feature_dim; table.size() == S*A*N*D.
   TabularDsfPolicy(int num_states, int num_actions, int feature_dim,
                    int num_quantiles, std::vector<double> w,
-                   std::vector<double> table);
+                   std::span<const double> table);
+  // Every entry equal to init.
+  TabularDsfPolicy(int num_states, int num_actions, int feature_dim,
+                   int num_quantiles, std::vector<double> w, double init);
 
   int NumActions() const override { return num_actions_; }
   int FeatureDim() const override { return feature_dim_; }
@@ -47,10 +51,10 @@ class TabularDsfPolicy final : public Policy {
   int num_states() const { return num_states_; }
   // The raw learned table [S*A*N*D] (quantiles of one (s, a, feature) are
   // not necessarily sorted), and the block of one (s, a) [N*D].
-  std::span<const double> quantile_table() const { return table_; }
-  std::span<double> mutable_quantile_table() { return table_; }
+  std::span<const double> quantile_table() const { return table_.span(); }
+  std::span<double> mutable_quantile_table() { return table_.span(); }
   std::span<const double> Block(int s, int a) const {
-    return std::span<const double>(table_).subspan(
+    return table_.span().subspan(
         (static_cast<size_t>(s) * num_actions_ + a) * block_size_,
         block_size_);
   }
@@ -63,7 +67,7 @@ class TabularDsfPolicy final : public Policy {
   size_t block_size_;          // N*D
   Fractions fractions_;        // FixedFractions(N)
   std::vector<double> w_;      // [D]
-  std::vector<double> table_;  // [S*A*N*D]
+  TableBuffer table_;          // [S*A*N*D]
 };
 
 // The tabular DSF learner. Each Observe takes one gradient step of the

@@ -9,18 +9,33 @@ namespace dsf {
 
 TabularSfPolicy::TabularSfPolicy(int num_states, int num_actions,
                                  int feature_dim, std::vector<double> w,
-                                 std::vector<double> psi)
+                                 std::span<const double> psi)
     : num_states_(num_states),
       num_actions_(num_actions),
       feature_dim_(feature_dim),
       row_size_(static_cast<size_t>(num_actions) * feature_dim),
       w_(std::move(w)),
-      psi_(std::move(psi)) {
+      psi_(psi) {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
   DSF_CHECK_EQ(w_.size(), static_cast<size_t>(feature_dim_));
   DSF_CHECK_EQ(psi_.size(), static_cast<size_t>(num_states_) * row_size_);
+}
+
+TabularSfPolicy::TabularSfPolicy(int num_states, int num_actions,
+                                 int feature_dim, std::vector<double> w,
+                                 double init)
+    : num_states_(num_states),
+      num_actions_(num_actions),
+      feature_dim_(feature_dim),
+      row_size_(static_cast<size_t>(num_actions) * feature_dim),
+      w_(std::move(w)),
+      psi_(static_cast<size_t>(num_states) * row_size_, init) {
+  DSF_CHECK_GT(num_states_, 0);
+  DSF_CHECK_GT(num_actions_, 0);
+  DSF_CHECK_GT(feature_dim_, 0);
+  DSF_CHECK_EQ(w_.size(), static_cast<size_t>(feature_dim_));
 }
 
 void TabularSfPolicy::Psi(const Observation& s, std::span<double> out) const {
@@ -64,8 +79,7 @@ void TabularSfLearner::BeginTask(std::span<const double> w) {
   w_.assign(w.begin(), w.end());
   const size_t pairs = static_cast<size_t>(num_states_) * num_actions_;
   current_ = std::make_unique<TabularSfPolicy>(
-      num_states_, num_actions_, feature_dim_, w_,
-      std::vector<double>(pairs * feature_dim_, config_.init));
+      num_states_, num_actions_, feature_dim_, w_, config_.init);
   counts_.assign(pairs, 0);
 }
 

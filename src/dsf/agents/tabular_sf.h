@@ -15,6 +15,7 @@
 #include "dsf/agents/learner.h"
 #include "dsf/agents/learners.h"
 #include "dsf/agents/policy.h"
+#include "dsf/agents/table_buffer.h"
 
 namespace dsf {
 
@@ -25,7 +26,10 @@ class TabularSfPolicy final : public Policy {
  public:
   // REQUIRES: w.size() == feature_dim; psi.size() == S*A*D.
   TabularSfPolicy(int num_states, int num_actions, int feature_dim,
-                  std::vector<double> w, std::vector<double> psi);
+                  std::vector<double> w, std::span<const double> psi);
+  // Every entry equal to init.
+  TabularSfPolicy(int num_states, int num_actions, int feature_dim,
+                  std::vector<double> w, double init);
 
   int NumActions() const override { return num_actions_; }
   int FeatureDim() const override { return feature_dim_; }
@@ -40,10 +44,10 @@ class TabularSfPolicy final : public Policy {
 
   int num_states() const { return num_states_; }
   // The whole table [S*A*D], and the rows ψ(s, ·) [A*D] of one state.
-  std::span<const double> psi_table() const { return psi_; }
-  std::span<double> mutable_psi_table() { return psi_; }
+  std::span<const double> psi_table() const { return psi_.span(); }
+  std::span<double> mutable_psi_table() { return psi_.span(); }
   std::span<const double> StateRow(int s) const {
-    return std::span<const double>(psi_).subspan(
+    return psi_.span().subspan(
         static_cast<size_t>(s) * row_size_, row_size_);
   }
 
@@ -53,7 +57,7 @@ class TabularSfPolicy final : public Policy {
   int feature_dim_;
   size_t row_size_;          // A*D
   std::vector<double> w_;    // [D]
-  std::vector<double> psi_;  // [S*A*D]
+  TableBuffer psi_;          // [S*A*D]
 };
 
 // α_n = lr · (1 + n)^(−lr_power) for the n-th earlier update of one entry.
