@@ -11,10 +11,6 @@
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/envs/tabular/tabular_model.h"
 
-// FieldInfo is written with designated initializers that leave the other
-// members at their defaults; GCC 12 warns about that under -Wextra.
-#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
-
 namespace dsf {
 
 void TabularSfConfig::Fields(FieldVisitor& v) {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <vector>
 
@@ -170,6 +171,7 @@ TEST(TabularSfLearner, ConvergesToTheOraclePsiOfItsGreedyPolicy) {
   EXPECT_LE(max_error, 0.02 * range)
       << "max |ψ − ψ_oracle| = " << max_error << ", range " << range;
   RecordProperty("max_error_over_range", std::to_string(max_error / range));
+  std::printf("max |ψ error|/range = %.4f\n", max_error / range);
 }
 
 }  // namespace

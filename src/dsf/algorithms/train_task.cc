@@ -6,10 +6,6 @@
 
 #include "dsf/core/check.h"
 
-// FieldInfo is written with designated initializers that leave the other
-// members at their defaults; GCC 12 warns about that under -Wextra.
-#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
-
 namespace dsf {
 
 void TrainTaskConfig::Fields(FieldVisitor& v) {
