@@ -110,7 +110,8 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
       gamma_(spec.gamma),
       use_marginal_(config.loss == "marginal" || config.loss == "both"),
       use_projected_(config.loss == "projected" || config.loss == "both"),
-      fractions_(FixedFractions(config.num_quantiles)) {
+      fractions_(FixedFractions(config.num_quantiles)),
+      risk_values_(risk, fractions_.tau, fractions_.tau_hat) {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
@@ -119,10 +120,10 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
                 "unknown loss \"" << config.loss << "\"");
   const size_t block = static_cast<size_t>(num_quantiles_) * feature_dim_;
   target_mass_.assign(num_quantiles_, 1.0 / num_quantiles_);
-  candidate_.resize(block);
   target_.resize(block);
   grad_.resize(block);
   grad_projected_.resize(block);
+  column_.resize(num_quantiles_);
 }
 
 void TabularDsfLearner::BeginTask(std::span<const double> w) {
@@ -167,25 +168,25 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
       for (int i = 0; i < d; ++i) target_[j * d + i] = t.phi[i];  // [M*D]
     }
   } else {
-    // a' = argmax_b φ[D(s', b)ᵀw] on sorted quantiles (Algorithm 1, l. 15);
-    // the best sorted block ends up in target_.
+    // a' = argmax_b φ[D(s', b)ᵀw] (Algorithm 1, l. 15); blocks are kept
+    // sorted, so each is a valid quantile function as stored
     const int s2 = t.next_obs.state;
     DSF_CHECK_MSG(s2 >= 0 && s2 < num_states_,
                   "next state " << s2 << " out of range");
     const double* next =
         table + static_cast<size_t>(s2) * num_actions_ * block_size;
+    int best_action = 0;
     double best = -INFINITY;
     for (int b = 0; b < num_actions_; ++b) {
-      const double* src = next + b * block_size;
-      for (size_t k = 0; k < block_size; ++k) candidate_[k] = src[k];
-      SortQuantileColumns(candidate_, n, d);  // [N*D]
-      const double value = RiskValue(risk_, candidate_, w_, fractions_.tau,
-                                     fractions_.tau_hat);
-      if (value > best || b == 0) {
+      const double value = risk_values_.RiskValue(
+          std::span<const double>(next + b * block_size, block_size), w_);
+      if (value > best) {
         best = value;
-        std::swap(candidate_, target_);
+        best_action = b;
       }
     }
+    const double* chosen = next + best_action * block_size;
+    for (size_t k = 0; k < block_size; ++k) target_[k] = chosen[k];
     // Target samples φ + γ D_{τ̂_j}(s', a') [M*D].
     for (int j = 0; j < n; ++j) {
       for (int i = 0; i < d; ++i) {
@@ -195,7 +196,12 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   }
 
   // ∂J/∂D(s, a) of the configured loss [N*D] (DESIGN.md §5.2).
-  if (use_marginal_) {
+  if (use_marginal_ && config_.kappa == 0.0) {
+    // pinball loss: the targets are sorted per feature, so binary search
+    // gives the same gradient in O(N log M) instead of O(N·M)
+    MarginalPinballGradientSortedTargets(pred, fractions_.tau_hat, target_, d,
+                                         column_, grad_);
+  } else if (use_marginal_) {
     MarginalQuantileLoss(pred, fractions_.tau_hat, target_, target_mass_, d,
                          config_.kappa, grad_);
   } else {
@@ -207,8 +213,9 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
     for (size_t k = 0; k < block_size; ++k) grad_[k] += grad_projected_[k];
   }
 
-  // One gradient step.
+  // One gradient step, then the monotone rearrangement (DESIGN.md §6).
   for (size_t k = 0; k < block_size; ++k) pred[k] -= alpha * grad_[k];
+  SortQuantileColumns(pred, n, d);
 }
 
 std::unique_ptr<Policy> TabularDsfLearner::FinishTask() {

@@ -16,6 +16,7 @@
 #include "dsf/agents/policy.h"
 #include "dsf/agents/table_buffer.h"
 #include "dsf/distributional/fractions.h"
+#include "dsf/risk/bin_weight_cache.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
@@ -90,7 +91,9 @@ class TabularDsfLearner final : public Learner {
 
   // The policy being learned (its quantile table). REQUIRES: inside a task.
   const TabularDsfPolicy& current_policy() const;
-  // The same, writable (tests, warm starts). REQUIRES: inside a task.
+  // The same, writable (tests, warm starts). The learner keeps every block
+  // sorted per feature (it re-sorts a block after each update); writers
+  // must leave blocks sorted too. REQUIRES: inside a task.
   TabularDsfPolicy& mutable_current_policy();
 
  private:
@@ -104,15 +107,16 @@ class TabularDsfLearner final : public Learner {
   bool use_marginal_;
   bool use_projected_;
   Fractions fractions_;                       // FixedFractions(N)
+  BinWeightCache risk_values_;                // risk_ at fractions_
   std::vector<double> target_mass_;           // [M] 1/N each
   std::vector<double> w_;                     // [D]
   std::unique_ptr<TabularDsfPolicy> current_;
   std::vector<int64_t> counts_;               // [S*A]
   // Scratch of Observe.
-  std::vector<double> candidate_;             // [N*D] sorted D(s', b)
   std::vector<double> target_;                // [M*D]
   std::vector<double> grad_;                  // [N*D]
   std::vector<double> grad_projected_;        // [N*D]
+  std::vector<double> column_;                // [M] one target feature
 };
 
 }  // namespace dsf

@@ -141,12 +141,14 @@ TEST(TabularDsfLearner, BothLossAddsTheProjectedGradient) {
 
 // Per-feature quantile regression from uniform random behaviour on the
 // stochastic random MDP of the SF test (seed 50, γ = 0.6): the quantile mean
-// converges to the oracle ψ of the learned greedy policy, and each feature's
-// quantiles to the Monte Carlo distribution of that feature's discounted
-// sum under that policy. Measured: mean error 2.7% of the ψ range (3%
-// tolerance: the quantile step noise scales with the return spread, about
-// 3× the ψ range here, and 2% needs ~10× the steps), W1 at most 2.0% of the
-// feature's range (5% tolerance).
+// converges to the oracle ψ of the learned greedy policy within 2% of the ψ
+// range, and each feature's quantiles to the Monte Carlo distribution of
+// that feature's discounted sum under that policy within W1 ≤ 5% of the
+// feature's range (the tolerances). Measured with N = 32 and 6M
+// steps: mean error 1.7% of the ψ range, W1 at most ~2% of the range. With
+// N = 16 the mean error stalls at 2.3–2.7% however long it trains: the
+// midpoint quantiles miss part of the right tail that random termination
+// gives the discounted sums, a bias of the representation, not noise.
 TEST(TabularDsfLearner, ConvergesToOraclePsiAndMonteCarloDistributions) {
   RandomMdpConfig mdp;
   mdp.states = 20;
@@ -164,7 +166,7 @@ TEST(TabularDsfLearner, ConvergesToOraclePsiAndMonteCarloDistributions) {
   const auto risk = Risk("neutral");
 
   TabularDsfConfig config;
-  config.num_quantiles = 16;
+  config.num_quantiles = 32;
   config.lr = 0.5;
   config.lr_power = 0.6;
   config.loss = "marginal";
@@ -173,7 +175,7 @@ TEST(TabularDsfLearner, ConvergesToOraclePsiAndMonteCarloDistributions) {
   Rng rng(5);
   TimeStep current, next;
   env->Reset(rng, &current);
-  for (int step = 0; step < 1500000; ++step) {
+  for (int step = 0; step < 6000000; ++step) {
     const int action = rng.UniformInt(spec.num_actions);
     env->Step(action, &next);
     learner.Observe({current.obs, action, next.phi, next.obs, next.terminated},
@@ -208,8 +210,8 @@ TEST(TabularDsfLearner, ConvergesToOraclePsiAndMonteCarloDistributions) {
     max_psi_error =
         std::max(max_psi_error, std::abs(learned_psi[k] - oracle[k]));
   }
-  // Tolerance: 3% of the oracle ψ range (see above).
-  EXPECT_LE(max_psi_error, 0.03 * psi_range)
+  // Tolerance: 2% of the oracle ψ range (see above).
+  EXPECT_LE(max_psi_error, 0.02 * psi_range)
       << "max |mean D − ψ_oracle| = " << max_psi_error << ", range "
       << psi_range;
 

@@ -1,5 +1,6 @@
 #include "dsf/distributional/quantile_loss.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -166,6 +167,39 @@ double ProjectedQuantileLoss(std::span<const double> pred,
     }
   }
   return loss;
+}
+
+void MarginalPinballGradientSortedTargets(std::span<const double> pred,
+                                          std::span<const double> tau_hat,
+                                          std::span<const double> target,
+                                          int d, std::span<double> scratch,
+                                          std::span<double> grad) {
+  DSF_CHECK_GT(d, 0);
+  const size_t n = tau_hat.size();
+  const size_t m = target.size() / d;
+  DSF_CHECK_EQ(pred.size(), n * d);
+  DSF_CHECK_EQ(target.size(), m * d);
+  DSF_CHECK_EQ(grad.size(), n * d);
+  DSF_CHECK_GE(scratch.size(), m);
+  DSF_CHECK_GT(m, 0u);
+  const double inv_m = 1.0 / static_cast<double>(m);
+  for (int i = 0; i < d; ++i) {
+    // feature i's targets, contiguous for binary search [M]
+    double* column = scratch.data();
+    for (size_t j = 0; j < m; ++j) column[j] = target[j * d + i];
+    DSF_CHECK_MSG(std::is_sorted(column, column + m),
+                  "targets of feature " << i << " are not sorted");
+    for (size_t k = 0; k < n; ++k) {
+      const double p = pred[k * d + i];
+      // targets equal to p_k have δ = 0 and contribute nothing
+      const double below = static_cast<double>(
+          std::lower_bound(column, column + m, p) - column);
+      const double above = static_cast<double>(
+          column + m - std::upper_bound(column, column + m, p));
+      grad[k * d + i] =
+          ((1.0 - tau_hat[k]) * below - tau_hat[k] * above) * inv_m;
+    }
+  }
 }
 
 }  // namespace dsf

@@ -46,6 +46,19 @@ double ProjectedQuantileLoss(std::span<const double> pred,
                              std::span<const double> w, double kappa,
                              std::span<double> grad = {});
 
+// ∂J/∂pred [N*D] of the marginal pinball loss (κ = 0) with M equally
+// weighted targets sorted ascending in every feature, as a distributional
+// Bellman target φ + γ·D(s', a') of sorted quantiles is. Equals the gradient
+// of MarginalQuantileLoss(pred, tau_hat, target, 1/M each, d, 0) in
+// O(N·D·log M) instead of O(N·M·D): ∂J/∂p_k = (1 − τ̂_k)·F_<(p_k) −
+// τ̂_k·F_>(p_k), with F_< and F_> the fractions of targets below and above
+// p_k. `scratch` needs M entries. REQUIRES: each target column sorted.
+void MarginalPinballGradientSortedTargets(std::span<const double> pred,
+                                          std::span<const double> tau_hat,
+                                          std::span<const double> target,
+                                          int d, std::span<double> scratch,
+                                          std::span<double> grad);
+
 }  // namespace dsf
 
 #endif  // DSF_DISTRIBUTIONAL_QUANTILE_LOSS_H_

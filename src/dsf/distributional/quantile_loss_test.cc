@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "dsf/core/rng.h"
@@ -169,6 +171,42 @@ TEST(ProjectedQuantileLoss, WorksWithoutGradient) {
       MarginalQuantileLoss(Column(c.pred, 2, 0), c.tau_hat,
                            Column(c.target, 2, 0), c.mass, 1, 0.0),
       1e-12);
+}
+
+TEST(MarginalPinballGradientSortedTargets, EqualsTheGeneralGradient) {
+  // random sorted targets with ties (values on a coarse grid, so some
+  // predictions coincide with targets and take the δ = 0 branch)
+  Rng rng(21);
+  const int n = 7, m = 9, d = 3;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<double> pred(n * d), target(m * d), mass(m, 1.0 / m);
+    for (double& x : pred) x = std::round(rng.Uniform(-2, 2) * 4) / 4;
+    for (int i = 0; i < d; ++i) {
+      std::vector<double> column(m);
+      for (double& x : column) x = std::round(rng.Uniform(-2, 2) * 4) / 4;
+      std::sort(column.begin(), column.end());
+      for (int j = 0; j < m; ++j) target[j * d + i] = column[j];
+    }
+    std::vector<double> tau_hat(n);
+    for (int k = 0; k < n; ++k) tau_hat[k] = (2 * k + 1) / (2.0 * n);
+    std::vector<double> expected(n * d), fast(n * d), scratch(m);
+    MarginalQuantileLoss(pred, tau_hat, target, mass, d, 0.0, expected);
+    MarginalPinballGradientSortedTargets(pred, tau_hat, target, d, scratch,
+                                         fast);
+    for (int k = 0; k < n * d; ++k) EXPECT_NEAR(fast[k], expected[k], 1e-12);
+  }
+}
+
+TEST(MarginalPinballGradientSortedTargets, IsFMinusTauForDistinctValues) {
+  // one feature, targets {0, 1, 2, 3}: p = 1.5 has half the targets below,
+  // so at τ̂ = 0.25 the gradient is (1 − 0.25)·0.5 − 0.25·0.5 = 0.25
+  const std::vector<double> target = {0, 1, 2, 3};
+  const std::vector<double> pred = {1.5};
+  const std::vector<double> tau_hat = {0.25};
+  std::vector<double> grad(1), scratch(4);
+  MarginalPinballGradientSortedTargets(pred, tau_hat, target, 1, scratch,
+                                       grad);
+  EXPECT_DOUBLE_EQ(grad[0], 0.25);
 }
 
 }  // namespace
