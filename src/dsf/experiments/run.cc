@@ -19,6 +19,8 @@
 #include "dsf/core/rng.h"
 #include "dsf/core/weights.h"
 #include "dsf/envs/registry.h"
+#include "dsf/envs/tabular/oracles.h"
+#include "dsf/envs/tabular/tabular_model.h"
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outputs.h"
 #include "dsf/risk/risk_operator.h"
@@ -287,7 +289,7 @@ std::string ProgressLine(const TrainProgress& p) {
 nlohmann::json SummaryJson(const RunResult& r, const std::string& name) {
   const TaskEvaluation& e = r.final_eval;
   const RunConfig& c = r.resolved;
-  return {
+  nlohmann::json summary = {
       {"name", name},
       {"run_dir", r.run_dir},
       {"env", c.env},
@@ -313,6 +315,8 @@ nlohmann::json SummaryJson(const RunResult& r, const std::string& name) {
         {"undiscounted_return_vector", e.undiscounted_return}}},
       {"wall_seconds", r.wall_seconds},
   };
+  if (r.optimal_return) summary["eval"]["optimal_return"] = *r.optimal_return;
+  return summary;
 }
 
 void PrintSummary(const RunResult& r, const std::string& name,
@@ -331,6 +335,10 @@ void PrintSummary(const RunResult& r, const std::string& name,
                     "   wᵀG discounted (γ = " + Printf("%g", r.resolved.gamma) +
                     "), mean of " + std::to_string(e.episodes) +
                     " greedy episodes");
+  if (r.optimal_return) {
+    row("exact optimum", Printf("%.4f", *r.optimal_return) +
+                             "   V*(s0) of w by value iteration on the model");
+  }
   row("undiscounted return", Printf("%.4f", Dot(r.resolved.w, e.undiscounted_return)));
   row("predicted", Printf("%.4f", e.predicted) +
                        "   v̂(s0) = max_a max_i φ[D_i(s0,a)ᵀw] (" +
@@ -435,6 +443,15 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
   library.Add(c.learner->FinishTask());
   const int64_t final_step = result.train.steps;
   result.final_eval = evaluate(*c.env, library.Members(), final_step);
+  // The exact answer, where the environment has a model to solve.
+  if (const TabularModel* model = c.env->Model()) {
+    const OptimalSolution best = SolveOptimal(*model, rc.w, rc.gamma);
+    const std::vector<double> psi0 = InitialPsi(
+        *model, TabularPolicy::Deterministic(best.policy, model->num_actions),
+        best.psi);
+    result.optimal_return = Dot(rc.w, psi0);
+    files.Metric(final_step, "eval/optimal_return", *result.optimal_return);
+  }
   files.Metric(final_step, "train/mean_episode_return",
                result.train.mean_episode_return);
   files.Metric(final_step, "train/seconds", result.train.seconds);

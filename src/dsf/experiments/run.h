@@ -10,6 +10,7 @@
 #define DSF_EXPERIMENTS_RUN_H_
 
 #include <iosfwd>
+#include <optional>
 #include <string>
 
 #include "dsf/algorithms/evaluate.h"
@@ -41,6 +42,9 @@ struct RunResult {
   TrainTaskResult train;
   TaskEvaluation final_eval;   // of the library holding the finished policy
   double wall_seconds = 0;     // the whole run, setup included
+  // For tabular environments: the exact optimal value of w at the start
+  // (value iteration on the model), to compare the return against.
+  std::optional<double> optimal_return;
 };
 
 // Validates everything a run needs without running it: the config's fields,

@@ -133,6 +133,11 @@ TEST(RunOne, ExactLearnerOnADeterministicWorldHasNoBias) {
     ASSERT_TRUE(r.ok()) << r.status().message();
     EXPECT_NEAR(r->final_eval.bias, 0.0, 1e-6) << gamma;
     EXPECT_NEAR(r->final_eval.predicted, r->final_eval.scalar_return, 1e-6);
+    // the run reports the model's exact optimum, which the exact learner's
+    // greedy policy attains
+    ASSERT_TRUE(r->optimal_return.has_value());
+    EXPECT_NEAR(*r->optimal_return, r->final_eval.scalar_return, 1e-9);
+    EXPECT_TRUE(Contains(console.str(), "exact optimum"));
     if (gamma != kEnvGamma) {
       EXPECT_EQ(r->resolved.gamma, 0.9);
     }
