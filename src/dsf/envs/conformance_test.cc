@@ -114,8 +114,9 @@ TEST_P(Conformance, TabularStepsAreOutcomesOfTheModel) {
   const TabularModel* model = env->Model();
   const EnvSpec spec = env->Spec();
   if (model == nullptr) {
+    // an environment without a model must not claim tabular states
     EXPECT_EQ(spec.num_states, 0);
-    GTEST_SKIP() << "no tabular model";
+    return;
   }
   ASSERT_TRUE(model->Validate().ok());
   EXPECT_EQ(model->num_states, spec.num_states);
