@@ -125,76 +125,6 @@ std::vector<std::string> KindNames() {
   return out;
 }
 
-// Checks every field against its FieldInfo; keeps the first failure.
-class RangeValidator final : public FieldVisitor {
- public:
-  void Field(std::string_view key, double& value,
-             const FieldInfo& info) override {
-    CheckNumber(key, value, info);
-  }
-  void Field(std::string_view key, int& value, const FieldInfo& info) override {
-    CheckNumber(key, value, info);
-  }
-  void Field(std::string_view key, int64_t& value,
-             const FieldInfo& info) override {
-    CheckNumber(key, static_cast<double>(value), info);
-  }
-  void Field(std::string_view key, bool& value,
-             const FieldInfo& info) override {}
-  void Field(std::string_view key, std::string& value,
-             const FieldInfo& info) override {
-    if (info.choices.empty() || !status_.ok()) return;
-    for (const std::string& c : info.choices) {
-      if (c == value) return;
-    }
-    std::ostringstream msg;
-    msg << Path(key) << " = \"" << value << "\" is not one of:";
-    for (const std::string& c : info.choices) msg << " " << c;
-    status_ = Status::InvalidArgument(msg.str());
-  }
-  void Field(std::string_view key, std::vector<double>& value,
-             const FieldInfo& info) override {
-    for (double x : value) CheckNumber(key, x, info);
-  }
-  void BeginSection(std::string_view name, std::string_view help) override {
-    sections_.emplace_back(name);
-  }
-  void EndSection() override { sections_.pop_back(); }
-
-  const Status& status() const { return status_; }
-
- private:
-  std::string Path(std::string_view key) const {
-    std::string path;
-    for (const std::string& s : sections_) path += s + ".";
-    return path + std::string(key);
-  }
-
-  void CheckNumber(std::string_view key, double value, const FieldInfo& info) {
-    if (!status_.ok()) return;
-    std::ostringstream msg;
-    if (!std::isfinite(value)) {
-      msg << Path(key) << " = " << value << " is not a finite number";
-    } else if (info.min && (value < *info.min ||
-                            (info.min_exclusive && value == *info.min))) {
-      msg << Path(key) << " = " << value << " must be "
-          << (info.min_exclusive ? "> " : ">= ") << *info.min << " ("
-          << info.help << ")";
-    } else if (info.max && (value > *info.max ||
-                            (info.max_exclusive && value == *info.max))) {
-      msg << Path(key) << " = " << value << " must be "
-          << (info.max_exclusive ? "< " : "<= ") << *info.max << " ("
-          << info.help << ")";
-    } else {
-      return;
-    }
-    status_ = Status::InvalidArgument(msg.str());
-  }
-
-  std::vector<std::string> sections_;
-  Status status_;
-};
-
 // Largest table a tabular learner allocates: 2^30 doubles (8 GiB).
 constexpr double kMaxTableEntries = 1073741824.0;
 
@@ -236,11 +166,8 @@ StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
 
   // Every field in range.
   LearnerConfig copy = config;
-  RangeValidator validator;
-  copy.Fields(validator);
-  if (!validator.status().ok()) {
-    return validator.status().WithContext("learner config");
-  }
+  const Status fields = ValidateFields([&](FieldVisitor& v) { copy.Fields(v); });
+  if (!fields.ok()) return fields.WithContext("learner config");
 
   // The environment can serve this kind.
   const std::string env = "environment \"" + spec.name + "\"";

@@ -166,7 +166,7 @@ TEST(MakeLearner, OutOfRangeValuesNameTheField) {
   dsf.tabular_dsf.loss = "huber";
   learner = MakeLearner(dsf, env->Spec(), env->Model(), Neutral());
   ASSERT_FALSE(learner.ok());
-  EXPECT_NE(learner.status().message().find("marginal projected both"),
+  EXPECT_NE(learner.status().message().find("marginal, projected, both"),
             std::string::npos)
       << learner.status().message();
 

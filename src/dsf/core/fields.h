@@ -16,10 +16,13 @@
 #define DSF_CORE_FIELDS_H_
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "dsf/core/status.h"
 
 namespace dsf {
 
@@ -54,6 +57,30 @@ class FieldVisitor {
   virtual void BeginSection(std::string_view name, std::string_view help) = 0;
   virtual void EndSection() = 0;
 };
+
+// A component's field list as a callable: [&](FieldVisitor& v) { c.Fields(v); }.
+using FieldList = std::function<void(FieldVisitor&)>;
+
+// OK when every current value satisfies its field's range and choices;
+// otherwise the first failure, naming the field by its section path
+// ("learner.tabular_sf.lr = 0 is out of range; allowed: (0, 1]").
+Status ValidateFields(const FieldList& fields);
+
+// The pieces of those messages, shared with the config readers.
+// Shortest text that reads back to the same double: "1", "0.25", "1e-10".
+std::string FieldNumberText(double x);
+// "[0, 1)", ">= 0", "> 0" or "" for a field without bounds.
+std::string FieldRangeText(const FieldInfo& info);
+// An error message naming `key` when x, each entry of xs, or s may not be
+// its value; nullopt when it may.
+std::optional<std::string> CheckFieldNumber(const std::string& key, double x,
+                                            const FieldInfo& info);
+std::optional<std::string> CheckFieldNumbers(const std::string& key,
+                                             const std::vector<double>& xs,
+                                             const FieldInfo& info);
+std::optional<std::string> CheckFieldString(const std::string& key,
+                                            const std::string& s,
+                                            const FieldInfo& info);
 
 }  // namespace dsf
 

@@ -236,43 +236,6 @@ class TomlReader final : public FieldVisitor {
 // ---------------------------------------------------------------------------
 // Validating current values.
 
-class Validator final : public FieldVisitor {
- public:
-  void Field(std::string_view key, double& value,
-             const FieldInfo& info) override {
-    Take(CheckNumber(JoinPath(path_, key), value, info));
-  }
-  void Field(std::string_view key, int& value, const FieldInfo& info) override {
-    Take(CheckNumber(JoinPath(path_, key), value, info));
-  }
-  void Field(std::string_view key, int64_t& value,
-             const FieldInfo& info) override {
-    Take(CheckNumber(JoinPath(path_, key), static_cast<double>(value), info));
-  }
-  void Field(std::string_view key, bool& value, const FieldInfo& info) override {}
-  void Field(std::string_view key, std::string& value,
-             const FieldInfo& info) override {
-    Take(CheckString(JoinPath(path_, key), value, info));
-  }
-  void Field(std::string_view key, std::vector<double>& value,
-             const FieldInfo& info) override {
-    Take(CheckNumbers(JoinPath(path_, key), value, info));
-  }
-  void BeginSection(std::string_view name, std::string_view help) override {
-    path_.emplace_back(name);
-  }
-  void EndSection() override { path_.pop_back(); }
-
-  const Status& status() const { return status_; }
-
- private:
-  void Take(const std::optional<std::string>& error) {
-    if (error && status_.ok()) status_ = Status::InvalidArgument(*error);
-  }
-
-  std::vector<std::string> path_;
-  Status status_;
-};
 }  // namespace
 
 Status ReadToml(std::string_view text, std::string_view source,
@@ -305,12 +268,6 @@ Status ReadTomlFile(const std::string& path, const FieldList& fields) {
     return Status::IoError("cannot read config file '" + path + "'");
   }
   return ReadToml(text.str(), path, fields);
-}
-
-Status ValidateFields(const FieldList& fields) {
-  Validator validator;
-  fields(validator);
-  return validator.status();
 }
 
 }  // namespace dsf

@@ -30,9 +30,7 @@
 
 namespace dsf {
 
-// A config seen through its field list: a callable that visits every field.
-// It refers to the config, which must outlive it.
-using FieldList = std::function<void(FieldVisitor&)>;
+// FieldList (a config's Fields() as a callable) is core's: dsf/core/fields.h.
 
 // The field list of any struct with `void Fields(FieldVisitor&)`.
 template <typename Config>
@@ -60,8 +58,8 @@ Status ApplyOverride(std::string_view assignment, const FieldList& fields);
 Status ApplyOverrides(std::span<const std::string> assignments,
                       const FieldList& fields);
 
-// OK when every current value satisfies its field's range and choices.
-Status ValidateFields(const FieldList& fields);
+// ValidateFields (every current value within its field's range and
+// choices) is core's: dsf/core/fields.h.
 
 // The config as TOML, each key preceded by its help as a comment; reading
 // the text back gives the same values. `header` lines (may be empty) are

@@ -6,19 +6,6 @@
 #include <limits>
 
 namespace dsf::field_text {
-namespace {
-
-bool InRange(double x, const FieldInfo& info) {
-  if (info.min && (info.min_exclusive ? x <= *info.min : x < *info.min)) {
-    return false;
-  }
-  if (info.max && (info.max_exclusive ? x >= *info.max : x > *info.max)) {
-    return false;
-  }
-  return true;
-}
-
-}  // namespace
 
 std::string Trim(std::string_view s) {
   const size_t a = s.find_first_not_of(" \t\r\n");
@@ -48,25 +35,8 @@ std::string JoinPath(const std::vector<std::string>& path,
 
 // Shortest text that reads back to the same double, as a TOML float.
 std::string FormatDouble(double x) {
-  if (std::isnan(x)) return "nan";
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  char buf[64];
-  const double ax = std::abs(x);
-  const auto format = (ax == 0.0 || (ax >= 1e-4 && ax < 1e15))
-                          ? std::chars_format::fixed
-                          : std::chars_format::scientific;
-  const auto result = std::to_chars(buf, buf + sizeof(buf), x, format);
-  std::string text(buf, result.ptr);
+  std::string text = FieldNumberText(x);
   if (text.find_first_of(".eEn") == std::string::npos) text += ".0";
-  return text;
-}
-
-// Shortest text that reads back to the same double, for messages: "1", "0.25".
-std::string NumberText(double x) {
-  std::string text = FormatDouble(x);
-  if (text.size() > 2 && text.compare(text.size() - 2, 2, ".0") == 0) {
-    text.resize(text.size() - 2);
-  }
   return text;
 }
 
@@ -108,61 +78,9 @@ std::string TomlKey(std::string_view key) {
   return bare ? std::string(key) : QuoteToml(key);
 }
 
-// "[0, 1)", ">= 0", "> 0" or "" for a field without bounds.
-std::string RangeText(const FieldInfo& info) {
-  if (info.min && info.max) {
-    return std::string(info.min_exclusive ? "(" : "[") +
-           NumberText(*info.min) + ", " + NumberText(*info.max) +
-           (info.max_exclusive ? ")" : "]");
-  }
-  if (info.min) {
-    return std::string(info.min_exclusive ? "> " : ">= ") +
-           NumberText(*info.min);
-  }
-  if (info.max) {
-    return std::string(info.max_exclusive ? "< " : "<= ") +
-           NumberText(*info.max);
-  }
-  return "";
-}
-
 std::string AllowedText(const FieldInfo& info) {
   if (!info.choices.empty()) return Join(info.choices, " | ");
-  return RangeText(info);
-}
-
-// An error message when x may not be the value of `key`.
-std::optional<std::string> CheckNumber(const std::string& key, double x,
-                                       const FieldInfo& info) {
-  if (!std::isfinite(x)) {
-    return key + " = " + NumberText(x) + " is not a finite number";
-  }
-  if (!InRange(x, info)) {
-    return key + " = " + NumberText(x) + " is out of range; allowed: " +
-           RangeText(info);
-  }
-  return std::nullopt;
-}
-
-std::optional<std::string> CheckNumbers(const std::string& key,
-                                        const std::vector<double>& xs,
-                                        const FieldInfo& info) {
-  for (size_t i = 0; i < xs.size(); ++i) {
-    auto error = CheckNumber(key + "[" + std::to_string(i) + "]", xs[i], info);
-    if (error) return error;
-  }
-  return std::nullopt;
-}
-
-std::optional<std::string> CheckString(const std::string& key,
-                                       const std::string& s,
-                                       const FieldInfo& info) {
-  if (info.choices.empty()) return std::nullopt;
-  for (const std::string& choice : info.choices) {
-    if (s == choice) return std::nullopt;
-  }
-  return key + " = " + QuoteToml(s) + " is not an allowed value; choose one of: " +
-         Join(info.choices, ", ");
+  return FieldRangeText(info);
 }
 
 // x as an int64 when it is integral and representable.

@@ -25,7 +25,7 @@ std::string JoinPath(const std::vector<std::string>& path,
 // ("0.1", "3.0", "1e-10", "inf", "nan").
 std::string FormatDouble(double x);
 // The same for messages, without a trailing ".0": "1", "0.25".
-std::string NumberText(double x);
+inline std::string NumberText(double x) { return FieldNumberText(x); }
 // "[0.5, 0.25]" in TOML syntax.
 std::string FormatList(const std::vector<double>& values);
 // A TOML basic string with the characters TOML requires escaped.
@@ -33,20 +33,13 @@ std::string QuoteToml(std::string_view s);
 // A key as TOML writes it: bare when it can be, quoted otherwise.
 std::string TomlKey(std::string_view key);
 
-// "[0, 1)", ">= 0", "> 0" or "" for a field without bounds.
-std::string RangeText(const FieldInfo& info);
 // The choices "a | b" of a string field, else RangeText.
 std::string AllowedText(const FieldInfo& info);
 
-// Error messages naming `key` when a value may not be its value, or nullopt.
-std::optional<std::string> CheckNumber(const std::string& key, double x,
-                                       const FieldInfo& info);
-std::optional<std::string> CheckNumbers(const std::string& key,
-                                        const std::vector<double>& xs,
-                                        const FieldInfo& info);
-std::optional<std::string> CheckString(const std::string& key,
-                                       const std::string& s,
-                                       const FieldInfo& info);
+// The value checks are core's (core/fields.h).
+inline constexpr auto& CheckNumber = CheckFieldNumber;
+inline constexpr auto& CheckNumbers = CheckFieldNumbers;
+inline constexpr auto& CheckString = CheckFieldString;
 std::optional<std::string> CheckInt32(const std::string& key, int64_t x);
 
 // x as an int64 when it is integral and representable.
