@@ -1,5 +1,6 @@
 #include "dsf/algorithms/gpi.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -71,11 +72,24 @@ void GpiEvaluator::ActionValues(const Policy& policy, const Observation& s,
   const size_t block = static_cast<size_t>(n) * d;
   quantiles_.resize(num_actions * block);  // [A*N*D]
   policy.Quantiles(s, quantiles_);
-  const Fractions& fractions = policy.EvalFractions();
+  const BinWeightCache& weights = WeightsFor(risk, policy.EvalFractions());
   for (int a = 0; a < num_actions; ++a) {
     const std::span<const double> q(quantiles_.data() + a * block, block);
-    out[a] = RiskValue(risk, q, w, fractions.tau, fractions.tau_hat);
+    out[a] = weights.RiskValue(q, w);
   }
+}
+
+const BinWeightCache& GpiEvaluator::WeightsFor(const RiskOperator& risk,
+                                               const Fractions& fractions) {
+  // compared by value: a policy's fractions may live at a reused address
+  for (const BinWeightCache& c : weights_) {
+    if (&c.op() == &risk && std::ranges::equal(c.tau(), fractions.tau) &&
+        std::ranges::equal(c.tau_hat(), fractions.tau_hat)) {
+      return c;
+    }
+  }
+  weights_.emplace_back(risk, fractions.tau, fractions.tau_hat);
+  return weights_.back();
 }
 
 GpiChoice GpiEvaluator::Choose(std::span<const Policy* const> policies,

@@ -9,6 +9,7 @@
 
 #include "dsf/agents/policy.h"
 #include "dsf/envs/environment.h"
+#include "dsf/risk/bin_weight_cache.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
@@ -40,8 +41,11 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
 
 // Evaluates (D)GPI for one observation. For SF policies the value of (i, a)
 // is ψ_i(s, a)ᵀw; for distributional policies it is φ[D_i(s, a)ᵀw]. Holds
-// scratch buffers, so one evaluator per thread; no allocation per call once
-// warmed up.
+// scratch buffers and the risk operators' bin weights for every set of
+// evaluation fractions it has seen, so one evaluator per thread; no
+// allocation and no distortion evaluation per call once warmed up.
+// REQUIRES: every risk operator passed in outlives the evaluator (cached
+// weights are keyed by its address).
 class GpiEvaluator {
  public:
   GpiEvaluator(int num_actions, int feature_dim)
@@ -63,6 +67,11 @@ class GpiEvaluator {
   std::vector<double> psi_;        // [A*D]
   std::vector<double> quantiles_;  // [A*N*D]
   std::vector<double> values_;     // [P*A]
+  // Bin weights of (risk, fractions) pairs seen so far; policies of one
+  // library nearly always share one set of fixed fractions.
+  const BinWeightCache& WeightsFor(const RiskOperator& risk,
+                                   const Fractions& fractions);
+  std::vector<BinWeightCache> weights_;
 };
 
 }  // namespace dsf
