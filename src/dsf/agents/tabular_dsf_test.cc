@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/agents/test_util.h"
 #include "dsf/distributional/distance.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/random_mdp.h"
@@ -17,23 +18,8 @@
 namespace dsf {
 namespace {
 
-EnvSpec TinySpec(int states, int actions, int features, double gamma) {
-  EnvSpec spec;
-  spec.name = "tiny";
-  spec.obs_dim = 1;
-  spec.num_states = states;
-  spec.num_actions = actions;
-  spec.feature_dim = features;
-  spec.gamma = gamma;
-  return spec;
-}
-
-Observation State(int s) {
-  Observation obs;
-  obs.x = {static_cast<float>(s)};
-  obs.state = s;
-  return obs;
-}
+using testing::TinySpec;
+using testing::State;
 
 std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
   return std::move(MakeRiskOperator(spec).value());

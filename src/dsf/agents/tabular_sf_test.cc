@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dsf/agents/learners.h"
+#include "dsf/agents/test_util.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/random_mdp.h"
 #include "dsf/risk/risk_operator.h"
@@ -16,23 +17,8 @@
 namespace dsf {
 namespace {
 
-EnvSpec TinySpec(int states, int actions, int features, double gamma) {
-  EnvSpec spec;
-  spec.name = "tiny";
-  spec.obs_dim = 1;
-  spec.num_states = states;
-  spec.num_actions = actions;
-  spec.feature_dim = features;
-  spec.gamma = gamma;
-  return spec;
-}
-
-Observation State(int s) {
-  Observation obs;
-  obs.x = {static_cast<float>(s)};
-  obs.state = s;
-  return obs;
-}
+using testing::TinySpec;
+using testing::State;
 
 TEST(StepSize, FollowsThePowerLawOfTheUpdateCount) {
   // α_n = lr·(1+n)^(−p): 0.5·1 = 0.5 at n = 0, 0.5·4^(−1) = 0.125 at n = 3.

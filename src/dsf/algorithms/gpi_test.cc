@@ -8,6 +8,7 @@
 
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
+#include "dsf/agents/test_util.h"
 #include "dsf/core/weights.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/random_mdp.h"
@@ -20,11 +21,7 @@ std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
   return std::move(MakeRiskOperator(spec).value());
 }
 
-Observation State(int s) {
-  Observation obs;
-  obs.state = s;
-  return obs;
-}
+using testing::State;
 
 TEST(GpiArgmax, PicksTheLargestValueOverPoliciesAndActions) {
   // [P=2, A=3]: the maximum 5 is policy 1, action 0.
