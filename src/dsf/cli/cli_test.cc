@@ -86,6 +86,10 @@ TEST_F(DsfBinary, MissingConfigFileIsAUserError) {
                   {"cannot open config file", "absent.toml"});
 }
 
+TEST_F(DsfBinary, ADirectoryAsConfigIsAUserError) {
+  ExpectUserError(Dsf("train '" + dir_ + "'"), {"is a directory"});
+}
+
 TEST_F(DsfBinary, MalformedTomlNamesFileLineAndColumn) {
   ExpectUserError(Dsf("train " + Config("env = \"four_room\"\nw = [0.5, 0.5\n",
                                         "bad.toml")),

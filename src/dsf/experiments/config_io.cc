@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <utility>
@@ -256,6 +257,12 @@ Status ReadToml(std::string_view text, std::string_view source,
 }
 
 Status ReadTomlFile(const std::string& path, const FieldList& fields) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return Status::InvalidArgument("config file '" + path +
+                                   "' is a directory; give a .toml file "
+                                   "such as configs/four_room_dsf.toml");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     return Status::NotFound("cannot open config file '" + path +

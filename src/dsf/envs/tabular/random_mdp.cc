@@ -43,6 +43,17 @@ Status RandomMdpConfig::Validate() const {
     return OutOfRange("terminal", std::to_string(terminal),
                       "0 <= terminal < 1");
   }
+  // the explicit model holds every outcome: keep it within memory
+  const double outcomes = static_cast<double>(states) * actions * branches *
+                          variants * (terminal > 0.0 ? 2 : 1);
+  if (outcomes > kMaxRandomMdpOutcomes) {
+    return Status::InvalidArgument(
+        "random_mdp would have " + std::to_string(static_cast<int64_t>(outcomes)) +
+        " outcomes (states x actions x branches x variants, x2 with "
+        "terminal > 0), more than the limit of " +
+        std::to_string(static_cast<int64_t>(kMaxRandomMdpOutcomes)) +
+        "; use fewer states, actions, branches or variants");
+  }
   return Status::Ok();
 }
 

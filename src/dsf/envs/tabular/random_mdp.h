@@ -29,6 +29,8 @@ namespace dsf {
 
 inline constexpr int kRandomMdpMaxSteps = 100;
 inline constexpr double kRandomMdpGamma = 0.9;
+// Most outcomes an explicit random MDP may have (~2 GB of model at D = 3).
+inline constexpr double kMaxRandomMdpOutcomes = 1 << 26;
 
 struct RandomMdpConfig {
   int states = 20;         // S, >= 2

@@ -92,6 +92,10 @@ TEST(RandomMdp, RejectsOutOfRangeParameters) {
   c = RandomMdpConfig();
   c.actions = 0;
   fails_on(c, "actions");
+  // 10^8 states x 3 actions x 3 branches x 2 variants x 2 = 3.6e9 outcomes
+  c = RandomMdpConfig();
+  c.states = 100000000;
+  fails_on(c, "outcomes");
   EXPECT_TRUE(RandomMdpConfig().Validate().ok());
   EXPECT_FALSE(MakeRandomMdp(c).ok());
 }
