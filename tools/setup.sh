@@ -11,6 +11,7 @@ cd "$(dirname "$0")/.."
 packages=(
   cmake g++ make pkg-config
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
+  libcdd-dev libglpk-dev
   libgtest-dev libbenchmark-dev
   python3-matplotlib
 )
