@@ -1,0 +1,200 @@
+#include "dsf/agents/policy_io.h"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/tabular_dsf.h"
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/core/rng.h"
+
+namespace dsf {
+namespace {
+
+std::string Write(const Policy& policy) {
+  std::ostringstream out;
+  const Status status = WritePolicy(policy, out);
+  EXPECT_TRUE(status.ok()) << status.message();
+  return out.str();
+}
+
+StatusOr<std::unique_ptr<Policy>> Read(const std::string& bytes) {
+  std::istringstream in(bytes);
+  return ReadPolicy(in);
+}
+
+// Equal bit patterns entry by entry (so -0.0 != 0.0 and NaN == same NaN).
+void ExpectBitsEqual(std::span<const double> a, std::span<const double> b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(std::bit_cast<uint64_t>(a[i]), std::bit_cast<uint64_t>(b[i]))
+        << "entry " << i << ": " << a[i] << " vs " << b[i];
+  }
+}
+
+// A table whose rows are mostly `init`, with a few random rows and some
+// awkward values (signed zero, NaN, infinity, a denormal).
+void Scribble(std::span<double> table, size_t row, Rng& rng) {
+  const size_t rows = table.size() / row;
+  for (size_t s = 1; s < rows; s += 3) {
+    for (size_t k = 0; k < row; ++k) table[s * row + k] = rng.Normal();
+  }
+  table[0] = -0.0;
+  table[1] = std::numeric_limits<double>::quiet_NaN();
+  table[row] = std::numeric_limits<double>::infinity();
+  table[table.size() - 1] = std::numeric_limits<double>::denorm_min();
+}
+
+TEST(PolicyIo, TabularSfRoundTripIsBitExact) {
+  Rng rng(7);
+  TabularSfPolicy policy(20, 4, 3, {0.2, 0.3, 0.5}, 1.5);
+  Scribble(policy.mutable_psi_table(), 4 * 3, rng);
+
+  StatusOr<std::unique_ptr<Policy>> read = Read(Write(policy));
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  const auto* back = dynamic_cast<const TabularSfPolicy*>(read->get());
+  ASSERT_NE(back, nullptr);
+  EXPECT_EQ(back->num_states(), 20);
+  EXPECT_EQ(back->NumActions(), 4);
+  EXPECT_EQ(back->FeatureDim(), 3);
+  EXPECT_EQ(back->NumQuantiles(), 0);
+  ExpectBitsEqual(back->Task(), policy.Task());
+  ExpectBitsEqual(back->psi_table(), policy.psi_table());
+}
+
+TEST(PolicyIo, TabularDsfRoundTripIsBitExact) {
+  Rng rng(8);
+  TabularDsfPolicy policy(10, 3, 2, 5, {0.9, 0.1}, -2.0);
+  Scribble(policy.mutable_quantile_table(), 3 * 5 * 2, rng);
+
+  StatusOr<std::unique_ptr<Policy>> read = Read(Write(policy));
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  const auto* back = dynamic_cast<const TabularDsfPolicy*>(read->get());
+  ASSERT_NE(back, nullptr);
+  EXPECT_EQ(back->num_states(), 10);
+  EXPECT_EQ(back->NumActions(), 3);
+  EXPECT_EQ(back->FeatureDim(), 2);
+  EXPECT_EQ(back->NumQuantiles(), 5);
+  ExpectBitsEqual(back->Task(), policy.Task());
+  ExpectBitsEqual(back->quantile_table(), policy.quantile_table());
+  ExpectBitsEqual(back->EvalFractions().tau, policy.EvalFractions().tau);
+  ExpectBitsEqual(back->EvalFractions().tau_hat,
+                  policy.EvalFractions().tau_hat);
+}
+
+TEST(PolicyIo, DenseTableWithoutConstantRowsRoundTrips) {
+  Rng rng(9);
+  std::vector<double> psi(6 * 2 * 2);
+  for (double& x : psi) x = rng.Uniform();
+  const TabularSfPolicy policy(6, 2, 2, {0.5, 0.5}, psi);
+  StatusOr<std::unique_ptr<Policy>> read = Read(Write(policy));
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  ExpectBitsEqual(dynamic_cast<const TabularSfPolicy&>(**read).psi_table(),
+                  psi);
+}
+
+TEST(PolicyIo, UntouchedFourRoomSizedTableIsSmall) {
+  // FourRoom's shape (about 0.6M states, 4 actions, 3 features): 58 MB
+  // dense. Two touched states cost two rows; the rest is one default entry.
+  constexpr int kStates = 600000;
+  TabularSfPolicy policy(kStates, 4, 3, {1.0 / 3, 1.0 / 3, 1.0 / 3}, 0.0);
+  policy.mutable_psi_table()[5] = 1.0;
+  policy.mutable_psi_table()[static_cast<size_t>(kStates - 1) * 12] = 2.0;
+  const std::string bytes = Write(policy);
+  EXPECT_LT(bytes.size(), 512u);
+
+  StatusOr<std::unique_ptr<Policy>> read = Read(bytes);
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  ExpectBitsEqual(dynamic_cast<const TabularSfPolicy&>(**read).psi_table(),
+                  policy.psi_table());
+}
+
+TEST(PolicyIo, TruncatedStreamIsAnErrorAtEveryCut) {
+  Rng rng(10);
+  TabularDsfPolicy policy(5, 2, 2, 3, {0.4, 0.6}, 0.0);
+  Scribble(policy.mutable_quantile_table(), 2 * 3 * 2, rng);
+  const std::string bytes = Write(policy);
+  for (size_t cut = 0; cut < bytes.size(); ++cut) {
+    StatusOr<std::unique_ptr<Policy>> read = Read(bytes.substr(0, cut));
+    ASSERT_FALSE(read.ok()) << "cut at " << cut;
+    EXPECT_NE(read.status().message().find("truncated"), std::string::npos)
+        << read.status().message();
+  }
+}
+
+TEST(PolicyIo, GarbageAndBadHeadersAreErrorsThatSayWhy) {
+  const TabularSfPolicy policy(3, 2, 2, {0.5, 0.5}, 0.0);
+  const std::string good = Write(policy);
+
+  auto message = [](const std::string& bytes) {
+    StatusOr<std::unique_ptr<Policy>> read = Read(bytes);
+    EXPECT_FALSE(read.ok());
+    return read.ok() ? std::string() : read.status().message();
+  };
+  EXPECT_NE(message("this is not a policy at all, just text").find("magic"),
+            std::string::npos);
+
+  std::string version = good;
+  version[8] = 9;  // the version's low byte
+  EXPECT_NE(message(version).find("version 9"), std::string::npos);
+
+  std::string kind = good;
+  kind[12] = 7;  // the kind's low byte
+  EXPECT_NE(message(kind).find("kind 7"), std::string::npos);
+
+  std::string states = good;
+  for (int i = 16; i < 24; ++i) states[i] = 0;  // S = 0
+  EXPECT_NE(message(states).find("size S = 0"), std::string::npos);
+
+  std::string quantiles = good;
+  quantiles[40] = 4;  // N = 4 for an SF policy
+  EXPECT_NE(message(quantiles).find("N = 4"), std::string::npos);
+}
+
+TEST(PolicyIo, RunsOutsideTheTableAreErrors) {
+  TabularSfPolicy policy(4, 1, 1, {1.0}, 0.0);
+  policy.mutable_psi_table()[2] = 3.0;
+  std::string bytes = Write(policy);
+  // Header 48 bytes + w (8) + default (8) + run count (8), then the run's
+  // first state: move it past S.
+  bytes[72] = 9;
+  StatusOr<std::unique_ptr<Policy>> read = Read(bytes);
+  ASSERT_FALSE(read.ok());
+  EXPECT_NE(read.status().message().find("passes S = 4"), std::string::npos)
+      << read.status().message();
+}
+
+// A policy kind the format does not know.
+class OpaquePolicy final : public Policy {
+ public:
+  int NumActions() const override { return 1; }
+  int FeatureDim() const override { return 1; }
+  int NumQuantiles() const override { return 0; }
+  std::span<const double> Task() const override { return w_; }
+  void Psi(const Observation& s, std::span<double> out) const override {}
+  void Quantiles(const Observation& s, std::span<double> out) const override {}
+  const Fractions& EvalFractions() const override { return fractions_; }
+
+ private:
+  std::vector<double> w_ = {1.0};
+  Fractions fractions_;
+};
+
+TEST(PolicyIo, UnknownPolicyKindIsNotWritten) {
+  std::ostringstream out;
+  const Status status = WritePolicy(OpaquePolicy(), out);
+  ASSERT_FALSE(status.ok());
+  EXPECT_NE(status.message().find("only tabular SF and tabular DSF"),
+            std::string::npos);
+  EXPECT_TRUE(out.str().empty());
+}
+
+}  // namespace
+}  // namespace dsf
