@@ -16,6 +16,31 @@ option(DSF_BUILD_BENCH "Build the Google Benchmark programs" ON)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
+
+# cddlib in exact rational arithmetic (libcddgmp) for corner weights. Its .pc
+# file links libcdd and libcddgmp together, whose dd_* symbols collide (double
+# vs GMP rational), so only libcddgmp and GMP are linked, found directly.
+find_path(CDD_INCLUDE_DIR cddlib/cdd.h)
+find_library(CDD_GMP_LIBRARY cddgmp)
+find_library(GMP_LIBRARY gmp)
+if(NOT CDD_INCLUDE_DIR OR NOT CDD_GMP_LIBRARY OR NOT GMP_LIBRARY)
+  message(FATAL_ERROR "cddlib (with GMP) not found: install the Debian package "
+                      "libcdd-dev (tools/setup.sh does)")
+endif()
+add_library(dsf_cddlib INTERFACE)
+target_include_directories(dsf_cddlib INTERFACE ${CDD_INCLUDE_DIR})
+target_link_libraries(dsf_cddlib INTERFACE ${CDD_GMP_LIBRARY} ${GMP_LIBRARY})
+
+# GLPK (no CMake config or .pc file) for the optimistic and worst-case LPs.
+find_path(GLPK_INCLUDE_DIR glpk.h)
+find_library(GLPK_LIBRARY glpk)
+if(NOT GLPK_INCLUDE_DIR OR NOT GLPK_LIBRARY)
+  message(FATAL_ERROR "GLPK not found: install the Debian package libglpk-dev "
+                      "(tools/setup.sh does)")
+endif()
+add_library(dsf_glpk INTERFACE)
+target_include_directories(dsf_glpk INTERFACE ${GLPK_INCLUDE_DIR})
+target_link_libraries(dsf_glpk INTERFACE ${GLPK_LIBRARY})
 if(DSF_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
