@@ -51,7 +51,9 @@ class Ols {
 
   // Pops the highest-priority weight (the simplex corners first, at top
   // priority; ties by lowest index in a deterministic order), or nullopt
-  // when the queue is empty or max_iterations policies were added.
+  // when the queue is empty or max_iterations policies were added. While a
+  // popped weight awaits its AddPolicy (also after a restore), returns that
+  // weight again.
   std::optional<std::vector<double>> NextWeight();
 
   // Reports the value vector [d] of the policy trained for the last popped
@@ -61,6 +63,8 @@ class Ols {
   StatusOr<bool> AddPolicy(std::span<const double> w,
                            std::span<const double> value);
 
+  // True when NextWeight would return nullopt: max_iterations policies
+  // added, or the queue empty with no weight pending.
   bool Done() const;
   const OlsState& state() const { return state_; }
 
