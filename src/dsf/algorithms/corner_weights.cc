@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -16,7 +17,10 @@
 // rational exactly, so degenerate inputs (duplicates, several vectors meeting
 // at one point) give the exact vertex set instead of a tolerance guess.
 #define GMPRATIONAL
+// setoper.h first: cdd.h uses its set type (the comment below keeps the two
+// from being sorted)
 #include <cddlib/setoper.h>
+// then the cddlib API
 #include <cddlib/cdd.h>
 
 namespace dsf {
@@ -47,28 +51,29 @@ struct CddPolyDeleter {
 using CddMatrix = std::unique_ptr<dd_MatrixType, CddMatrixDeleter>;
 using CddPoly = std::unique_ptr<dd_PolyhedraType, CddPolyDeleter>;
 
+// dd_ErrorType's enumerators in declaration order (cddtypes.h).
 const char* CddErrorName(dd_ErrorType err) {
-  switch (err) {
-    case dd_DimensionTooLarge: return "DimensionTooLarge";
-    case dd_ImproperInputFormat: return "ImproperInputFormat";
-    case dd_NegativeMatrixSize: return "NegativeMatrixSize";
-    case dd_EmptyVrepresentation: return "EmptyVrepresentation";
-    case dd_EmptyHrepresentation: return "EmptyHrepresentation";
-    case dd_EmptyRepresentation: return "EmptyRepresentation";
-    case dd_IFileNotFound: return "IFileNotFound";
-    case dd_OFileNotOpen: return "OFileNotOpen";
-    case dd_NoLPObjective: return "NoLPObjective";
-    case dd_NoRealNumberSupport: return "NoRealNumberSupport";
-    case dd_NotAvailForH: return "NotAvailForH";
-    case dd_NotAvailForV: return "NotAvailForV";
-    case dd_CannotHandleLinearity: return "CannotHandleLinearity";
-    case dd_RowIndexOutOfRange: return "RowIndexOutOfRange";
-    case dd_ColIndexOutOfRange: return "ColIndexOutOfRange";
-    case dd_LPCycling: return "LPCycling";
-    case dd_NumericallyInconsistent: return "NumericallyInconsistent";
-    case dd_NoError: return "NoError";
-  }
-  return "unknown error";
+  static constexpr const char* kNames[] = {"DimensionTooLarge",
+                                           "ImproperInputFormat",
+                                           "NegativeMatrixSize",
+                                           "EmptyVrepresentation",
+                                           "EmptyHrepresentation",
+                                           "EmptyRepresentation",
+                                           "IFileNotFound",
+                                           "OFileNotOpen",
+                                           "NoLPObjective",
+                                           "NoRealNumberSupport",
+                                           "NotAvailForH",
+                                           "NotAvailForV",
+                                           "CannotHandleLinearity",
+                                           "RowIndexOutOfRange",
+                                           "ColIndexOutOfRange",
+                                           "LPCycling",
+                                           "NumericallyInconsistent",
+                                           "NoError"};
+  static_assert(std::size(kNames) == dd_NoError + 1);
+  const int index = static_cast<int>(err);
+  return index >= 0 && index <= dd_NoError ? kNames[index] : "unknown error";
 }
 
 Status CheckVectors(std::span<const std::vector<double>> values, int d,
@@ -115,12 +120,18 @@ GlpProblem NewSilentProblem() {
 
 const char* GlpStatusName(int status) {
   switch (status) {
-    case GLP_OPT: return "optimal";
-    case GLP_FEAS: return "feasible but not proven optimal";
-    case GLP_INFEAS: return "infeasible (intermediate)";
-    case GLP_NOFEAS: return "infeasible";
-    case GLP_UNBND: return "unbounded";
-    case GLP_UNDEF: return "undefined";
+    case GLP_OPT:
+      return "optimal";
+    case GLP_FEAS:
+      return "feasible but not proven optimal";
+    case GLP_INFEAS:
+      return "infeasible (intermediate)";
+    case GLP_NOFEAS:
+      return "infeasible";
+    case GLP_UNBND:
+      return "unbounded";
+    case GLP_UNDEF:
+      return "undefined";
   }
   return "unknown status";
 }
@@ -202,8 +213,9 @@ StatusOr<std::vector<std::vector<double>>> CornerWeights(
     dd_ErrorType err = dd_NoError;
     CddPoly poly(dd_DDMatrix2Poly2(h.get(), dd_MinIndex, &err));
     if (err != dd_NoError || poly == nullptr) {
-      return Status::Internal(std::string("cddlib vertex enumeration failed: ") +
-                              CddErrorName(err));
+      return Status::Internal(
+          std::string("cddlib vertex enumeration failed: ") +
+          CddErrorName(err));
     }
     CddMatrix gen(dd_CopyGenerators(poly.get()));
     if (gen == nullptr) {
@@ -215,7 +227,8 @@ StatusOr<std::vector<std::vector<double>>> CornerWeights(
       if (dd_sgn(gen->matrix[r][0]) == 0) continue;
       const double scale = dd_get_d(gen->matrix[r][0]);
       std::vector<double> w(d);
-      for (int i = 0; i < d; ++i) w[i] = dd_get_d(gen->matrix[r][1 + i]) / scale;
+      for (int i = 0; i < d; ++i)
+        w[i] = dd_get_d(gen->matrix[r][1 + i]) / scale;
       vertices.push_back(std::move(w));
     }
   }
@@ -290,7 +303,7 @@ StatusOr<double> OptimisticValue(std::span<const double> w,
   for (int i = 0; i < d; ++i) {
     const bool has_lo = std::isfinite(lo[i]);
     const bool has_hi = std::isfinite(hi[i]);
-    const int type = lo[i] == hi[i]   ? GLP_FX
+    const int type = lo[i] == hi[i]     ? GLP_FX
                      : has_lo && has_hi ? GLP_DB
                      : has_lo           ? GLP_LO
                      : has_hi           ? GLP_UP

@@ -172,7 +172,8 @@ void ExpectVertex(const Vectors& values, const std::vector<double>& w) {
   EXPECT_EQ(Rank(tight), d + 1) << "w = " << FormatWeights(w);
 }
 
-TEST(CornerWeights, UnitVectorsInThreeDimensionsGiveCornersMidpointsAndCentroid) {
+TEST(CornerWeights,
+     UnitVectorsInThreeDimensionsGiveCornersMidpointsAndCentroid) {
   // SMP = max_i w_i: it changes slope at the simplex corners (value 1), the
   // edge midpoints (two w_i tie at 1/2) and the centroid (all tie at 1/3).
   const Vectors values = SimplexCorners(3);
@@ -182,11 +183,12 @@ TEST(CornerWeights, UnitVectorsInThreeDimensionsGiveCornersMidpointsAndCentroid)
   ExpectSameWeights(Corners(values, 3), expected, 1e-12);
 }
 
-TEST(CornerWeights, DeepSeaTreasureFrontGivesTheIntersectionsOfConsecutivePoints) {
+TEST(CornerWeights,
+     DeepSeaTreasureFrontGivesTheIntersectionsOfConsecutivePoints) {
   // the ten discounted Pareto points (T γ^(n−1), −(1 − γ^n)/(1 − γ)), γ = 0.99
   const double gamma = 0.99;
-  const double front[10][2] = {{0.7, 1},   {8.2, 3},   {11.5, 5}, {14.0, 7},
-                               {15.1, 8},  {16.1, 9},  {19.6, 13}, {20.3, 14},
+  const double front[10][2] = {{0.7, 1},   {8.2, 3},  {11.5, 5},  {14.0, 7},
+                               {15.1, 8},  {16.1, 9}, {19.6, 13}, {20.3, 14},
                                {22.4, 17}, {23.7, 19}};
   Vectors values;
   for (const auto& [treasure, steps] : front) {
@@ -234,8 +236,7 @@ TEST(CornerWeights, EqualAndDuplicateVectorsActAsOne) {
   const Vectors once = {{1.0, 2.0, 3.0}};
   const Vectors thrice = {{1.0, 2.0, 3.0}, {1.0, 2.0, 3.0}, {1.0, 2.0, 3.0}};
   ExpectSameWeights(Corners(thrice, 3), Corners(once, 3), 0.0);
-  ExpectSameWeights(Corners(thrice, 3), {{0, 0, 1}, {0, 1, 0}, {1, 0, 0}},
-                    0.0);
+  ExpectSameWeights(Corners(thrice, 3), {{0, 0, 1}, {0, 1, 0}, {1, 0, 0}}, 0.0);
 }
 
 TEST(CornerWeights, DominatedVectorChangesNothing) {
