@@ -6,6 +6,7 @@
 //   dsf config [CONFIG] [--set k=v]...
 //                                  every config key, or a resolved config
 //   dsf train CONFIG [--set k=v]... [--out DIR] [--overwrite]
+//   dsf train --resume RUN_DIR     continue a killed outer-loop run
 //
 // Exit codes: 0 success, 2 any user error (bad arguments, config, name or
 // file; the message on stderr starts with "error: "), 1 an internal failure.
@@ -23,6 +24,7 @@
 #include "dsf/core/status.h"
 #include "dsf/envs/registry.h"
 #include "dsf/experiments/config_io.h"
+#include "dsf/experiments/outer_run.h"
 #include "dsf/experiments/run.h"
 #include "dsf/experiments/run_config.h"
 #include "dsf/risk/risk_operator.h"
@@ -143,14 +145,30 @@ int ShowConfig(const std::string& path, const std::vector<std::string>& sets,
 
 int Train(const std::string& path, const std::vector<std::string>& sets,
           const std::string& out_dir, bool overwrite,
-          const std::string& progress) {
-  auto config = Load(path, sets, out_dir);
-  if (!config.ok()) return Fail(config.status());
+          const std::string& progress, const std::string& resume) {
   RunOptions options;
   options.overwrite = overwrite;
   if (progress == "tty") options.progress = ProgressStyle::kTty;
   if (progress == "plain") options.progress = ProgressStyle::kPlain;
   if (progress == "none") options.progress = ProgressStyle::kNone;
+
+  // --resume: the run directory's own config and checkpoint, nothing else.
+  if (!resume.empty()) {
+    if (!path.empty() || !sets.empty() || !out_dir.empty() || overwrite) {
+      return Fail(Status::InvalidArgument(
+          "--resume RUN_DIR takes no CONFIG, --set, --out or --overwrite: "
+          "the run continues with the config.toml in RUN_DIR"));
+    }
+    auto result = ResumeRun(resume, options);
+    if (!result.ok()) return Fail(result.status().WithContext(resume));
+    return kExitOk;
+  }
+  if (path.empty()) {
+    return Fail(Status::InvalidArgument(
+        "train needs a CONFIG file (see configs/), or --resume RUN_DIR"));
+  }
+  auto config = Load(path, sets, out_dir);
+  if (!config.ok()) return Fail(config.status());
   auto result = RunOne(*config, options);
   if (!result.ok()) return Fail(result.status().WithContext(path));
   return kExitOk;
@@ -172,6 +190,7 @@ int Main(int argc, char** argv) {
   std::string out_dir;
   bool overwrite = false;
   std::string progress = "auto";
+  std::string resume;
 
   CLI::App* config = app.add_subcommand(
       "config",
@@ -184,9 +203,19 @@ int Main(int argc, char** argv) {
   config->add_option("-o,--out", out_dir, "Folder for the run directory");
 
   CLI::App* train = app.add_subcommand(
-      "train", "Train one learner on one task w and evaluate it");
-  train->add_option("CONFIG", config_path, "TOML config file (see configs/)")
-      ->required();
+      "train",
+      "Run a config: algorithm = single trains one learner on one task w; "
+      "sfols, rdsfols, wcpi and dgpi_wcpi run an outer loop over tasks, "
+      "evaluate the library on the test tasks after every iteration and "
+      "checkpoint it (ccs.json, eval.csv, metrics.csv, checkpoint/)");
+  train->add_option("CONFIG", config_path, "TOML config file (see configs/)");
+  train->add_option(
+      "--resume", resume,
+      "Continue the outer-loop run in RUN_DIR from its last completed "
+      "iteration (its config.toml and checkpoint/). ccs.json, eval.csv and "
+      "the metrics end as in an uninterrupted run with the same seed; only "
+      "timings (train/steps_per_second, train/seconds, time/wall_seconds) "
+      "differ");
   train->add_option("-s,--set", sets,
                     "Override one key, e.g. --set train.steps=2000 "
                     "(repeatable)")
@@ -217,7 +246,7 @@ int Main(int argc, char** argv) {
   if (risks->parsed()) return ListRisks();
   if (learners->parsed()) return ListLearnerKinds();
   if (config->parsed()) return ShowConfig(config_path, sets, out_dir);
-  return Train(config_path, sets, out_dir, overwrite, progress);
+  return Train(config_path, sets, out_dir, overwrite, progress, resume);
 }
 
 }  // namespace

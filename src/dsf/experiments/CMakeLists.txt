@@ -5,7 +5,8 @@ dsf_library(dsf_config_io
   SOURCES config_io.cc config_override.cc config_write.cc field_text.cc
             DEPS dsf_core tomlplusplus::tomlplusplus)
 dsf_library(dsf_experiments
-  SOURCES outputs.cc run.cc run_config.cc
+  SOURCES checkpoint.cc outer_eval.cc outer_run.cc outputs.cc run.cc
+          run_config.cc run_parts.cc task_loop.cc
   DEPS dsf_config_io dsf_algorithms dsf_envs tomlplusplus::tomlplusplus
        nlohmann_json::nlohmann_json)
 

@@ -22,156 +22,23 @@
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/tabular_model.h"
 #include "dsf/experiments/config_io.h"
+#include "dsf/experiments/outer_run.h"
 #include "dsf/experiments/outputs.h"
+#include "dsf/experiments/run_parts.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
 namespace {
 
 namespace fs = std::filesystem;
-
-// An environment run under another discount: everything but Spec().gamma is
-// the wrapped environment's.
-class DiscountOverride final : public Environment {
- public:
-  DiscountOverride(std::unique_ptr<Environment> inner, double gamma)
-      : inner_(std::move(inner)), spec_(inner_->Spec()) {
-    spec_.gamma = gamma;
-  }
-  const EnvSpec& Spec() const override { return spec_; }
-  void Reset(Rng& rng, TimeStep* out) override { inner_->Reset(rng, out); }
-  void Step(int action, TimeStep* out) override { inner_->Step(action, out); }
-  const TabularModel* Model() const override { return inner_->Model(); }
-
- private:
-  std::unique_ptr<Environment> inner_;
-  EnvSpec spec_;
-};
-
-StatusOr<std::unique_ptr<Environment>> MakeEnv(const RunConfig& config) {
-  auto made = MakeEnvironment(config.env);
-  if (!made.ok()) {
-    return made.status().WithContext("env = \"" + config.env + "\"");
-  }
-  std::unique_ptr<Environment> env = std::move(made).value();
-  if (config.gamma == kEnvGamma) return env;
-  return std::unique_ptr<Environment>(
-      std::make_unique<DiscountOverride>(std::move(env), config.gamma));
-}
-
-// The parts of one run, made and checked from its config.
-struct Components {
-  RunConfig resolved;
-  std::unique_ptr<Environment> env;       // training episodes
-  // Periodic evaluations during training need their own environment, so as
-  // not to break into a training episode; after training, env serves.
-  std::unique_ptr<Environment> eval_env;
-  std::unique_ptr<RiskOperator> risk;
-  std::unique_ptr<Learner> learner;
-};
-
-StatusOr<Components> MakeComponents(const RunConfig& config) {
-  DSF_RETURN_IF_ERROR(ValidateRunConfig(config));
-  Components c;
-  c.resolved = config;
-  DSF_ASSIGN_OR_RETURN(c.env, MakeEnv(config));
-  if (config.eval.eval_every > 0 &&
-      config.eval.eval_every < config.train.steps) {
-    DSF_ASSIGN_OR_RETURN(c.eval_env, MakeEnv(config));
-  }
-  const EnvSpec& spec = c.env->Spec();
-  c.resolved.gamma = spec.gamma;
-  DSF_RETURN_IF_ERROR(ValidateTask(config, spec));
-  auto risk = MakeRiskOperator(config.risk);
-  if (!risk.ok()) {
-    return risk.status().WithContext("risk = \"" + config.risk + "\"");
-  }
-  c.risk = std::move(risk).value();
-  auto learner = MakeLearner(config.learner, spec, c.env->Model(), *c.risk);
-  if (!learner.ok()) {
-    return learner.status().WithContext("learner.kind = \"" +
-                                        config.learner.kind + "\"");
-  }
-  c.learner = std::move(learner).value();
-  return c;
-}
-
-// "1:02:03" or "2:03".
-std::string FormatDuration(double seconds) {
-  if (!(seconds >= 0.0) || seconds > 1e8) return "?";
-  const int64_t s = static_cast<int64_t>(seconds + 0.5);
-  char buf[32];
-  if (s >= 3600) {
-    std::snprintf(buf, sizeof(buf), "%lld:%02lld:%02lld",
-                  static_cast<long long>(s / 3600),
-                  static_cast<long long>(s / 60 % 60),
-                  static_cast<long long>(s % 60));
-  } else {
-    std::snprintf(buf, sizeof(buf), "%lld:%02lld",
-                  static_cast<long long>(s / 60),
-                  static_cast<long long>(s % 60));
-  }
-  return buf;
-}
-
-// "[0.6, 0.3, 0.1]": short, for people (files keep every digit).
-std::string ShortWeights(std::span<const double> w) {
-  std::string out = "[";
-  for (size_t i = 0; i < w.size(); ++i) {
-    char buf[32];
-    std::snprintf(buf, sizeof(buf), "%s%.6g", i > 0 ? ", " : "", w[i]);
-    out += buf;
-  }
-  return out + "]";
-}
-
-std::string Printf(const char* format, double a) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), format, a);
-  return buf;
-}
-
-// Console lines, each also appended to log.txt. Progress lines rewrite one
-// line in place on a terminal and are plain lines otherwise.
-class Console {
- public:
-  Console(std::ostream& out, ProgressStyle style, LineAppender* log)
-      : out_(out), style_(style), log_(log) {}
-
-  void Line(const std::string& line) {
-    EndProgress();
-    out_ << line << "\n" << std::flush;
-    Log(line);
-  }
-
-  void Progress(const std::string& line) {
-    Log(line);
-    if (style_ == ProgressStyle::kTty) {
-      out_ << "\r" << line << "\x1b[K" << std::flush;
-      progress_open_ = true;
-    } else if (style_ == ProgressStyle::kPlain) {
-      out_ << line << "\n" << std::flush;
-    }
-  }
-
-  void EndProgress() {
-    if (progress_open_) out_ << "\n" << std::flush;
-    progress_open_ = false;
-  }
-
-  const Status& status() const { return status_; }
-
- private:
-  void Log(const std::string& line) {
-    if (log_ != nullptr && status_.ok()) status_ = log_->Append(line);
-  }
-
-  std::ostream& out_;
-  ProgressStyle style_;
-  LineAppender* log_;
-  bool progress_open_ = false;
-  Status status_;
-};
+using run_parts::Components;
+using run_parts::Console;
+using run_parts::MakeComponents;
+using run_parts::FormatDuration;
+using run_parts::PrepareRunDir;
+using run_parts::Printf;
+using run_parts::ProgressLine;
+using run_parts::ShortWeights;
 
 // The run directory's appended files and the first write error.
 class RunFiles {
@@ -234,56 +101,12 @@ class RunFiles {
   Status status_;
 };
 
-// Creates the run directory; refuses to mix two runs' outputs.
-Status PrepareRunDir(const std::string& dir, bool overwrite) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) {
-    return Status::IoError("cannot create run directory '" + dir +
-                           "': " + ec.message());
-  }
-  const char* kOutputs[] = {"metrics.csv", "eval.csv", "log.txt",
-                            "summary.json", "config.toml"};
-  if (fs::exists(dir + "/metrics.csv", ec) && !overwrite) {
-    return Status::FailedPrecondition(
-        "run directory '" + dir +
-        "' already holds a run (metrics.csv); pass --overwrite to replace "
-        "it, or choose another directory with --out or name");
-  }
-  for (const char* name : kOutputs) {
-    fs::remove(dir + "/" + name, ec);
-    if (ec) {
-      return Status::IoError("cannot remove '" + dir + "/" + name +
-                             "': " + ec.message());
-    }
-  }
-  return Status::Ok();
-}
-
 std::string EvalLine(int64_t step, std::span<const double> w,
                      const TaskEvaluation& e) {
   return "eval  step " + std::to_string(step) + "  return " +
          Printf("%.4f", e.scalar_return) + "  undiscounted " +
          Printf("%.4f", Dot(w, e.undiscounted_return)) + "  predicted " +
          Printf("%.4f", e.predicted) + "  bias " + Printf("%+.4f", e.bias);
-}
-
-std::string ProgressLine(const TrainProgress& p) {
-  const double fraction =
-      p.total_steps > 0 ? static_cast<double>(p.step) / p.total_steps : 1.0;
-  const double eta = p.steps_per_second > 0
-                         ? (p.total_steps - p.step) / p.steps_per_second
-                         : -1.0;
-  std::string line = "train step " + std::to_string(p.step) + "/" +
-                     std::to_string(p.total_steps) + " " +
-                     Printf("%5.1f%%", 100.0 * fraction) + "  " +
-                     Printf("%.0f", p.steps_per_second) + " steps/s  ETA " +
-                     FormatDuration(eta) + "  episodes " +
-                     std::to_string(p.episodes);
-  if (p.episodes > 0) {
-    line += "  last return " + Printf("%.4f", p.last_episode_return);
-  }
-  return line;
 }
 
 nlohmann::json SummaryJson(const RunResult& r, const std::string& name) {
@@ -360,6 +183,7 @@ StatusOr<RunConfig> ResolveRunConfig(const RunConfig& config) {
 }
 
 StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
+  if (config.algorithm != kAlgorithmSingle) return RunOuter(config, options);
   const auto start = std::chrono::steady_clock::now();
   DSF_ASSIGN_OR_RETURN(Components c, MakeComponents(config));
   const RunConfig& rc = c.resolved;
@@ -381,13 +205,7 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
   DSF_ASSIGN_OR_RETURN(RunFiles files,
                        RunFiles::Open(result.run_dir, spec.feature_dim));
   std::ostream& out = options.console ? *options.console : std::cout;
-  ProgressStyle style = options.progress;
-  if (style == ProgressStyle::kAuto) {
-    style = options.console == nullptr && ::isatty(STDOUT_FILENO)
-                ? ProgressStyle::kTty
-                : ProgressStyle::kPlain;
-  }
-  Console console(out, style, files.log());
+  Console console(out, run_parts::ResolveStyle(options), files.log());
   console.Line("run " + name + ": " + rc.learner.kind + " on " + rc.env +
                " (γ = " + Printf("%g", spec.gamma) + "), w = " +
                ShortWeights(rc.w) + ", risk " + rc.risk + ", " +

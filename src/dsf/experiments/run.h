@@ -1,5 +1,6 @@
 // One run: one learner trained on one task w, evaluated periodically and at
-// the end, with its outputs in a run directory (DESIGN.md §8-9).
+// the end, with its outputs in a run directory (DESIGN.md §8-9). Configs
+// with an outer-loop algorithm go to RunOuter (outer_run.h).
 //
 // The run reads top to bottom (RunOne): make the environment, the risk
 // operator and the learner from the config; create the run directory and
@@ -12,6 +13,7 @@
 #include <iosfwd>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "dsf/algorithms/evaluate.h"
 #include "dsf/algorithms/train_task.h"
@@ -45,6 +47,13 @@ struct RunResult {
   // For tabular environments: the exact optimal value of w at the start
   // (value iteration on the model), to compare the return against.
   std::optional<double> optimal_return;
+  // Outer loops only (outer_run.h): iterations completed, and after the
+  // last one the expected return over the test tasks (DESIGN.md §8) and
+  // the value vectors with their weights (ccs.json).
+  int iterations = 0;
+  double expected_return = 0;
+  std::vector<std::vector<double>> ccs_vectors;
+  std::vector<std::vector<double>> ccs_weights;
 };
 
 // Validates everything a run needs without running it: the config's fields,

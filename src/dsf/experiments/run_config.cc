@@ -18,9 +18,34 @@ void EvalConfig::Fields(FieldVisitor& v) {
                    "mean (paper: 5)",
            .min = 1.0});
   v.Field("eval_every", eval_every,
-          {.help = "training steps between evaluations of the current policy "
-                   "(rounded to train.log_every); 0 = only at the end",
+          {.help = "single: training steps between evaluations of the "
+                   "current policy (rounded to train.log_every); 0 = only at "
+                   "the end",
            .min = 0.0});
+  v.Field("test_tasks", test_tasks,
+          {.help = "outer loops: test weights drawn from Dirichlet(1), each "
+                   "evaluated after every iteration (paper: 60)",
+           .min = 1.0});
+  v.Field("test_seed", test_seed,
+          {.help = "outer loops: seed of the test weights only (not of "
+                   "training), so every algorithm of an experiment is "
+                   "evaluated on the same tasks",
+           .min = 0.0});
+}
+
+std::vector<std::string> AlgorithmNames() {
+  return {kAlgorithmSingle, "sfols", "rdsfols", "wcpi", "dgpi_wcpi"};
+}
+
+bool IsOlsAlgorithm(std::string_view algorithm) {
+  return algorithm == "sfols" || algorithm == "rdsfols";
+}
+
+std::string ResolvedValueSource(const std::string& algorithm,
+                                const std::string& value_source) {
+  if (value_source != "auto") return value_source;
+  return algorithm == "rdsfols" || algorithm == "dgpi_wcpi" ? "predicted"
+                                                            : "monte_carlo";
 }
 
 void RunConfig::Fields(FieldVisitor& v) {
@@ -35,9 +60,15 @@ void RunConfig::Fields(FieldVisitor& v) {
   v.Field("env", env,
           {.help = "environment spec, e.g. \"four_room\" or "
                    "\"random_mdp(states=20,seed=7)\" (see `dsf envs`)"});
+  v.Field("algorithm", algorithm,
+          {.help = "single: one policy for the task w; sfols / rdsfols: OLS "
+                   "over tasks with (D)GPI (Algorithm 2); wcpi / dgpi_wcpi: "
+                   "worst-case policy iteration (Algorithm 5)",
+           .choices = AlgorithmNames()});
   v.Field("w", w,
-          {.help = "task weights w, one per feature, >= 0 and summing to 1; "
-                   "the reward is φᵀw",
+          {.help = "algorithm = single: task weights w, one per feature, >= 0 "
+                   "and summing to 1; the reward is φᵀw. Outer loops choose "
+                   "their tasks: leave empty",
            .min = 0.0});
   v.Field("gamma", gamma,
           {.help = "discount γ in [0, 1); -1 = the environment's own γ "
@@ -48,13 +79,28 @@ void RunConfig::Fields(FieldVisitor& v) {
   v.Field("risk", risk,
           {.help = "risk operator spec for acting and predicted values, e.g. "
                    "\"neutral\", \"cvar(0.25)\" (see `dsf risks`)"});
+  v.Field("value_source", value_source,
+          {.help = "outer loops: value vector of a new policy; monte_carlo = "
+                   "mean discounted vector return of eval.episodes (D)GPI "
+                   "episodes, predicted = the policy's own risk-adjusted "
+                   "vector at the start state; auto = monte_carlo for sfols "
+                   "and wcpi, predicted for rdsfols and dgpi_wcpi",
+           .choices = {"auto", "monte_carlo", "predicted"}});
   v.BeginSection("learner", "the learner: its kind and one section per kind");
   learner.Fields(v);
   v.EndSection();
   v.BeginSection("train", "Algorithm 1: the training loop for the task w");
   train.Fields(v);
   v.EndSection();
-  v.BeginSection("eval", "evaluation of the greedy (D)GPI policy on w");
+  v.BeginSection("ols", "OLS loop of sfols and rdsfols (Algorithm 2)");
+  ols.Fields(v);
+  v.EndSection();
+  v.BeginSection("wcpi", "WCPI loop of wcpi and dgpi_wcpi (Algorithm 5)");
+  wcpi.Fields(v);
+  v.EndSection();
+  v.BeginSection("eval",
+                 "evaluation of the greedy (D)GPI policy: on w (single), on "
+                 "the test tasks after every iteration (outer loops)");
   eval.Fields(v);
   v.EndSection();
 }
@@ -78,14 +124,31 @@ Status ValidateRunConfig(const RunConfig& config) {
         "env is required: the environment spec, e.g. env = \"four_room\" "
         "(`dsf envs` lists them)");
   }
-  if (config.w.empty()) {
+  const bool single = config.algorithm == kAlgorithmSingle;
+  if (single && config.w.empty()) {
     return Status::InvalidArgument(
         "w is required: the task weights, one per feature, e.g. "
         "w = [0.6, 0.3, 0.1]");
   }
+  if (!single && !config.w.empty()) {
+    return Status::InvalidArgument(
+        "w = " + FormatWeights(config.w) + " applies only to algorithm = "
+        "\"single\"; algorithm = \"" + config.algorithm +
+        "\" chooses its own tasks: remove w");
+  }
   if (config.risk.empty()) {
     return Status::InvalidArgument(
         "risk must not be empty; use \"neutral\" for the mean");
+  }
+  if ((config.algorithm == "sfols" || config.algorithm == "wcpi") &&
+      config.risk != "neutral") {
+    const std::string dist = config.algorithm == "sfols" ? "rdsfols"
+                                                         : "dgpi_wcpi";
+    return Status::InvalidArgument(
+        "algorithm = \"" + config.algorithm + "\" works with expected SF "
+        "values, so risk must be \"neutral\" (got \"" + config.risk +
+        "\"); a risk operator applies to rdsfols and dgpi_wcpi: use "
+        "algorithm = \"" + dist + "\"");
   }
 
   // γ: [0, 1), or the sentinel for the environment's own.
@@ -113,6 +176,7 @@ Status ValidateRunConfig(const RunConfig& config) {
 }
 
 Status ValidateTask(const RunConfig& config, const EnvSpec& spec) {
+  if (config.algorithm != kAlgorithmSingle) return Status::Ok();
   return ValidateWeights(config.w, spec.feature_dim)
       .WithContext("w = " + FormatWeights(config.w) + " for environment \"" +
                    spec.name + "\"");
@@ -146,6 +210,11 @@ std::string SanitizeName(std::string_view text) {
 
 std::string RunName(const RunConfig& config) {
   if (!config.name.empty()) return config.name;
+  if (config.algorithm != kAlgorithmSingle) {
+    return SanitizeName(config.env) + "__" + SanitizeName(config.algorithm) +
+           "__" + SanitizeName(config.learner.kind) + "_" +
+           SanitizeName(config.risk) + "__seed" + std::to_string(config.seed);
+  }
   return SanitizeName(config.env) + "__" + SanitizeName(config.learner.kind) +
          "__" + SanitizeName(config.risk) + "__seed" +
          std::to_string(config.seed);

@@ -1,0 +1,207 @@
+#include "dsf/experiments/checkpoint.h"
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "dsf/agents/policy_io.h"
+#include "dsf/experiments/outputs.h"
+
+namespace dsf {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr int kStateVersion = 1;
+
+// JSON has no inf or nan (a queued simplex corner may have priority +inf):
+// those are written as the strings "inf", "-inf", "nan". Finite numbers
+// round-trip exactly (nlohmann writes 17 significant digits).
+json Number(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  return x;
+}
+json Numbers(const std::vector<double>& xs) {
+  json a = json::array();
+  for (double x : xs) a.push_back(Number(x));
+  return a;
+}
+json Matrix(const std::vector<std::vector<double>>& rows) {
+  json a = json::array();
+  for (const auto& row : rows) a.push_back(Numbers(row));
+  return a;
+}
+
+double ToNumber(const json& j) {
+  if (j.is_string()) {
+    const std::string s = j.get<std::string>();
+    if (s == "inf") return std::numeric_limits<double>::infinity();
+    if (s == "-inf") return -std::numeric_limits<double>::infinity();
+    if (s == "nan") return std::numeric_limits<double>::quiet_NaN();
+    throw json::type_error::create(302, "not a number: " + s, nullptr);
+  }
+  return j.get<double>();
+}
+std::vector<double> ToNumbers(const json& j) {
+  std::vector<double> xs;
+  for (const json& x : j) xs.push_back(ToNumber(x));
+  return xs;
+}
+std::vector<std::vector<double>> ToMatrix(const json& j) {
+  std::vector<std::vector<double>> rows;
+  for (const json& row : j) rows.push_back(ToNumbers(row));
+  return rows;
+}
+
+json Optional(const std::optional<std::vector<double>>& w) {
+  return w ? Numbers(*w) : json(nullptr);
+}
+std::optional<std::vector<double>> ToOptional(const json& j) {
+  if (j.is_null()) return std::nullopt;
+  return ToNumbers(j);
+}
+
+json OlsJson(const OlsState& s) {
+  json queue = json::array();
+  for (const QueuedWeight& q : s.queue) {
+    queue.push_back({{"w", Numbers(q.w)}, {"priority", Number(q.priority)}});
+  }
+  return {{"iteration", s.iteration},
+          {"vectors", Matrix(s.vectors)},
+          {"weights", Matrix(s.weights)},
+          {"visited", Matrix(s.visited)},
+          {"visited_values", Numbers(s.visited_values)},
+          {"queue", queue},
+          {"pending", Optional(s.pending)}};
+}
+
+OlsState ToOls(const json& j) {
+  OlsState s;
+  s.iteration = j.at("iteration").get<int>();
+  s.vectors = ToMatrix(j.at("vectors"));
+  s.weights = ToMatrix(j.at("weights"));
+  s.visited = ToMatrix(j.at("visited"));
+  s.visited_values = ToNumbers(j.at("visited_values"));
+  for (const json& q : j.at("queue")) {
+    s.queue.push_back({ToNumbers(q.at("w")), ToNumber(q.at("priority"))});
+  }
+  s.pending = ToOptional(j.at("pending"));
+  return s;
+}
+
+json WcpiJson(const WcpiState& s) {
+  return {{"iteration", s.iteration},
+          {"vectors", Matrix(s.vectors)},
+          {"weights", Matrix(s.weights)},
+          {"worst_case_values", Numbers(s.worst_case_values)},
+          {"done", s.done},
+          {"pending", Optional(s.pending)}};
+}
+
+WcpiState ToWcpi(const json& j) {
+  WcpiState s;
+  s.iteration = j.at("iteration").get<int>();
+  s.vectors = ToMatrix(j.at("vectors"));
+  s.weights = ToMatrix(j.at("weights"));
+  s.worst_case_values = ToNumbers(j.at("worst_case_values"));
+  s.done = j.at("done").get<bool>();
+  s.pending = ToOptional(j.at("pending"));
+  return s;
+}
+
+}  // namespace
+
+std::string CheckpointDir(const std::string& run_dir) {
+  return (fs::path(run_dir) / "checkpoint").string();
+}
+
+Status WriteCheckpoint(const std::string& run_dir, const OuterCheckpoint& c) {
+  const std::string dir = CheckpointDir(run_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) {
+    return Status::IoError("cannot create '" + dir + "': " + ec.message());
+  }
+  json state = {{"version", kStateVersion},
+                {"iteration", c.iteration},
+                {"total_steps", c.total_steps},
+                {"wall_seconds", c.wall_seconds},
+                {"rng", "derived per iteration from seed (no saved state)"},
+                {"phi_seen", c.phi_seen},
+                {"phi_min", Numbers(c.phi_min)},
+                {"phi_max", Numbers(c.phi_max)},
+                {"policy_files", c.policy_files},
+                {"file_bytes",
+                 {{"eval.csv", c.eval_bytes},
+                  {"metrics.csv", c.metrics_bytes},
+                  {"log.txt", c.log_bytes}}}};
+  if (c.ols) state["ols"] = OlsJson(*c.ols);
+  if (c.wcpi) state["wcpi"] = WcpiJson(*c.wcpi);
+  return WriteFileAtomic(dir + "/state.json", state.dump(1) + "\n");
+}
+
+StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
+  const std::string path = CheckpointDir(run_dir) + "/state.json";
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    return Status::NotFound("'" + run_dir +
+                            "' holds no checkpoint (checkpoint/state.json); "
+                            "--resume continues an outer-loop run "
+                            "(algorithm sfols, rdsfols, wcpi or dgpi_wcpi) "
+                            "from its run directory");
+  }
+  DSF_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  OuterCheckpoint c;
+  try {
+    const json state = json::parse(text);
+    if (state.at("version").get<int>() != kStateVersion) {
+      return Status::InvalidArgument(path + ": unsupported checkpoint version " +
+                                     state.at("version").dump());
+    }
+    c.iteration = state.at("iteration").get<int>();
+    c.total_steps = state.at("total_steps").get<int64_t>();
+    c.wall_seconds = state.at("wall_seconds").get<double>();
+    c.phi_seen = state.at("phi_seen").get<bool>();
+    c.phi_min = ToNumbers(state.at("phi_min"));
+    c.phi_max = ToNumbers(state.at("phi_max"));
+    c.policy_files = state.at("policy_files").get<std::vector<std::string>>();
+    const json& bytes = state.at("file_bytes");
+    c.eval_bytes = bytes.at("eval.csv").get<int64_t>();
+    c.metrics_bytes = bytes.at("metrics.csv").get<int64_t>();
+    c.log_bytes = bytes.at("log.txt").get<int64_t>();
+    if (state.contains("ols")) c.ols = ToOls(state.at("ols"));
+    if (state.contains("wcpi")) c.wcpi = ToWcpi(state.at("wcpi"));
+  } catch (const json::exception& e) {
+    return Status::InvalidArgument(path + ": malformed checkpoint: " +
+                                   e.what());
+  }
+  return c;
+}
+
+Status WritePolicyFile(const std::string& path, const Policy& policy) {
+  std::ostringstream bytes(std::ios::binary);
+  DSF_RETURN_IF_ERROR(WritePolicy(policy, bytes).WithContext(path));
+  return WriteFileAtomic(path, bytes.str());
+}
+
+StatusOr<std::unique_ptr<Policy>> ReadPolicyFile(const std::string& path) {
+  DSF_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  std::istringstream in(bytes, std::ios::binary);
+  auto policy = ReadPolicy(in);
+  if (!policy.ok()) return policy.status().WithContext(path);
+  return std::move(policy).value();
+}
+
+std::string CcsJson(const std::vector<std::vector<double>>& vectors,
+                    const std::vector<std::vector<double>>& weights) {
+  return json{{"vectors", Matrix(vectors)}, {"weights", Matrix(weights)}}
+             .dump(1) +
+         "\n";
+}
+
+}  // namespace dsf

@@ -1,0 +1,64 @@
+// Checkpoints of the outer loops (DESIGN.md §9): everything a killed run
+// needs to continue from its last completed iteration and end as an
+// uninterrupted run would.
+//
+//   <run dir>/checkpoint/state.json     OuterCheckpoint (written last)
+//   <run dir>/checkpoint/policy_<i>.bin library member i (WritePolicy)
+//   <run dir>/ccs.json                  {"vectors": [[...]], "weights": [[...]]}
+//
+// Every file is replaced atomically, and a policy file is written once,
+// before the state.json that first lists it; so a kill at any point leaves
+// the previous state.json and every file it names intact. Random streams
+// need no saved state: they are derived per iteration (outer_eval.h).
+#ifndef DSF_EXPERIMENTS_CHECKPOINT_H_
+#define DSF_EXPERIMENTS_CHECKPOINT_H_
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/policy.h"
+#include "dsf/algorithms/ols.h"
+#include "dsf/algorithms/wcpi.h"
+#include "dsf/core/status.h"
+
+namespace dsf {
+
+struct OuterCheckpoint {
+  int iteration = 0;          // iterations completed
+  int64_t total_steps = 0;    // training steps over those iterations
+  double wall_seconds = 0;    // wall time spent in them (metrics only)
+  std::optional<OlsState> ols;    // sfols, rdsfols
+  std::optional<WcpiState> wcpi;  // wcpi, dgpi_wcpi
+  // Range of φ seen in training (environments without a model; the OLS box).
+  bool phi_seen = false;
+  std::vector<double> phi_min, phi_max;  // [D]
+  // Library members in order: file names inside checkpoint/.
+  std::vector<std::string> policy_files;
+  // Sizes in bytes of the appended run files when the iteration completed:
+  // a resumed run truncates them to these, dropping any partial iteration.
+  int64_t eval_bytes = 0, metrics_bytes = 0, log_bytes = 0;
+};
+
+std::string CheckpointDir(const std::string& run_dir);
+
+// Writes checkpoint/state.json atomically (creating checkpoint/).
+Status WriteCheckpoint(const std::string& run_dir, const OuterCheckpoint& c);
+
+// Reads checkpoint/state.json. NotFound (saying so) when the run directory
+// holds no checkpoint; InvalidArgument for a malformed file.
+StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir);
+
+// One policy as a file, written atomically, and read back.
+Status WritePolicyFile(const std::string& path, const Policy& policy);
+StatusOr<std::unique_ptr<Policy>> ReadPolicyFile(const std::string& path);
+
+// ccs.json text: the value vectors and the weight each was found for.
+std::string CcsJson(const std::vector<std::vector<double>>& vectors,
+                    const std::vector<std::vector<double>>& weights);
+
+}  // namespace dsf
+
+#endif  // DSF_EXPERIMENTS_CHECKPOINT_H_

@@ -1,0 +1,190 @@
+#include "dsf/experiments/run_parts.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <utility>
+
+#include "dsf/agents/learners.h"
+#include "dsf/envs/registry.h"
+
+namespace dsf::run_parts {
+namespace {
+
+namespace fs = std::filesystem;
+
+// An environment run under another discount: everything but Spec().gamma is
+// the wrapped environment's.
+class DiscountOverride final : public Environment {
+ public:
+  DiscountOverride(std::unique_ptr<Environment> inner, double gamma)
+      : inner_(std::move(inner)), spec_(inner_->Spec()) {
+    spec_.gamma = gamma;
+  }
+  const EnvSpec& Spec() const override { return spec_; }
+  void Reset(Rng& rng, TimeStep* out) override { inner_->Reset(rng, out); }
+  void Step(int action, TimeStep* out) override { inner_->Step(action, out); }
+  const TabularModel* Model() const override { return inner_->Model(); }
+
+ private:
+  std::unique_ptr<Environment> inner_;
+  EnvSpec spec_;
+};
+
+}  // namespace
+
+StatusOr<std::unique_ptr<Environment>> MakeEnv(const RunConfig& config) {
+  auto made = MakeEnvironment(config.env);
+  if (!made.ok()) {
+    return made.status().WithContext("env = \"" + config.env + "\"");
+  }
+  std::unique_ptr<Environment> env = std::move(made).value();
+  if (config.gamma == kEnvGamma) return env;
+  return std::unique_ptr<Environment>(
+      std::make_unique<DiscountOverride>(std::move(env), config.gamma));
+}
+
+StatusOr<Components> MakeComponents(const RunConfig& config) {
+  DSF_RETURN_IF_ERROR(ValidateRunConfig(config));
+  Components c;
+  c.resolved = config;
+  DSF_ASSIGN_OR_RETURN(c.env, MakeEnv(config));
+  if (config.algorithm != kAlgorithmSingle ||
+      (config.eval.eval_every > 0 &&
+       config.eval.eval_every < config.train.steps)) {
+    DSF_ASSIGN_OR_RETURN(c.eval_env, MakeEnv(config));
+  }
+  const EnvSpec& spec = c.env->Spec();
+  c.resolved.gamma = spec.gamma;
+  if (config.algorithm != kAlgorithmSingle) {
+    c.resolved.value_source =
+        ResolvedValueSource(config.algorithm, config.value_source);
+  }
+  DSF_RETURN_IF_ERROR(ValidateTask(config, spec));
+  auto risk = MakeRiskOperator(config.risk);
+  if (!risk.ok()) {
+    return risk.status().WithContext("risk = \"" + config.risk + "\"");
+  }
+  c.risk = std::move(risk).value();
+  auto learner = MakeLearner(config.learner, spec, c.env->Model(), *c.risk);
+  if (!learner.ok()) {
+    return learner.status().WithContext("learner.kind = \"" +
+                                        config.learner.kind + "\"");
+  }
+  c.learner = std::move(learner).value();
+  return c;
+}
+
+ProgressStyle ResolveStyle(const RunOptions& options) {
+  if (options.progress != ProgressStyle::kAuto) return options.progress;
+  return options.console == nullptr && ::isatty(STDOUT_FILENO)
+             ? ProgressStyle::kTty
+             : ProgressStyle::kPlain;
+}
+
+void Console::Line(const std::string& line) {
+  EndProgress();
+  out_ << line << "\n" << std::flush;
+  Log(line);
+}
+
+void Console::Progress(const std::string& line) {
+  Log(line);
+  if (style_ == ProgressStyle::kTty) {
+    out_ << "\r" << line << "\x1b[K" << std::flush;
+    progress_open_ = true;
+  } else if (style_ == ProgressStyle::kPlain) {
+    out_ << line << "\n" << std::flush;
+  }
+}
+
+void Console::EndProgress() {
+  if (progress_open_) out_ << "\n" << std::flush;
+  progress_open_ = false;
+}
+
+void Console::Log(const std::string& line) {
+  if (log_ != nullptr && status_.ok()) status_ = log_->Append(line);
+}
+
+Status PrepareRunDir(const std::string& dir, bool overwrite) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) {
+    return Status::IoError("cannot create run directory '" + dir +
+                           "': " + ec.message());
+  }
+  if (fs::exists(dir + "/metrics.csv", ec) && !overwrite) {
+    return Status::FailedPrecondition(
+        "run directory '" + dir +
+        "' already holds a run (metrics.csv); pass --overwrite to replace "
+        "it, --resume to continue it, or choose another directory with "
+        "--out or name");
+  }
+  const char* kOutputs[] = {"metrics.csv", "eval.csv",    "log.txt",
+                            "summary.json", "config.toml", "ccs.json",
+                            "checkpoint"};
+  for (const char* name : kOutputs) {
+    fs::remove_all(dir + "/" + name, ec);
+    if (ec) {
+      return Status::IoError("cannot remove '" + dir + "/" + name +
+                             "': " + ec.message());
+    }
+  }
+  return Status::Ok();
+}
+
+std::string FormatDuration(double seconds) {
+  if (!(seconds >= 0.0) || seconds > 1e8) return "?";
+  const int64_t s = static_cast<int64_t>(seconds + 0.5);
+  char buf[32];
+  if (s >= 3600) {
+    std::snprintf(buf, sizeof(buf), "%lld:%02lld:%02lld",
+                  static_cast<long long>(s / 3600),
+                  static_cast<long long>(s / 60 % 60),
+                  static_cast<long long>(s % 60));
+  } else {
+    std::snprintf(buf, sizeof(buf), "%lld:%02lld",
+                  static_cast<long long>(s / 60),
+                  static_cast<long long>(s % 60));
+  }
+  return buf;
+}
+
+std::string ShortWeights(std::span<const double> w) {
+  std::string out = "[";
+  for (size_t i = 0; i < w.size(); ++i) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%s%.6g", i > 0 ? ", " : "", w[i]);
+    out += buf;
+  }
+  return out + "]";
+}
+
+std::string Printf(const char* format, double a) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), format, a);
+  return buf;
+}
+
+std::string ProgressLine(const TrainProgress& p) {
+  const double fraction =
+      p.total_steps > 0 ? static_cast<double>(p.step) / p.total_steps : 1.0;
+  const double eta = p.steps_per_second > 0
+                         ? (p.total_steps - p.step) / p.steps_per_second
+                         : -1.0;
+  std::string line = "train step " + std::to_string(p.step) + "/" +
+                     std::to_string(p.total_steps) + " " +
+                     Printf("%5.1f%%", 100.0 * fraction) + "  " +
+                     Printf("%.0f", p.steps_per_second) + " steps/s  ETA " +
+                     FormatDuration(eta) + "  episodes " +
+                     std::to_string(p.episodes);
+  if (p.episodes > 0) {
+    line += "  last return " + Printf("%.4f", p.last_episode_return);
+  }
+  return line;
+}
+
+}  // namespace dsf::run_parts
