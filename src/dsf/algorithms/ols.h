@@ -32,13 +32,13 @@ struct QueuedWeight {
 // Everything OLS knows, for checkpoints: restoring it continues the loop
 // exactly.
 struct OlsState {
-  int iteration = 0;                          // AddPolicy calls so far
-  std::vector<std::vector<double>> vectors;   // CCS value vectors
-  std::vector<std::vector<double>> weights;   // weight each was found for
-  std::vector<std::vector<double>> visited;   // W: weights trained
-  std::vector<double> visited_values;         // best known value at each
-  std::vector<QueuedWeight> queue;            // pending, any order
-  std::optional<std::vector<double>> pending; // popped, not yet reported
+  int iteration = 0;                           // AddPolicy calls so far
+  std::vector<std::vector<double>> vectors;    // CCS value vectors
+  std::vector<std::vector<double>> weights;    // weight each was found for
+  std::vector<std::vector<double>> visited;    // W: weights trained
+  std::vector<double> visited_values;          // best known value at each
+  std::vector<QueuedWeight> queue;             // pending, any order
+  std::optional<std::vector<double>> pending;  // popped, not yet reported
 };
 
 class Ols {
@@ -47,7 +47,7 @@ class Ols {
   Ols(int d, const OlsConfig& config, std::vector<double> lo,
       std::vector<double> hi);
   Ols(int d, const OlsConfig& config, std::vector<double> lo,
-      std::vector<double> hi, OlsState state);
+      std::vector<double> hi, OlsState state);  // continues state() exactly
 
   // Pops the highest-priority weight (the simplex corners first, at top
   // priority; ties by lowest index in a deterministic order), or nullopt

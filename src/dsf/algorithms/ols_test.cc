@@ -224,6 +224,24 @@ TEST(Ols, RejectsReportsThatDoNotMatchThePendingWeight) {
   EXPECT_TRUE(ols.AddPolicy(*w, Vec{1, 0}).ok());
 }
 
+TEST(Ols, SolverFailureIsAnErrorAndLeavesTheStateUnchanged) {
+  // A box [3, 4]^2 that the reported values contradict: at the midpoint the
+  // optimistic LP needs v ≥ 3 and v0, v1 ≤ 2 (the values at e0, e1).
+  Ols ols(2, OlsConfig(), {3, 3}, {4, 4});
+  ASSERT_TRUE(ols.AddPolicy(*ols.NextWeight(), Vec{2, 0}).ok());
+  const Vec w = *ols.NextWeight();
+  const OlsState before = ols.state();
+  StatusOr<bool> added = ols.AddPolicy(w, Vec{0, 2});
+  ASSERT_FALSE(added.ok());
+  EXPECT_NE(added.status().message().find("optimistic value"),
+            std::string::npos)
+      << added.status().message();
+  EXPECT_EQ(ols.state().iteration, before.iteration);
+  EXPECT_EQ(ols.state().vectors, before.vectors);
+  EXPECT_EQ(ols.state().visited, before.visited);
+  EXPECT_EQ(ols.state().pending, before.pending);
+}
+
 TEST(Ols, RestoredStateContinuesExactlyAsTheUninterruptedLoop) {
   OlsConfig config;
   config.max_iterations = 100;

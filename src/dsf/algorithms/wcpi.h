@@ -15,10 +15,10 @@
 namespace dsf {
 
 struct WcpiConfig {
-  int max_iterations = 15;    // policies trained at most
+  int max_iterations = 15;        // policies trained at most
   double improvement_tol = 1e-6;  // stop when the worst-case value gains less
-  double repeat_tol = 1e-6;   // a w̄ within this (max-norm) of a trained
-                              // weight is a repeat: stop
+  double repeat_tol = 1e-6;       // a w̄ within this (max-norm) of a trained
+                                  // weight is a repeat: stop
   void Fields(FieldVisitor& v);
 };
 
@@ -35,6 +35,8 @@ class Wcpi {
  public:
   // The first weight is a Dirichlet(1) draw from rng (Algorithm 5, line 1).
   Wcpi(int d, const WcpiConfig& config, Rng& rng);
+  // Continues from a state() exactly. REQUIRES: one weight and one
+  // worst-case value per vector, and a pending weight unless done.
   Wcpi(int d, const WcpiConfig& config, WcpiState state);
 
   // The next task: the random first weight, then w̄ = argmin_w max_j v_jᵀw;
