@@ -12,5 +12,6 @@ dsf_library(dsf_experiments
 
 dsf_test(dsf_config_io_test SOURCES config_io_test.cc DEPS dsf_config_io)
 dsf_test(dsf_experiments_test
-  SOURCES outputs_test.cc run_config_test.cc run_test.cc
+  SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc
+          outputs_test.cc run_config_test.cc run_test.cc
   DEPS dsf_experiments)

@@ -199,9 +199,16 @@ StatusOr<std::unique_ptr<Policy>> ReadPolicyFile(const std::string& path) {
 
 std::string CcsJson(const std::vector<std::vector<double>>& vectors,
                     const std::vector<std::vector<double>>& weights) {
-  return json{{"vectors", Matrix(vectors)}, {"weights", Matrix(weights)}}
-             .dump(1) +
-         "\n";
+  // one row per line, so that the file reads as a table
+  const auto rows = [](const std::vector<std::vector<double>>& m) {
+    std::string out = "[";
+    for (size_t i = 0; i < m.size(); ++i) {
+      out += (i > 0 ? ",\n    " : "\n    ") + Numbers(m[i]).dump();
+    }
+    return out + (m.empty() ? "]" : "\n  ]");
+  };
+  return "{\n  \"vectors\": " + rows(vectors) + ",\n  \"weights\": " +
+         rows(weights) + "\n}\n";
 }
 
 }  // namespace dsf

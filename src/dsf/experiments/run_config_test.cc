@@ -85,6 +85,55 @@ TEST(ValidateTask, ChecksDimensionAndSimplexAgainstTheEnvironment) {
   EXPECT_TRUE(Contains(ValidateTask(c, spec).message(), "weights sum to 1.5"));
 }
 
+TEST(ValidateRunConfig, OuterLoopsChooseTheirOwnTasks) {
+  RunConfig c;
+  c.env = "deep_sea_treasure";
+  c.algorithm = "sfols";
+  EXPECT_TRUE(ValidateRunConfig(c).ok()) << ValidateRunConfig(c).message();
+  c.w = {0.5, 0.5};
+  EXPECT_TRUE(Contains(ValidateRunConfig(c).message(),
+                       "applies only to algorithm = \"single\""));
+}
+
+TEST(ValidateRunConfig, SfolsAndWcpiNeedTheNeutralRisk) {
+  RunConfig c;
+  c.env = "deep_sea_treasure";
+  c.risk = "cvar(0.25)";
+  for (const char* algorithm : {"sfols", "wcpi"}) {
+    c.algorithm = algorithm;
+    const std::string m = ValidateRunConfig(c).message();
+    EXPECT_TRUE(Contains(m, "risk must be \"neutral\"")) << m;
+    EXPECT_TRUE(Contains(m, "rdsfols and dgpi_wcpi")) << m;
+  }
+  for (const char* algorithm : {"rdsfols", "dgpi_wcpi"}) {
+    c.algorithm = algorithm;
+    EXPECT_TRUE(ValidateRunConfig(c).ok()) << algorithm;
+  }
+}
+
+TEST(ValidateRunConfig, NamesTheAlgorithmsAndValueSources) {
+  RunConfig c;
+  c.env = "deep_sea_treasure";
+  c.algorithm = "ols";
+  const std::string m = ValidateRunConfig(c).message();
+  EXPECT_TRUE(Contains(m, "algorithm")) << m;
+  EXPECT_TRUE(Contains(m, "single, sfols, rdsfols, wcpi, dgpi_wcpi")) << m;
+  c.algorithm = "sfols";
+  c.value_source = "oracle";
+  EXPECT_TRUE(Contains(ValidateRunConfig(c).message(), "monte_carlo"));
+  c.value_source = "auto";
+  c.eval.test_tasks = 0;
+  EXPECT_TRUE(Contains(ValidateRunConfig(c).message(), "eval.test_tasks"));
+}
+
+TEST(ResolvedValueSource, AutoIsMonteCarloForSfAndPredictedForDsf) {
+  EXPECT_EQ(ResolvedValueSource("sfols", "auto"), "monte_carlo");
+  EXPECT_EQ(ResolvedValueSource("wcpi", "auto"), "monte_carlo");
+  EXPECT_EQ(ResolvedValueSource("rdsfols", "auto"), "predicted");
+  EXPECT_EQ(ResolvedValueSource("dgpi_wcpi", "auto"), "predicted");
+  EXPECT_EQ(ResolvedValueSource("rdsfols", "monte_carlo"), "monte_carlo");
+}
+
 TEST(RunName, DerivesASanitizedDeterministicName) {
   RunConfig c = Valid();
   c.env = "random_mdp(states=20,seed=7)";
@@ -94,6 +143,10 @@ TEST(RunName, DerivesASanitizedDeterministicName) {
   EXPECT_EQ(RunName(c), "random_mdp_states_20_seed_7__tabular_dsf__cvar_0.25__seed3");
   c.name = "mine";
   EXPECT_EQ(RunName(c), "mine");
+  c.name = "";
+  c.algorithm = "rdsfols";
+  EXPECT_EQ(RunName(c),
+            "random_mdp_states_20_seed_7__rdsfols__tabular_dsf_cvar_0.25__seed3");
   EXPECT_EQ(SanitizeName("  a b//c) "), "a_b_c");
 }
 

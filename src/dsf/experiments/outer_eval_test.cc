@@ -1,0 +1,57 @@
+#include "dsf/experiments/outer_eval.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+
+#include "dsf/envs/tabular/deep_sea_treasure.h"
+
+namespace dsf {
+namespace {
+
+TEST(Summarize, GivesMeanMedianPercentilesAndMax) {
+  // order statistics 1..5: p10 at position 0.4 -> 1.4, p90 at 3.6 -> 4.6
+  const SampleSummary s = Summarize({5.0, 1.0, 4.0, 2.0, 3.0});
+  EXPECT_DOUBLE_EQ(s.mean, 3.0);
+  EXPECT_DOUBLE_EQ(s.median, 3.0);
+  EXPECT_DOUBLE_EQ(s.p10, 1.4);
+  EXPECT_DOUBLE_EQ(s.p90, 4.6);
+  EXPECT_DOUBLE_EQ(s.max, 5.0);
+  EXPECT_DOUBLE_EQ(Summarize({2.0, 4.0}).median, 3.0);
+}
+
+TEST(FeatureBox, DeepSeaTreasureSpansTreasureAndTimeOverOneMinusGamma) {
+  // φ0 in [0, 23.7], φ1 = −1: [0, 23.7/0.01] x [−1/0.01, 0]
+  const FeatureBox box =
+      FeatureBoxFromModel(*MakeDeepSeaTreasureModel(), 0.99);
+  ASSERT_EQ(box.lo.size(), 2u);
+  EXPECT_NEAR(box.lo[0], 0.0, 1e-9);
+  EXPECT_NEAR(box.hi[0], 2370.0, 1e-9);
+  EXPECT_NEAR(box.lo[1], -100.0, 1e-9);
+  EXPECT_NEAR(box.hi[1], 0.0, 1e-9);
+}
+
+TEST(TestTasks, AreSeededDrawsOnTheSimplex) {
+  const auto a = TestTasks(3, 60, 0);
+  ASSERT_EQ(a.size(), 60u);
+  for (const auto& w : a) {
+    EXPECT_NEAR(std::accumulate(w.begin(), w.end(), 0.0), 1.0, 1e-12);
+    for (double x : w) EXPECT_GE(x, 0.0);
+  }
+  EXPECT_EQ(TestTasks(3, 60, 0), a);
+  EXPECT_NE(TestTasks(3, 60, 1), a);
+}
+
+TEST(StreamRng, IsAPureFunctionOfSeedStreamAndIndex) {
+  Rng a = StreamRng(7, Stream::kTrain, 3), b = StreamRng(7, Stream::kTrain, 3);
+  EXPECT_EQ(a.NextU64(), b.NextU64());
+  Rng c = StreamRng(7, Stream::kTrain, 4), d = StreamRng(7, Stream::kValue, 3);
+  Rng e = StreamRng(7, Stream::kTrain, 3);
+  const uint64_t x = e.NextU64();
+  EXPECT_NE(c.NextU64(), x);
+  EXPECT_NE(d.NextU64(), x);
+}
+
+}  // namespace
+}  // namespace dsf
