@@ -39,11 +39,13 @@ class DsfBinary : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  // Runs `dsf args` (args already shell-quoted where needed).
-  Outcome Dsf(const std::string& args) {
+  // Runs `dsf args` (args already shell-quoted where needed), with `env`
+  // assignments ("NAME=value ...") in front.
+  Outcome Dsf(const std::string& args, const std::string& env = "") {
     const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
-    const std::string command = std::string("'") + DSF_BINARY + "' " + args +
-                                " >'" + out + "' 2>'" + err + "'";
+    const std::string command = env + (env.empty() ? "" : " ") + "'" +
+                                DSF_BINARY + "' " + args + " >'" + out +
+                                "' 2>'" + err + "'";
     const int status = std::system(command.c_str());
     Outcome o;
     o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -163,7 +165,7 @@ TEST_F(DsfBinary, WrongTypesNameKeyAndTypes) {
 TEST_F(DsfBinary, BadCommandLinesAreUserErrors) {
   ExpectUserError(Dsf(""), {"subcommand"});
   ExpectUserError(Dsf("fly"), {});
-  ExpectUserError(Dsf("train"), {"CONFIG"});
+  ExpectUserError(Dsf("train"), {"CONFIG", "--resume"});
   ExpectUserError(Dsf("train " + Valid() + " --set trainsteps"),
                   {"must be key=value"});
   ExpectUserError(Dsf("train " + Valid() + " --progress loud"), {"loud"});
@@ -234,6 +236,88 @@ TEST_F(DsfBinary, SmokeRunOfTheMainJobWritesARunDirectory) {
   const Outcome again =
       Dsf("train '" + config + "' --set train.steps=2000 " + Out());
   ExpectUserError(again, {"--overwrite"});
+}
+
+TEST_F(DsfBinary, UnknownAlgorithmListsTheAlgorithms) {
+  ExpectUserError(
+      Dsf("train " + Config("env = \"deep_sea_treasure\"\n"
+                            "algorithm = \"ols\"\n")),
+      {"algorithm = \"ols\"", "single, sfols, rdsfols, wcpi, dgpi_wcpi"});
+}
+
+TEST_F(DsfBinary, SfolsWithARiskOperatorIsRejected) {
+  ExpectUserError(
+      Dsf("train " + Config("env = \"deep_sea_treasure\"\n"
+                            "algorithm = \"sfols\"\nrisk = \"cvar(0.25)\"\n")),
+      {"risk must be \"neutral\"", "rdsfols"});
+}
+
+TEST_F(DsfBinary, ResumeNeedsAnOuterRunWithACheckpoint) {
+  // not a run directory
+  ExpectUserError(Dsf("train --resume '" + dir_ + "'"), {"no config.toml"});
+  // a single-task run has no checkpoint
+  ASSERT_EQ(Dsf("train " + Valid() + " --set name=single " + Out()).code, 0);
+  ExpectUserError(Dsf("train --resume '" + dir_ + "/runs/single'"),
+                  {"single-task run"});
+  // an outer run whose checkpoint is gone
+  const char* source = std::getenv("DSF_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::string config =
+      std::string(source) + "/configs/dst_sfols_exact.toml";
+  ASSERT_EQ(Dsf("train '" + config + "' --set name=outer " + Out()).code, 0);
+  fs::remove_all(dir_ + "/runs/outer/checkpoint");
+  ExpectUserError(Dsf("train --resume '" + dir_ + "/runs/outer'"),
+                  {"holds no checkpoint"});
+  // --resume takes nothing else
+  ExpectUserError(Dsf("train '" + config + "' --resume '" + dir_ + "'"),
+                  {"--resume RUN_DIR takes no CONFIG"});
+}
+
+// metrics.csv without the rows that time the run.
+std::string UntimedMetrics(const std::string& path) {
+  std::istringstream lines(*ReadFile(path));
+  std::string line, kept;
+  while (std::getline(lines, line)) {
+    if (line.find("steps_per_second") != std::string::npos ||
+        line.find("train/seconds") != std::string::npos ||
+        line.find("time/wall_seconds") != std::string::npos) {
+      continue;
+    }
+    kept += line + "\n";
+  }
+  return kept;
+}
+
+TEST_F(DsfBinary, RunKilledInAnIterationResumesToTheSameResults) {
+  // tabular SF on DST: training draws random numbers, so an exact match
+  // needs the per-iteration streams to be rebuilt correctly on resume
+  const char* source = std::getenv("DSF_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::string run =
+      "train '" + std::string(source) + "/configs/dst_sfols.toml' "
+      "--set train.steps=20000 --set ols.max_iterations=6 "
+      "--set eval.test_tasks=8 --set name=r --progress none ";
+  ASSERT_EQ(Dsf(run + "--out '" + dir_ + "/whole'").code, 0);
+
+  // killed in iteration 3, after half of its eval.csv rows
+  const Outcome killed = Dsf(run + "--out '" + dir_ + "/resumed'",
+                             "DSF_TEST_KILL_IN_ITERATION=3");
+  // the shell reports a child killed by SIGKILL as 128 + 9
+  EXPECT_TRUE(killed.code == 128 + 9 || killed.code == -1)
+      << "expected death by SIGKILL, got " << killed.code << ": " << killed.err;
+  const std::string resumed = dir_ + "/resumed/r";
+  EXPECT_NE(ReadFile(resumed + "/eval.csv")->find("\n3,"), std::string::npos)
+      << "the kill should leave rows of iteration 3 behind";
+  const Outcome again = Dsf("train --resume '" + resumed + "' --progress none");
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("resumed after iteration 2"), std::string::npos)
+      << again.out;
+
+  const std::string whole = dir_ + "/whole/r";
+  EXPECT_EQ(*ReadFile(resumed + "/ccs.json"), *ReadFile(whole + "/ccs.json"));
+  EXPECT_EQ(*ReadFile(resumed + "/eval.csv"), *ReadFile(whole + "/eval.csv"));
+  EXPECT_EQ(UntimedMetrics(resumed + "/metrics.csv"),
+            UntimedMetrics(whole + "/metrics.csv"));
 }
 
 }  // namespace
