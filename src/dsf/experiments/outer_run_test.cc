@@ -197,5 +197,41 @@ TEST(FourRoomSfolsExact, EveryVectorIsTheExactOptimumOfItsWeight) {
   fs::remove_all(out);
 }
 
+// How many of the ten front points some vector matches within 1% in every
+// component (the tolerance for learned SFs).
+int FrontPointsWithinOnePercent(const std::vector<std::vector<double>>& ccs) {
+  int found = 0;
+  for (const auto& point : DstFront()) {
+    bool hit = false;
+    for (const auto& v : ccs) {
+      bool close = true;
+      for (int i = 0; i < 2; ++i) {
+        close = close && std::abs(v[i] - point[i]) <= 0.01 * std::abs(point[i]);
+      }
+      hit = hit || close;
+    }
+    found += hit;
+  }
+  return found;
+}
+
+TEST(DstSfols, TabularSfRecoversAtLeastNineFrontPoints) {
+  // the shipped budget: about 1 s, all ten points for seeds 0-5
+  const std::string out = TempDir("dst_sfols");
+  const RunResult r =
+      RunConfigFile("dst_sfols.toml", {"eval.test_tasks=5"}, out);
+  EXPECT_GE(FrontPointsWithinOnePercent(r.ccs_vectors), 9);
+  fs::remove_all(out);
+}
+
+TEST(DstRdsfols, TabularDsfRecoversAtLeastNineFrontPoints) {
+  // the shipped budget: about 12 s on one core, all ten points for seeds 0-2
+  const std::string out = TempDir("dst_rdsfols");
+  const RunResult r =
+      RunConfigFile("dst_rdsfols.toml", {"eval.test_tasks=5"}, out);
+  EXPECT_GE(FrontPointsWithinOnePercent(r.ccs_vectors), 9);
+  fs::remove_all(out);
+}
+
 }  // namespace
 }  // namespace dsf
