@@ -1,10 +1,9 @@
 // Runs the real `dsf` binary (DSF_BINARY): every user error exits with 2
 // and a message on stderr that starts with "error: " and names the problem;
 // a smoke run of the main job config with a tiny budget succeeds.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -55,7 +54,8 @@ class DsfBinary : public ::testing::Test {
   }
 
   // Writes a config file into the test folder and returns its quoted path.
-  std::string Config(const std::string& text, const std::string& name = "c.toml") {
+  std::string Config(const std::string& text,
+                     const std::string& name = "c.toml") {
     std::ofstream(dir_ + "/" + name) << text;
     return "'" + dir_ + "/" + name + "'";
   }
@@ -158,8 +158,9 @@ TEST_F(DsfBinary, NegativeStepCountIsRejected) {
 TEST_F(DsfBinary, WrongTypesNameKeyAndTypes) {
   ExpectUserError(Dsf("train " + Valid() + " --set train.steps=many"),
                   {"expected an integer, got 'many'"});
-  ExpectUserError(Dsf("train " + Config("env = 3\n")),
-                  {"env has the wrong type: expected a string, got an integer"});
+  ExpectUserError(
+      Dsf("train " + Config("env = 3\n")),
+      {"env has the wrong type: expected a string, got an integer"});
 }
 
 TEST_F(DsfBinary, BadCommandLinesAreUserErrors) {
@@ -210,8 +211,10 @@ TEST_F(DsfBinary, ConfigPrintsTheResolvedConfig) {
 TEST_F(DsfBinary, SmokeRunOfTheMainJobWritesARunDirectory) {
   const char* source = std::getenv("DSF_SOURCE_DIR");
   ASSERT_NE(source, nullptr) << "DSF_SOURCE_DIR is set by ctest";
-  const std::string config = std::string(source) + "/configs/four_room_dsf.toml";
-  const Outcome o = Dsf("train '" + config + "' --set train.steps=2000 " + Out());
+  const std::string config =
+      std::string(source) + "/configs/four_room_dsf.toml";
+  const Outcome o =
+      Dsf("train '" + config + "' --set train.steps=2000 " + Out());
   ASSERT_EQ(o.code, 0) << o.err;
   EXPECT_NE(o.out.find("bias"), std::string::npos) << o.out;
   const std::string run = dir_ + "/runs/four_room__tabular_dsf__neutral__seed0";
@@ -294,14 +297,15 @@ TEST_F(DsfBinary, RunKilledInAnIterationResumesToTheSameResults) {
   const char* source = std::getenv("DSF_SOURCE_DIR");
   ASSERT_NE(source, nullptr);
   const std::string run =
-      "train '" + std::string(source) + "/configs/dst_sfols.toml' "
+      "train '" + std::string(source) +
+      "/configs/dst_sfols.toml' "
       "--set train.steps=20000 --set ols.max_iterations=6 "
       "--set eval.test_tasks=8 --set name=r --progress none ";
   ASSERT_EQ(Dsf(run + "--out '" + dir_ + "/whole'").code, 0);
 
   // killed in iteration 3, after half of its eval.csv rows
-  const Outcome killed = Dsf(run + "--out '" + dir_ + "/resumed'",
-                             "DSF_TEST_KILL_IN_ITERATION=3");
+  const Outcome killed =
+      Dsf(run + "--out '" + dir_ + "/resumed'", "DSF_TEST_KILL_IN_ITERATION=3");
   // the shell reports a child killed by SIGKILL as 128 + 9
   EXPECT_TRUE(killed.code == 128 + 9 || killed.code == -1)
       << "expected death by SIGKILL, got " << killed.code << ": " << killed.err;

@@ -12,7 +12,6 @@
 // file; the message on stderr starts with "error: "), 1 an internal failure.
 // This is the only place a Status becomes an exit code.
 #include <CLI/CLI.hpp>
-
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -55,7 +54,8 @@ std::string Table(const std::vector<std::vector<std::string>>& rows) {
     std::string line = " ";
     for (size_t c = 0; c < row.size(); ++c) {
       line += " " + row[c];
-      if (c + 1 < row.size()) line += std::string(width[c] - row[c].size() + 1, ' ');
+      if (c + 1 < row.size())
+        line += std::string(width[c] - row[c].size() + 1, ' ');
     }
     out += line + "\n";
   }
@@ -78,21 +78,24 @@ int ListEnvs() {
     if (!env.ok()) return Fail(env.status().WithContext(info.name));
     const EnvSpec& s = (*env)->Spec();
     rows.push_back({info.name, std::to_string(s.obs_dim),
-                    std::to_string(s.num_actions), std::to_string(s.feature_dim),
+                    std::to_string(s.num_actions),
+                    std::to_string(s.feature_dim),
                     s.num_states > 0 ? std::to_string(s.num_states) : "-",
                     Number(s.gamma), std::to_string(s.max_steps),
                     info.parameters.empty() ? "-" : info.parameters});
     help += "  " + info.name + ": " + info.help + "\n";
   }
-  std::cout << Table(rows) << "\n" << help
+  std::cout << Table(rows) << "\n"
+            << help
             << "\nUse in a config as env = \"name\" or "
                "env = \"name(key=value,...)\".\n";
   return kExitOk;
 }
 
 int ListRisks() {
-  std::cout << RiskOperatorHelp()
-            << "\nUse in a config as risk = \"name\" or risk = \"name(beta)\".\n";
+  std::cout
+      << RiskOperatorHelp()
+      << "\nUse in a config as risk = \"name\" or risk = \"name(beta)\".\n";
   return kExitOk;
 }
 
@@ -137,9 +140,9 @@ int ShowConfig(const std::string& path, const std::vector<std::string>& sets,
   if (!config.ok()) return Fail(config.status());
   auto resolved = ResolveRunConfig(*config);
   if (!resolved.ok()) return Fail(resolved.status().WithContext(path));
-  std::cout << WriteToml(FieldsOf(*resolved),
-                         "Resolved config of " + path +
-                             " (run " + RunName(*resolved) + ")");
+  std::cout << WriteToml(
+      FieldsOf(*resolved),
+      "Resolved config of " + path + " (run " + RunName(*resolved) + ")");
   return kExitOk;
 }
 
@@ -216,17 +219,19 @@ int Main(int argc, char** argv) {
       "the metrics end as in an uninterrupted run with the same seed; only "
       "timings (train/steps_per_second, train/seconds, time/wall_seconds) "
       "differ");
-  train->add_option("-s,--set", sets,
-                    "Override one key, e.g. --set train.steps=2000 "
-                    "(repeatable)")
+  train
+      ->add_option("-s,--set", sets,
+                   "Override one key, e.g. --set train.steps=2000 "
+                   "(repeatable)")
       ->allow_extra_args(false);
   train->add_option("-o,--out", out_dir,
                     "Folder that holds the run directory (sets out_dir)");
   train->add_flag("--overwrite", overwrite,
                   "Replace an earlier run in the same run directory");
-  train->add_option("--progress", progress,
-                    "Progress lines: auto (rewritten line on a terminal, "
-                    "plain lines otherwise), tty, plain or none")
+  train
+      ->add_option("--progress", progress,
+                   "Progress lines: auto (rewritten line on a terminal, "
+                   "plain lines otherwise), tty, plain or none")
       ->check(CLI::IsMember({"auto", "tty", "plain", "none"}));
   train->footer("\n" + ConfigKeysHelp() + "\nRisk operators (risk = ...):\n" +
                 RiskOperatorHelp());

@@ -3,9 +3,8 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "dsf/agents/policy_io.h"
 #include "dsf/experiments/outputs.h"
@@ -160,7 +159,8 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
   try {
     const json state = json::parse(text);
     if (state.at("version").get<int>() != kStateVersion) {
-      return Status::InvalidArgument(path + ": unsupported checkpoint version " +
+      return Status::InvalidArgument(path +
+                                     ": unsupported checkpoint version " +
                                      state.at("version").dump());
     }
     c.iteration = state.at("iteration").get<int>();
@@ -177,8 +177,8 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
     if (state.contains("ols")) c.ols = ToOls(state.at("ols"));
     if (state.contains("wcpi")) c.wcpi = ToWcpi(state.at("wcpi"));
   } catch (const json::exception& e) {
-    return Status::InvalidArgument(path + ": malformed checkpoint: " +
-                                   e.what());
+    return Status::InvalidArgument(path +
+                                   ": malformed checkpoint: " + e.what());
   }
   return c;
 }
@@ -207,8 +207,8 @@ std::string CcsJson(const std::vector<std::vector<double>>& vectors,
     }
     return out + (m.empty() ? "]" : "\n  ]");
   };
-  return "{\n  \"vectors\": " + rows(vectors) + ",\n  \"weights\": " +
-         rows(weights) + "\n}\n";
+  return "{\n  \"vectors\": " + rows(vectors) +
+         ",\n  \"weights\": " + rows(weights) + "\n}\n";
 }
 
 }  // namespace dsf

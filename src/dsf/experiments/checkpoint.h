@@ -4,7 +4,8 @@
 //
 //   <run dir>/checkpoint/state.json     OuterCheckpoint (written last)
 //   <run dir>/checkpoint/policy_<i>.bin library member i (WritePolicy)
-//   <run dir>/ccs.json                  {"vectors": [[...]], "weights": [[...]]}
+//   <run dir>/ccs.json                  {"vectors": [[...]], "weights":
+//   [[...]]}
 //
 // Every file is replaced atomically, and a policy file is written once,
 // before the state.json that first lists it; so a kill at any point leaves
@@ -27,9 +28,9 @@
 namespace dsf {
 
 struct OuterCheckpoint {
-  int iteration = 0;          // iterations completed
-  int64_t total_steps = 0;    // training steps over those iterations
-  double wall_seconds = 0;    // wall time spent in them (metrics only)
+  int iteration = 0;              // iterations completed
+  int64_t total_steps = 0;        // training steps over those iterations
+  double wall_seconds = 0;        // wall time spent in them (metrics only)
   std::optional<OlsState> ols;    // sfols, rdsfols
   std::optional<WcpiState> wcpi;  // wcpi, dgpi_wcpi
   // Range of φ seen in training (environments without a model; the OLS box).

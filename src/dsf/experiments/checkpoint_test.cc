@@ -13,9 +13,9 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("dsf_checkpoint_test_" + name + "_" +
-                        std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() /
+      ("dsf_checkpoint_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir.string();

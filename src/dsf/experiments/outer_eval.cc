@@ -32,11 +32,10 @@ Rng StreamRng(uint64_t seed, Stream stream, uint64_t index) {
   return Rng(Mix(Mix(Mix(seed) ^ static_cast<uint64_t>(stream)) ^ index));
 }
 
-std::vector<double> PredictedValueVector(Environment& env,
-                                         const Policy& policy,
+std::vector<double> PredictedValueVector(Environment& env, const Policy& policy,
                                          std::span<const double> w,
-                                         const RiskOperator& risk,
-                                         int episodes, Rng& rng) {
+                                         const RiskOperator& risk, int episodes,
+                                         Rng& rng) {
   DSF_CHECK_GT(episodes, 0);
   const int a_count = policy.NumActions(), d = policy.FeatureDim();
   const int n = policy.NumQuantiles();
@@ -55,9 +54,8 @@ std::vector<double> PredictedValueVector(Environment& env,
     } else {
       policy.Quantiles(ts.obs, table);  // [A*N*D], sorted per feature
       const Fractions& f = policy.EvalFractions();
-      const std::span<const double> q =
-          std::span<const double>(table).subspan(
-              static_cast<size_t>(a) * n * d, static_cast<size_t>(n) * d);
+      const std::span<const double> q = std::span<const double>(table).subspan(
+          static_cast<size_t>(a) * n * d, static_cast<size_t>(n) * d);
       RiskAdjustedVector(risk, q, d, f.tau, f.tau_hat, rho);  // [D]
       for (int i = 0; i < d; ++i) sum[i] += rho[i];
     }

@@ -38,11 +38,10 @@ Rng StreamRng(uint64_t seed, Stream stream, uint64_t index);
 // averaged over `episodes` resets of env: ψ(s0, a*) with a* = argmax_a
 // ψ(s0, a)ᵀw for an SF policy; ρ_φ = RiskAdjustedVector of the sorted
 // quantiles at a* = argmax_a φ[D(s0, a)ᵀw] for a DSF policy. Returns [D].
-std::vector<double> PredictedValueVector(Environment& env,
-                                         const Policy& policy,
+std::vector<double> PredictedValueVector(Environment& env, const Policy& policy,
                                          std::span<const double> w,
-                                         const RiskOperator& risk,
-                                         int episodes, Rng& rng);
+                                         const RiskOperator& risk, int episodes,
+                                         Rng& rng);
 
 // A box lo <= v <= hi [D] that holds every value vector (Algorithm 4's LP
 // bound): per feature, [min(0, min φ), max(0, max φ)] / (1 − γ). The 0 is
@@ -67,7 +66,8 @@ class FeatureRangeEnv final : public Environment {
   void Step(int action, TimeStep* out) override;
   const TabularModel* Model() const override { return inner_.Model(); }
 
-  // REQUIRES: seen() (else the ranges are empty).
+  // Whether any step was made (or Include called); before that the ranges
+  // are [0, 0].
   bool seen() const { return seen_; }
   const std::vector<double>& phi_min() const { return phi_min_; }
   const std::vector<double>& phi_max() const { return phi_max_; }

@@ -23,8 +23,7 @@ TEST(Summarize, GivesMeanMedianPercentilesAndMax) {
 
 TEST(FeatureBox, DeepSeaTreasureSpansTreasureAndTimeOverOneMinusGamma) {
   // φ0 in [0, 23.7], φ1 = −1: [0, 23.7/0.01] x [−1/0.01, 0]
-  const FeatureBox box =
-      FeatureBoxFromModel(*MakeDeepSeaTreasureModel(), 0.99);
+  const FeatureBox box = FeatureBoxFromModel(*MakeDeepSeaTreasureModel(), 0.99);
   ASSERT_EQ(box.lo.size(), 2u);
   EXPECT_NEAR(box.lo[0], 0.0, 1e-9);
   EXPECT_NEAR(box.hi[0], 2370.0, 1e-9);

@@ -7,11 +7,10 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "dsf/algorithms/corner_weights.h"
 #include "dsf/algorithms/evaluate.h"
@@ -56,7 +55,8 @@ struct OuterFiles {
                          MetricsWriter::Open(dir + "/metrics.csv"));
     DSF_ASSIGN_OR_RETURN(LineAppender eval,
                          LineAppender::Open(dir + "/eval.csv", header));
-    DSF_ASSIGN_OR_RETURN(LineAppender log, LineAppender::Open(dir + "/log.txt"));
+    DSF_ASSIGN_OR_RETURN(LineAppender log,
+                         LineAppender::Open(dir + "/log.txt"));
     return OuterFiles{dir, std::move(metrics), std::move(eval), std::move(log)};
   }
 
@@ -73,7 +73,8 @@ struct OuterFiles {
       if (ec || static_cast<int64_t>(size) < bytes) {
         return Status::FailedPrecondition(
             "'" + path + "' is shorter than at the checkpoint (" +
-            std::to_string(bytes) + " bytes); the run directory was changed "
+            std::to_string(bytes) +
+            " bytes); the run directory was changed "
             "after the run, so it cannot be resumed");
       }
       fs::resize_file(path, static_cast<uintmax_t>(bytes), ec);
@@ -108,14 +109,14 @@ struct OuterFiles {
 
 // Everything an outer run holds between iterations.
 struct OuterRun {
-  RunConfig rc;                 // resolved
+  RunConfig rc;  // resolved
   Components c;
   std::string run_dir, name;
   std::unique_ptr<FeatureRangeEnv> train_env;  // φ range for the OLS box
   std::vector<std::vector<double>> tests;      // [test_tasks][D]
   std::unique_ptr<TaskLoop> loop;
   Library library;
-  OuterCheckpoint done;         // as of the last completed iteration
+  OuterCheckpoint done;  // as of the last completed iteration
   RunResult result;
 };
 
@@ -126,10 +127,10 @@ FeatureBox Box(const OuterRun& run) {
     return FeatureBoxFromModel(*model, run.rc.gamma);
   }
   const int d = env.Spec().feature_dim;
-  if (!run.train_env->seen()) return {std::vector<double>(d, 0.0),
-                                      std::vector<double>(d, 0.0)};
-  return FeatureBoxFromRange(run.train_env->phi_min(),
-                             run.train_env->phi_max(), run.rc.gamma);
+  if (!run.train_env->seen())
+    return {std::vector<double>(d, 0.0), std::vector<double>(d, 0.0)};
+  return FeatureBoxFromRange(run.train_env->phi_min(), run.train_env->phi_max(),
+                             run.rc.gamma);
 }
 
 // The value vector of a new policy trained for w (DESIGN.md §7).
@@ -163,9 +164,8 @@ IterationEval EvaluateLibrary(OuterRun& run, OuterFiles& files, int k,
   for (size_t j = 0; j < run.tests.size(); ++j) {
     const std::vector<double>& w = run.tests[j];
     Rng rng = StreamRng(static_cast<uint64_t>(rc.seed), Stream::kEvaluation, j);
-    const TaskEvaluation e =
-        EvaluateTask(*run.c.eval_env, members, w, *run.c.risk,
-                     rc.eval.episodes, rng);
+    const TaskEvaluation e = EvaluateTask(*run.c.eval_env, members, w,
+                                          *run.c.risk, rc.eval.episodes, rng);
     const double u = Dot(w, e.undiscounted_return);
     expected += e.scalar_return;
     undiscounted += u;
@@ -213,8 +213,8 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   if (!next) return false;
   const std::vector<double>& w = *next;
   const int k = run.done.iteration + 1;
-  const std::string of = std::to_string(k) + "/" +
-                         std::to_string(run.loop->max_iterations());
+  const std::string of =
+      std::to_string(k) + "/" + std::to_string(run.loop->max_iterations());
   console.Line("iteration " + of + "  w = " + ShortWeights(w));
 
   // Algorithm 1 for w, acting with (D)GPI over the library.
@@ -235,8 +235,8 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   if (joined) {
     const std::string file =
         "policy_" + std::to_string(run.library.size()) + ".bin";
-    DSF_RETURN_IF_ERROR(WritePolicyFile(
-        CheckpointDir(run.run_dir) + "/" + file, *policy));
+    DSF_RETURN_IF_ERROR(
+        WritePolicyFile(CheckpointDir(run.run_dir) + "/" + file, *policy));
     run.done.policy_files.push_back(file);
     run.library.Add(std::move(policy));
   }
@@ -246,7 +246,8 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   DSF_CHECK_MSG(!run.library.empty(), "the first policy always joins");
   const IterationEval eval = EvaluateLibrary(run, files, k, kill_iteration);
   const int64_t step = run.done.total_steps;
-  for (const auto& [key, x] : run.loop->Metrics()) files.Metric(k, step, key, x);
+  for (const auto& [key, x] : run.loop->Metrics())
+    files.Metric(k, step, key, x);
   files.Metric(k, step, "outer/library_size", run.library.size());
   files.Metric(k, step, "outer/joined", joined ? 1.0 : 0.0);
   for (size_t i = 0; i < w.size(); ++i) {
@@ -254,7 +255,8 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
     files.Metric(k, step, "outer/value_" + std::to_string(i), value[i]);
   }
   files.Metric(k, step, "train/steps", static_cast<double>(trained.steps));
-  files.Metric(k, step, "train/episodes", static_cast<double>(trained.episodes));
+  files.Metric(k, step, "train/episodes",
+               static_cast<double>(trained.episodes));
   files.Metric(k, step, "train/mean_episode_return",
                trained.mean_episode_return);
   files.Metric(k, step, "train/seconds", trained.seconds);
@@ -280,9 +282,9 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   DSF_RETURN_IF_ERROR(console.status());
 
   // ccs.json, then the checkpoint (state.json last).
-  DSF_RETURN_IF_ERROR(WriteFileAtomic(
-      run.run_dir + "/ccs.json",
-      CcsJson(run.loop->vectors(), run.loop->weights())));
+  DSF_RETURN_IF_ERROR(
+      WriteFileAtomic(run.run_dir + "/ccs.json",
+                      CcsJson(run.loop->vectors(), run.loop->weights())));
   run.done.iteration = k;
   run.done.wall_seconds = wall;
   run.loop->Save(&run.done);
@@ -359,8 +361,9 @@ StatusOr<std::unique_ptr<OuterRun>> Prepare(const RunConfig& config,
                      ? (fs::path(run->rc.out_dir) / run->name).string()
                      : std::move(run_dir);
   run->train_env = std::make_unique<FeatureRangeEnv>(*run->c.env);
-  run->tests = TestTasks(run->c.env->Spec().feature_dim, run->rc.eval.test_tasks,
-                         static_cast<uint64_t>(run->rc.eval.test_seed));
+  run->tests =
+      TestTasks(run->c.env->Spec().feature_dim, run->rc.eval.test_tasks,
+                static_cast<uint64_t>(run->rc.eval.test_seed));
   return run;
 }
 
@@ -377,18 +380,21 @@ std::string StartLine(const OuterRun& run) {
 
 StatusOr<RunResult> RunOuter(const RunConfig& config,
                              const RunOptions& options) {
-  DSF_CHECK_MSG(config.algorithm != kAlgorithmSingle, "RunOuter of a single run");
+  DSF_CHECK_MSG(config.algorithm != kAlgorithmSingle,
+                "RunOuter of a single run");
   DSF_ASSIGN_OR_RETURN(std::unique_ptr<OuterRun> run, Prepare(config, ""));
 
   // The run directory, its resolved config and its appended files.
-  DSF_RETURN_IF_ERROR(run_parts::PrepareRunDir(run->run_dir, options.overwrite));
+  DSF_RETURN_IF_ERROR(
+      run_parts::PrepareRunDir(run->run_dir, options.overwrite));
   RunConfig written = run->rc;
   DSF_RETURN_IF_ERROR(WriteFileAtomic(
       run->run_dir + "/config.toml",
       WriteToml(FieldsOf(written),
                 "Resolved config of run " + run->name +
                     ", written by `dsf train`.\nContinue a killed run with: "
-                    "dsf train --resume " + run->run_dir)));
+                    "dsf train --resume " +
+                    run->run_dir)));
   const int d = run->c.env->Spec().feature_dim;
   DSF_ASSIGN_OR_RETURN(OuterFiles files, OuterFiles::Open(run->run_dir, d));
   std::ostream& out = options.console ? *options.console : std::cout;
@@ -410,20 +416,21 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   const std::string config_path = run_dir + "/config.toml";
   std::error_code ec;
   if (!fs::exists(config_path, ec)) {
-    return Status::NotFound("'" + run_dir +
-                            "' is not a run directory (no config.toml); "
-                            "--resume takes the directory a run wrote, e.g. "
-                            "runs/deep_sea_treasure__sfols__exact_neutral__seed0");
+    return Status::NotFound(
+        "'" + run_dir +
+        "' is not a run directory (no config.toml); "
+        "--resume takes the directory a run wrote, e.g. "
+        "runs/deep_sea_treasure__sfols__exact_neutral__seed0");
   }
   DSF_ASSIGN_OR_RETURN(RunConfig config, LoadRunConfig(config_path, {}));
   if (config.algorithm == kAlgorithmSingle) {
     return Status::InvalidArgument(
-        "'" + run_dir + "' is a single-task run (algorithm = \"single\"), "
+        "'" + run_dir +
+        "' is a single-task run (algorithm = \"single\"), "
         "which has no checkpoints; --resume continues outer-loop runs");
   }
   DSF_ASSIGN_OR_RETURN(OuterCheckpoint checkpoint, ReadCheckpoint(run_dir));
-  DSF_ASSIGN_OR_RETURN(std::unique_ptr<OuterRun> run,
-                       Prepare(config, run_dir));
+  DSF_ASSIGN_OR_RETURN(std::unique_ptr<OuterRun> run, Prepare(config, run_dir));
 
   // The library, the loop and the φ range as they were.
   for (const std::string& file : checkpoint.policy_files) {
@@ -445,8 +452,9 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   std::ostream& out = options.console ? *options.console : std::cout;
   Console console(out, run_parts::ResolveStyle(options), &files.log);
   console.Line(StartLine(*run));
-  console.Line("resumed after iteration " + std::to_string(run->done.iteration) +
-               " from " + CheckpointDir(run_dir));
+  console.Line("resumed after iteration " +
+               std::to_string(run->done.iteration) + " from " +
+               CheckpointDir(run_dir));
   return Continue(*run, files, console);
 }
 

@@ -11,11 +11,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "dsf/algorithms/corner_weights.h"
 #include "dsf/core/weights.h"
@@ -36,17 +35,16 @@ std::string SourceDir() {
 }
 
 std::string TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("dsf_outer_test_" + name + "_" +
-                        std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() /
+      ("dsf_outer_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   return dir.string();
 }
 
 // Runs a shipped config with overrides, quietly.
 RunResult RunConfigFile(const std::string& config_name,
-                        std::vector<std::string> sets,
-                        const std::string& out) {
+                        std::vector<std::string> sets, const std::string& out) {
   sets.push_back("out_dir=" + out);
   auto config = LoadRunConfig(SourceDir() + "/configs/" + config_name, sets);
   EXPECT_TRUE(config.ok()) << config.status().message();
@@ -110,7 +108,8 @@ TEST(DstSfolsExact, FindsTheWholeFrontAndEmptiesTheQueue) {
 
   // ccs.json holds each front point within 1e-6, and nothing else
   const auto ccs = nlohmann::json::parse(*ReadFile(r.run_dir + "/ccs.json"));
-  const auto vectors = ccs.at("vectors").get<std::vector<std::vector<double>>>();
+  const auto vectors =
+      ccs.at("vectors").get<std::vector<std::vector<double>>>();
   EXPECT_EQ(vectors.size(), 10u);
   EXPECT_EQ(ccs.at("weights").size(), vectors.size());
   for (const auto& point : DstFront()) {
@@ -142,14 +141,16 @@ TEST(DstSfolsExact, BiasIsNeverPositiveAndZeroOnceTheCcsIsComplete) {
   // a complete CCS makes GPI optimal (Theorem 4): v̂ = realised
   for (const auto& [iteration, bias] : rows) {
     if (iteration == r.iterations) {
-      EXPECT_LE(std::abs(bias), 1e-6) << "test task row of iteration " << iteration;
+      EXPECT_LE(std::abs(bias), 1e-6)
+          << "test task row of iteration " << iteration;
     }
   }
   // and some earlier iteration underestimated (the check is not vacuous)
-  EXPECT_LT(std::min_element(rows.begin(), rows.end(),
-                             [](auto& a, auto& b) { return a.second < b.second; })
-                ->second,
-            -1e-3);
+  EXPECT_LT(
+      std::min_element(rows.begin(), rows.end(),
+                       [](auto& a, auto& b) { return a.second < b.second; })
+          ->second,
+      -1e-3);
   fs::remove_all(out);
 }
 
@@ -176,9 +177,9 @@ TEST(FourRoomSfolsExact, EveryVectorIsTheExactOptimumOfItsWeight) {
   // the real config runs 100 iterations (2:13 on 2 cores) to its empty
   // queue; the first 4 cover the simplex corners and one interior corner
   const std::string out = TempDir("four_room");
-  const RunResult r = RunConfigFile(
-      "four_room_sfols_exact.toml",
-      {"ols.max_iterations=4", "eval.test_tasks=3"}, out);
+  const RunResult r =
+      RunConfigFile("four_room_sfols_exact.toml",
+                    {"ols.max_iterations=4", "eval.test_tasks=3"}, out);
   ASSERT_FALSE(r.run_dir.empty());
   ASSERT_GE(r.ccs_vectors.size(), 3u);
   const auto world = FourRoomWorld::Shared();

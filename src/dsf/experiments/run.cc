@@ -7,12 +7,11 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <optional>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "dsf/agents/learners.h"
 #include "dsf/algorithms/gpi.h"
@@ -33,8 +32,8 @@ namespace {
 namespace fs = std::filesystem;
 using run_parts::Components;
 using run_parts::Console;
-using run_parts::MakeComponents;
 using run_parts::FormatDuration;
+using run_parts::MakeComponents;
 using run_parts::PrepareRunDir;
 using run_parts::Printf;
 using run_parts::ProgressLine;
@@ -51,7 +50,8 @@ class RunFiles {
                          MetricsWriter::Open(dir + "/metrics.csv"));
     DSF_ASSIGN_OR_RETURN(LineAppender eval,
                          LineAppender::Open(dir + "/eval.csv", eval_header));
-    DSF_ASSIGN_OR_RETURN(LineAppender log, LineAppender::Open(dir + "/log.txt"));
+    DSF_ASSIGN_OR_RETURN(LineAppender log,
+                         LineAppender::Open(dir + "/log.txt"));
     return RunFiles(std::move(metrics), std::move(eval), std::move(log));
   }
 
@@ -146,7 +146,8 @@ void PrintSummary(const RunResult& r, const std::string& name,
                   Console& console) {
   const TaskEvaluation& e = r.final_eval;
   const double rate = r.train.seconds > 0 ? r.train.steps / r.train.seconds : 0;
-  const auto row = [&console](const std::string& key, const std::string& value) {
+  const auto row = [&console](const std::string& key,
+                              const std::string& value) {
     std::string line = "  " + key;
     line.resize(std::max<size_t>(line.size() + 1, 24), ' ');
     console.Line(line + value);
@@ -154,15 +155,15 @@ void PrintSummary(const RunResult& r, const std::string& name,
   console.Line("");
   console.Line("run " + name);
   row("task w", ShortWeights(r.resolved.w));
-  row("return", Printf("%.4f", e.scalar_return) +
-                    "   wᵀG discounted (γ = " + Printf("%g", r.resolved.gamma) +
-                    "), mean of " + std::to_string(e.episodes) +
-                    " greedy episodes");
+  row("return", Printf("%.4f", e.scalar_return) + "   wᵀG discounted (γ = " +
+                    Printf("%g", r.resolved.gamma) + "), mean of " +
+                    std::to_string(e.episodes) + " greedy episodes");
   if (r.optimal_return) {
     row("exact optimum", Printf("%.4f", *r.optimal_return) +
                              "   V*(s0) of w by value iteration on the model");
   }
-  row("undiscounted return", Printf("%.4f", Dot(r.resolved.w, e.undiscounted_return)));
+  row("undiscounted return",
+      Printf("%.4f", Dot(r.resolved.w, e.undiscounted_return)));
   row("predicted", Printf("%.4f", e.predicted) +
                        "   v̂(s0) = max_a max_i φ[D_i(s0,a)ᵀw] (" +
                        r.resolved.risk + ")");
@@ -207,8 +208,8 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
   std::ostream& out = options.console ? *options.console : std::cout;
   Console console(out, run_parts::ResolveStyle(options), files.log());
   console.Line("run " + name + ": " + rc.learner.kind + " on " + rc.env +
-               " (γ = " + Printf("%g", spec.gamma) + "), w = " +
-               ShortWeights(rc.w) + ", risk " + rc.risk + ", " +
+               " (γ = " + Printf("%g", spec.gamma) +
+               "), w = " + ShortWeights(rc.w) + ", risk " + rc.risk + ", " +
                std::to_string(rc.train.steps) + " steps");
 
   // Random streams: training, and one evaluation seed reused by every
@@ -277,15 +278,16 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
     files.Metric(final_step, "train/steps_per_second",
                  result.train.steps / result.train.seconds);
   }
-  result.wall_seconds = std::chrono::duration<double>(
-                            std::chrono::steady_clock::now() - start)
-                            .count();
+  result.wall_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
   files.Metric(final_step, "time/wall_seconds", result.wall_seconds);
   PrintSummary(result, name, console);
   DSF_RETURN_IF_ERROR(files.status());
   DSF_RETURN_IF_ERROR(console.status());
-  DSF_RETURN_IF_ERROR(WriteFileAtomic(result.run_dir + "/summary.json",
-                                      SummaryJson(result, name).dump(2) + "\n"));
+  DSF_RETURN_IF_ERROR(
+      WriteFileAtomic(result.run_dir + "/summary.json",
+                      SummaryJson(result, name).dump(2) + "\n"));
   return result;
 }
 

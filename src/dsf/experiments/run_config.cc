@@ -131,10 +131,11 @@ Status ValidateRunConfig(const RunConfig& config) {
         "w = [0.6, 0.3, 0.1]");
   }
   if (!single && !config.w.empty()) {
-    return Status::InvalidArgument(
-        "w = " + FormatWeights(config.w) + " applies only to algorithm = "
-        "\"single\"; algorithm = \"" + config.algorithm +
-        "\" chooses its own tasks: remove w");
+    return Status::InvalidArgument("w = " + FormatWeights(config.w) +
+                                   " applies only to algorithm = "
+                                   "\"single\"; algorithm = \"" +
+                                   config.algorithm +
+                                   "\" chooses its own tasks: remove w");
   }
   if (config.risk.empty()) {
     return Status::InvalidArgument(
@@ -142,13 +143,16 @@ Status ValidateRunConfig(const RunConfig& config) {
   }
   if ((config.algorithm == "sfols" || config.algorithm == "wcpi") &&
       config.risk != "neutral") {
-    const std::string dist = config.algorithm == "sfols" ? "rdsfols"
-                                                         : "dgpi_wcpi";
+    const std::string dist =
+        config.algorithm == "sfols" ? "rdsfols" : "dgpi_wcpi";
     return Status::InvalidArgument(
-        "algorithm = \"" + config.algorithm + "\" works with expected SF "
-        "values, so risk must be \"neutral\" (got \"" + config.risk +
+        "algorithm = \"" + config.algorithm +
+        "\" works with expected SF "
+        "values, so risk must be \"neutral\" (got \"" +
+        config.risk +
         "\"); a risk operator applies to rdsfols and dgpi_wcpi: use "
-        "algorithm = \"" + dist + "\"");
+        "algorithm = \"" +
+        dist + "\"");
   }
 
   // γ: [0, 1), or the sentinel for the environment's own.
@@ -166,7 +170,8 @@ Status ValidateRunConfig(const RunConfig& config) {
     return Status::InvalidArgument(
         "name = \"" + config.name +
         "\" is not a usable directory name; use only letters, digits, '.', "
-        "'_' and '-' (e.g. \"" + SanitizeName(config.name) + "\")");
+        "'_' and '-' (e.g. \"" +
+        SanitizeName(config.name) + "\")");
   }
   if (config.out_dir.empty()) {
     return Status::InvalidArgument(

@@ -123,7 +123,7 @@ Status PrepareRunDir(const std::string& dir, bool overwrite) {
         "it, --resume to continue it, or choose another directory with "
         "--out or name");
   }
-  const char* kOutputs[] = {"metrics.csv", "eval.csv",    "log.txt",
+  const char* kOutputs[] = {"metrics.csv",  "eval.csv",    "log.txt",
                             "summary.json", "config.toml", "ccs.json",
                             "checkpoint"};
   for (const char* name : kOutputs) {

@@ -30,7 +30,7 @@ StatusOr<std::unique_ptr<Environment>> MakeEnv(const RunConfig& config);
 // environment).
 struct Components {
   RunConfig resolved;
-  std::unique_ptr<Environment> env;       // training episodes
+  std::unique_ptr<Environment> env;  // training episodes
   // Periodic evaluations during training need their own environment, so as
   // not to break into a training episode; after training, env serves.
   std::unique_ptr<Environment> eval_env;

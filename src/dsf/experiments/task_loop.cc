@@ -36,9 +36,9 @@ class OlsLoop final : public TaskLoop {
   }
   int max_iterations() const override { return config_.max_iterations; }
   std::vector<std::pair<std::string, double>> Metrics() const override {
-    return {{"outer/ccs_size", static_cast<double>(vectors().size())},
-            {"outer/queue_size",
-             static_cast<double>(ols_->state().queue.size())}};
+    return {
+        {"outer/ccs_size", static_cast<double>(vectors().size())},
+        {"outer/queue_size", static_cast<double>(ols_->state().queue.size())}};
   }
   std::string ProgressText() const override {
     return "queue " + std::to_string(ols_->state().queue.size());
@@ -131,8 +131,8 @@ StatusOr<std::unique_ptr<TaskLoop>> MakeTaskLoop(
     wcpi = std::make_unique<Wcpi>(d, config.wcpi, *checkpoint->wcpi);
   } else {
     // Algorithm 5, line 1: the first task is a seeded random draw.
-    Rng start = StreamRng(static_cast<uint64_t>(config.seed),
-                          Stream::kWcpiStart, 0);
+    Rng start =
+        StreamRng(static_cast<uint64_t>(config.seed), Stream::kWcpiStart, 0);
     wcpi = std::make_unique<Wcpi>(d, config.wcpi, start);
   }
   return std::unique_ptr<TaskLoop>(
