@@ -218,7 +218,8 @@ int Main(int argc, char** argv) {
       "iteration (its config.toml and checkpoint/). ccs.json, eval.csv and "
       "the metrics end as in an uninterrupted run with the same seed; only "
       "timings (train/steps_per_second, train/seconds, time/wall_seconds) "
-      "differ");
+      "differ")
+      ->type_name("RUN_DIR");
   train
       ->add_option("-s,--set", sets,
                    "Override one key, e.g. --set train.steps=2000 "

@@ -51,7 +51,8 @@ std::string ResolvedValueSource(const std::string& algorithm,
 void RunConfig::Fields(FieldVisitor& v) {
   v.Field("name", name,
           {.help = "run directory name; empty = "
-                   "<env>__<learner kind>__<risk>__seed<k>"});
+                   "<env>__<learner kind>__<risk>__seed<k> (single) or "
+                   "<env>__<algorithm>__<learner kind>_<risk>__seed<k>"});
   v.Field("seed", seed,
           {.help = "seed of every random stream (training, evaluation)",
            .min = 0.0});
