@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "dsf/agents/learners.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 
 namespace dsf {
@@ -29,6 +30,48 @@ TEST(FeatureBox, DeepSeaTreasureSpansTreasureAndTimeOverOneMinusGamma) {
   EXPECT_NEAR(box.hi[0], 2370.0, 1e-9);
   EXPECT_NEAR(box.lo[1], -100.0, 1e-9);
   EXPECT_NEAR(box.hi[1], 0.0, 1e-9);
+}
+
+TEST(FeatureRangeEnv, RecordsTheRangeOfPhiItStepped) {
+  auto dst = MakeDeepSeaTreasure();
+  FeatureRangeEnv env(*dst);
+  EXPECT_FALSE(env.seen());
+  Rng rng(0);
+  TimeStep ts;
+  env.Reset(rng, &ts);
+  env.Step(kDstRight, &ts);  // (0, 1), water: φ = (0, −1)
+  env.Step(kDstDown, &ts);   // (1, 1), water: φ = (0, −1)
+  env.Step(kDstDown, &ts);   // (2, 1), treasure 8.2: φ = (8.2, −1)
+  ASSERT_TRUE(ts.terminated);
+  ASSERT_TRUE(env.seen());
+  EXPECT_EQ(env.phi_min(), (std::vector<double>{0.0, -1.0}));
+  EXPECT_EQ(env.phi_max(), (std::vector<double>{8.2, -1.0}));
+  const FeatureBox box =
+      FeatureBoxFromRange(env.phi_min(), env.phi_max(), 0.99);
+  EXPECT_NEAR(box.hi[0], 820.0, 1e-9);
+  EXPECT_NEAR(box.lo[1], -100.0, 1e-9);
+  EXPECT_EQ(box.hi[1], 0.0);
+}
+
+TEST(PredictedValueVector, IsTheExactPolicysSfAtTheStart) {
+  // the exact learner for w = (0, 1) (time only) takes the nearest
+  // treasure, one step down: ψ*(s0, down) = (0.7, −1)
+  auto env = MakeDeepSeaTreasure();
+  auto risk = MakeRiskOperator("neutral");
+  ASSERT_TRUE(risk.ok());
+  LearnerConfig config;
+  config.kind = "exact";
+  auto learner = MakeLearner(config, env->Spec(), env->Model(), **risk);
+  ASSERT_TRUE(learner.ok()) << learner.status().message();
+  const std::vector<double> w = {0.0, 1.0};
+  (*learner)->BeginTask(w);
+  const auto policy = (*learner)->FinishTask();
+  Rng rng(0);
+  const std::vector<double> v =
+      PredictedValueVector(*env, *policy, w, **risk, 3, rng);
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_NEAR(v[0], 0.7, 1e-9);
+  EXPECT_NEAR(v[1], -1.0, 1e-9);
 }
 
 TEST(TestTasks, AreSeededDrawsOnTheSimplex) {
