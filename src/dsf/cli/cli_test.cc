@@ -324,5 +324,27 @@ TEST_F(DsfBinary, RunKilledInAnIterationResumesToTheSameResults) {
             UntimedMetrics(whole + "/metrics.csv"));
 }
 
+TEST_F(DsfBinary, ExactRunResumesBySolvingItsPoliciesAgain) {
+  // the exact learner's library members are not stored (each is solved
+  // again from its w on resume), and the resumed run still ends the same
+  const char* source = std::getenv("DSF_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::string run = "train '" + std::string(source) +
+                          "/configs/dst_sfols_exact.toml' "
+                          "--set eval.test_tasks=8 --set name=r "
+                          "--progress none ";
+  ASSERT_EQ(Dsf(run + "--out '" + dir_ + "/whole'").code, 0);
+  const Outcome killed =
+      Dsf(run + "--out '" + dir_ + "/resumed'", "DSF_TEST_KILL_IN_ITERATION=5");
+  EXPECT_TRUE(killed.code == 128 + 9 || killed.code == -1) << killed.err;
+  const std::string resumed = dir_ + "/resumed/r";
+  EXPECT_FALSE(std::filesystem::exists(resumed + "/checkpoint/policy_0.bin"));
+  const Outcome again = Dsf("train --resume '" + resumed + "' --progress none");
+  ASSERT_EQ(again.code, 0) << again.err;
+  const std::string whole = dir_ + "/whole/r";
+  EXPECT_EQ(*ReadFile(resumed + "/ccs.json"), *ReadFile(whole + "/ccs.json"));
+  EXPECT_EQ(*ReadFile(resumed + "/eval.csv"), *ReadFile(whole + "/eval.csv"));
+}
+
 }  // namespace
 }  // namespace dsf

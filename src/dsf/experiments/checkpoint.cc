@@ -135,6 +135,7 @@ Status WriteCheckpoint(const std::string& run_dir, const OuterCheckpoint& c) {
                 {"phi_min", Numbers(c.phi_min)},
                 {"phi_max", Numbers(c.phi_max)},
                 {"policy_files", c.policy_files},
+                {"policy_tasks", c.policy_tasks},
                 {"file_bytes",
                  {{"eval.csv", c.eval_bytes},
                   {"metrics.csv", c.metrics_bytes},
@@ -170,6 +171,14 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
     c.phi_min = ToNumbers(state.at("phi_min"));
     c.phi_max = ToNumbers(state.at("phi_max"));
     c.policy_files = state.at("policy_files").get<std::vector<std::string>>();
+    c.policy_tasks =
+        state.at("policy_tasks").get<std::vector<std::vector<double>>>();
+    if (c.policy_tasks.size() != c.policy_files.size()) {
+      return Status::InvalidArgument(
+          path + ": malformed checkpoint: " +
+          std::to_string(c.policy_files.size()) + " policy files but " +
+          std::to_string(c.policy_tasks.size()) + " policy tasks");
+    }
     const json& bytes = state.at("file_bytes");
     c.eval_bytes = bytes.at("eval.csv").get<int64_t>();
     c.metrics_bytes = bytes.at("metrics.csv").get<int64_t>();

@@ -3,7 +3,8 @@
 // uninterrupted run would.
 //
 //   <run dir>/checkpoint/state.json     OuterCheckpoint (written last)
-//   <run dir>/checkpoint/policy_<i>.bin library member i (WritePolicy)
+//   <run dir>/checkpoint/policy_<i>.bin library member i (WritePolicy),
+//                                       unless it can be solved again
 //   <run dir>/ccs.json                  {"vectors": [[...]], "weights":
 //   [[...]]}
 //
@@ -36,8 +37,13 @@ struct OuterCheckpoint {
   // Range of φ seen in training (environments without a model; the OLS box).
   bool phi_seen = false;
   std::vector<double> phi_min, phi_max;  // [D]
-  // Library members in order: file names inside checkpoint/.
+  // Library members in order: file names inside checkpoint/, and the task w
+  // each was trained for. A member of a learner that does not learn from
+  // experience (exact) has no file (""): its policy is a pure function of
+  // the model and w, so a resume solves it again (bit-identical) instead of
+  // storing a dense table (57 MB per FourRoom policy).
   std::vector<std::string> policy_files;
+  std::vector<std::vector<double>> policy_tasks;  // [P][D]
   // Sizes in bytes of the appended run files when the iteration completed:
   // a resumed run truncates them to these, dropping any partial iteration.
   int64_t eval_bytes = 0, metrics_bytes = 0, log_bytes = 0;

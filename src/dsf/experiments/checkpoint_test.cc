@@ -40,7 +40,8 @@ TEST(Checkpoint, RoundTripsOlsStateIncludingInfinitePriorities) {
   c.phi_seen = true;
   c.phi_min = {0.0, -1.0};
   c.phi_max = {23.7, -1.0};
-  c.policy_files = {"policy_0.bin", "policy_1.bin"};
+  c.policy_files = {"policy_0.bin", ""};
+  c.policy_tasks = {{1.0, 0.0}, {0.25, 0.75}};
   c.eval_bytes = 10;
   c.metrics_bytes = 20;
   c.log_bytes = 30;
@@ -60,6 +61,7 @@ TEST(Checkpoint, RoundTripsOlsStateIncludingInfinitePriorities) {
   EXPECT_EQ(back->ols->pending, s.pending);
   EXPECT_EQ(back->phi_max, c.phi_max);
   EXPECT_EQ(back->policy_files, c.policy_files);
+  EXPECT_EQ(back->policy_tasks, c.policy_tasks);
   EXPECT_EQ(back->log_bytes, 30);
   fs::remove_all(dir);
 }

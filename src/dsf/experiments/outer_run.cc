@@ -233,11 +233,15 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   const std::vector<double> value = ValueVector(run, *policy, w, k);
   DSF_ASSIGN_OR_RETURN(const bool joined, run.loop->AddPolicy(w, value));
   if (joined) {
-    const std::string file =
-        "policy_" + std::to_string(run.library.size()) + ".bin";
-    DSF_RETURN_IF_ERROR(
-        WritePolicyFile(CheckpointDir(run.run_dir) + "/" + file, *policy));
+    // an exact policy is solved again on resume rather than stored
+    std::string file;
+    if (run.c.learner->LearnsFromExperience()) {
+      file = "policy_" + std::to_string(run.library.size()) + ".bin";
+      DSF_RETURN_IF_ERROR(
+          WritePolicyFile(CheckpointDir(run.run_dir) + "/" + file, *policy));
+    }
     run.done.policy_files.push_back(file);
+    run.done.policy_tasks.emplace_back(w.begin(), w.end());
     run.library.Add(std::move(policy));
   }
   run.done.total_steps += trained.steps;
@@ -433,7 +437,20 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   DSF_ASSIGN_OR_RETURN(std::unique_ptr<OuterRun> run, Prepare(config, run_dir));
 
   // The library, the loop and the φ range as they were.
-  for (const std::string& file : checkpoint.policy_files) {
+  for (size_t i = 0; i < checkpoint.policy_files.size(); ++i) {
+    const std::string& file = checkpoint.policy_files[i];
+    if (file.empty()) {
+      if (run->c.learner->LearnsFromExperience()) {
+        return Status::InvalidArgument(
+            "'" + run_dir + "': library member " + std::to_string(i) +
+            " has no policy file, but learner \"" + config.learner.kind +
+            "\" cannot solve it again; the checkpoint does not belong to "
+            "this config");
+      }
+      run->c.learner->BeginTask(checkpoint.policy_tasks[i]);
+      run->library.Add(run->c.learner->FinishTask());
+      continue;
+    }
     DSF_ASSIGN_OR_RETURN(std::unique_ptr<Policy> policy,
                          ReadPolicyFile(CheckpointDir(run_dir) + "/" + file));
     run->library.Add(std::move(policy));
