@@ -48,9 +48,7 @@ int KillIteration() {
 // The appended files of an outer run.
 struct OuterFiles {
   static StatusOr<OuterFiles> Open(const std::string& dir, int d) {
-    std::string header = "iteration,task";
-    for (int i = 0; i < d; ++i) header += ",w_" + std::to_string(i);
-    header += ",return,undiscounted_return,predicted,bias,episodes";
+    const std::string header = run_parts::EvalCsvHeader("iteration,task", d);
     DSF_ASSIGN_OR_RETURN(MetricsWriter metrics,
                          MetricsWriter::Open(dir + "/metrics.csv"));
     DSF_ASSIGN_OR_RETURN(LineAppender eval,

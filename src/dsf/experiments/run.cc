@@ -43,9 +43,8 @@ using run_parts::ShortWeights;
 class RunFiles {
  public:
   static StatusOr<RunFiles> Open(const std::string& dir, int d) {
-    std::string eval_header = "iteration,step";
-    for (int i = 0; i < d; ++i) eval_header += ",w_" + std::to_string(i);
-    eval_header += ",return,undiscounted_return,predicted,bias,episodes";
+    const std::string eval_header =
+        run_parts::EvalCsvHeader("iteration,step", d);
     DSF_ASSIGN_OR_RETURN(MetricsWriter metrics,
                          MetricsWriter::Open(dir + "/metrics.csv"));
     DSF_ASSIGN_OR_RETURN(LineAppender eval,

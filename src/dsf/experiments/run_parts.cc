@@ -153,6 +153,12 @@ std::string FormatDuration(double seconds) {
   return buf;
 }
 
+std::string EvalCsvHeader(std::string_view leading, int d) {
+  std::string header(leading);
+  for (int i = 0; i < d; ++i) header += ",w_" + std::to_string(i);
+  return header + ",return,undiscounted_return,predicted,bias,episodes";
+}
+
 std::string ShortWeights(std::span<const double> w) {
   std::string out = "[";
   for (size_t i = 0; i < w.size(); ++i) {

@@ -9,6 +9,7 @@
 #include <ostream>
 #include <span>
 #include <string>
+#include <string_view>
 
 #include "dsf/agents/learner.h"
 #include "dsf/algorithms/train_task.h"
@@ -75,6 +76,9 @@ Status PrepareRunDir(const std::string& dir, bool overwrite);
 
 // "1:02:03" or "2:03"; "?" for a negative or huge duration.
 std::string FormatDuration(double seconds);
+// The eval.csv header: the leading key columns ("iteration,step" or
+// "iteration,task"), w_0..w_{d-1}, then the evaluation columns.
+std::string EvalCsvHeader(std::string_view leading, int d);
 // "[0.6, 0.3, 0.1]": short, for people (files keep every digit).
 std::string ShortWeights(std::span<const double> w);
 // snprintf of one number.
