@@ -1,0 +1,48 @@
+// MuJoCo handles (DESIGN.md §4.2): one immutable mjModel per model file,
+// shared by every environment of the process; one mjData per environment;
+// MuJoCo's warnings and errors turned into failures that carry its message.
+#ifndef DSF_ENVS_MUJOCO_MUJOCO_MODEL_H_
+#define DSF_ENVS_MUJOCO_MUJOCO_MODEL_H_
+
+#include <mujoco/mujoco.h>
+
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "dsf/core/status.h"
+
+namespace dsf {
+
+struct MjModelDeleter {
+  void operator()(mjModel* m) const { mj_deleteModel(m); }
+};
+struct MjDataDeleter {
+  void operator()(mjData* d) const { mj_deleteData(d); }
+};
+using MjDataPtr = std::unique_ptr<mjData, MjDataDeleter>;
+
+// The model in `file` (a name inside the models directory, e.g.
+// "reacher.xml", or an absolute path), compiled once per process and shared
+// (a weak cache: the model lives while an environment holds it). Errors
+// carry MuJoCo's compiler message and the path.
+StatusOr<std::shared_ptr<const mjModel>> LoadModel(const std::string& file);
+
+// A model compiled from XML text (tests: tiny inline models). Not cached.
+StatusOr<std::shared_ptr<const mjModel>> LoadModelFromXml(std::string_view xml);
+
+// The models directory: $DSF_MODELS_DIR if set, else the source tree's
+// models/ (fixed at build time).
+std::string ModelsDir();
+
+// A fresh mjData for the model, reset to the model's initial state.
+MjDataPtr MakeData(const mjModel& model);
+
+// OK unless MuJoCo raised a warning (instability, contact overflow, bad
+// control, ...) in d since the last call; the error names the warning and
+// the time. Clears the counters it reported.
+Status TakeWarnings(mjData* d);
+
+}  // namespace dsf
+
+#endif  // DSF_ENVS_MUJOCO_MUJOCO_MODEL_H_
