@@ -6,6 +6,7 @@
 #ifndef DSF_ENVS_ENVIRONMENT_H_
 #define DSF_ENVS_ENVIRONMENT_H_
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,15 @@ class Environment {
   // The explicit model of a tabular environment (for exact oracles), or
   // nullptr for environments without one.
   virtual const TabularModel* Model() const { return nullptr; }
+
+  // The control vector that `action` applies, for environments whose actions
+  // are a discrete set of continuous controls (an ActionDiscretizer's
+  // Control(action), one entry per actuator in [−1, 1]); empty for
+  // environments whose actions are not control vectors (the tabular ones).
+  // Every action of one environment has the same length. The span stays
+  // valid while the environment lives. Overrides must not depend on the
+  // episode state. REQUIRES: 0 <= action < Spec().num_actions.
+  virtual std::span<const double> ControlOf(int action) const { return {}; }
 };
 
 }  // namespace dsf
