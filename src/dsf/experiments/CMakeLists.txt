@@ -5,13 +5,13 @@ dsf_library(dsf_config_io
   SOURCES config_io.cc config_override.cc config_write.cc field_text.cc
             DEPS dsf_core tomlplusplus::tomlplusplus)
 dsf_library(dsf_experiments
-  SOURCES checkpoint.cc outer_eval.cc outer_run.cc outputs.cc run.cc
-          run_config.cc run_parts.cc task_loop.cc
+  SOURCES checkpoint.cc outer_eval.cc outer_run.cc outputs.cc rollout.cc
+          run.cc run_config.cc run_parts.cc task_loop.cc
   DEPS dsf_config_io dsf_algorithms dsf_envs tomlplusplus::tomlplusplus
        nlohmann_json::nlohmann_json)
 
 dsf_test(dsf_config_io_test SOURCES config_io_test.cc DEPS dsf_config_io)
 dsf_test(dsf_experiments_test
   SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc
-          outputs_test.cc run_config_test.cc run_test.cc
+          outputs_test.cc rollout_test.cc run_config_test.cc run_test.cc
   DEPS dsf_experiments)
