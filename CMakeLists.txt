@@ -41,6 +41,13 @@ endif()
 add_library(dsf_glpk INTERFACE)
 target_include_directories(dsf_glpk INTERFACE ${GLPK_INCLUDE_DIR})
 target_link_libraries(dsf_glpk INTERFACE ${GLPK_LIBRARY})
+# MuJoCo 2.2.2 for the continuous-control environments (DESIGN.md §4.2).
+# Debian's mujocoConfig.cmake also needs libqhull-dev to be installed.
+find_package(mujoco QUIET)
+if(NOT mujoco_FOUND)
+  message(FATAL_ERROR "MuJoCo not found: install the Debian packages "
+                      "libmujoco-dev and libqhull-dev (tools/setup.sh does)")
+endif()
 if(DSF_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

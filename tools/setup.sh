@@ -12,6 +12,7 @@ packages=(
   cmake g++ make pkg-config
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libcdd-dev libglpk-dev
+  libmujoco-dev libqhull-dev
   libgtest-dev libbenchmark-dev
   python3-matplotlib
 )

@@ -1,6 +1,7 @@
 # envs: the Environment interface, the registry and the environments
 # (DESIGN.md §4). dsf_envs_tabular holds the tabular worlds and their exact
-# oracles; dsf_envs is the registry over every environment family.
+# oracles; dsf_envs_mujoco the MuJoCo environments with their model handles
+# and the ActionDiscretizer; dsf_envs is the registry over every family.
 dsf_library(dsf_envs_tabular
   SOURCES
     tabular/tabular_model.cc
@@ -10,7 +11,16 @@ dsf_library(dsf_envs_tabular
     tabular/random_mdp.cc
     tabular/oracles.cc
   DEPS dsf_core)
-dsf_library(dsf_envs SOURCES registry.cc DEPS dsf_envs_tabular)
+dsf_library(dsf_envs_mujoco
+  SOURCES
+    action_discretizer.cc
+    mujoco/mujoco_model.cc
+    mujoco/reacher.cc
+  DEPS dsf_core mujoco::mujoco)
+# the models directory the build falls back to when DSF_MODELS_DIR is unset
+target_compile_definitions(dsf_envs_mujoco PRIVATE
+  DSF_DEFAULT_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+dsf_library(dsf_envs SOURCES registry.cc DEPS dsf_envs_tabular dsf_envs_mujoco)
 
 dsf_test(dsf_envs_tabular_test
   SOURCES
@@ -21,4 +31,10 @@ dsf_test(dsf_envs_tabular_test
     tabular/random_mdp_test.cc
     tabular/oracles_test.cc
   DEPS dsf_envs_tabular)
+dsf_test(dsf_envs_mujoco_test
+  SOURCES
+    action_discretizer_test.cc
+    mujoco/mujoco_model_test.cc
+    mujoco/reacher_test.cc
+  DEPS dsf_envs_mujoco)
 dsf_test(dsf_envs_test SOURCES registry_test.cc conformance_test.cc DEPS dsf_envs)

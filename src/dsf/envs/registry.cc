@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "dsf/core/spec.h"
+#include "dsf/envs/mujoco/reacher.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/envs/tabular/four_room.h"
 #include "dsf/envs/tabular/random_mdp.h"
@@ -101,6 +102,17 @@ const std::vector<EnvEntry>& Table() {
                   {"terminal", ParamKind::kDouble, mdp.terminal},
                   {"seed", ParamKind::kInt, double(mdp.seed)}},
                  MakeRandomMdpFromArgs});
+    t.push_back({"reacher",
+                 "MuJoCo 2-link arm, 9 discrete torques, phi_i = 1 - 4 * "
+                 "distance of the fingertip to 4 fixed targets, 50 steps "
+                 "(MO-Gymnasium mo-reacher)",
+                 {},
+                 [](const EnvArgs&, std::string name)
+                     -> StatusOr<std::unique_ptr<Environment>> {
+                   DSF_ASSIGN_OR_RETURN(std::unique_ptr<Reacher> env,
+                                        Reacher::Make(std::move(name)));
+                   return std::unique_ptr<Environment>(std::move(env));
+                 }});
     return t;
   }();
   return table;
