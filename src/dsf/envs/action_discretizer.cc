@@ -20,9 +20,9 @@ ActionDiscretizer::ActionDiscretizer(int num_actuators,
 StatusOr<ActionDiscretizer> ActionDiscretizer::Grid(int num_actuators,
                                                     int levels) {
   if (num_actuators < 1) {
-    return Status::InvalidArgument("an action grid needs at least one "
-                                   "actuator, got " +
-                                   std::to_string(num_actuators));
+    return Status::InvalidArgument(
+        "an action grid needs at least one actuator, got " +
+        std::to_string(num_actuators));
   }
   if (levels < 2) {
     return Status::InvalidArgument(
@@ -64,14 +64,13 @@ StatusOr<ActionDiscretizer> ActionDiscretizer::Grid(int num_actuators,
 StatusOr<ActionDiscretizer> ActionDiscretizer::FromList(
     std::vector<std::vector<double>> controls) {
   if (controls.empty()) {
-    return Status::InvalidArgument("an action list needs at least one "
-                                   "control vector");
+    return Status::InvalidArgument(
+        "an action list needs at least one control vector");
   }
   if (static_cast<long>(controls.size()) > kMaxActions) {
-    return Status::InvalidArgument("an action list holds at most " +
-                                   std::to_string(kMaxActions) +
-                                   " control vectors, got " +
-                                   std::to_string(controls.size()));
+    return Status::InvalidArgument(
+        "an action list holds at most " + std::to_string(kMaxActions) +
+        " control vectors, got " + std::to_string(controls.size()));
   }
   const size_t num_actuators = controls[0].size();
   if (num_actuators == 0) {
@@ -85,14 +84,14 @@ StatusOr<ActionDiscretizer> ActionDiscretizer::FromList(
     if (controls[i].size() != num_actuators) {
       return Status::InvalidArgument(
           "control vector " + std::to_string(i) + " has " +
-          std::to_string(controls[i].size()) + " entries, control vector 0 "
-          "has " + std::to_string(num_actuators));
+          std::to_string(controls[i].size()) +
+          " entries, control vector 0 has " + std::to_string(num_actuators));
     }
     for (double u : controls[i]) {
       if (!(u >= -1.0 && u <= 1.0)) {
-        return Status::InvalidArgument(
-            "control vector " + std::to_string(i) + " has entry " +
-            std::to_string(u) + " outside [-1, 1]");
+        return Status::InvalidArgument("control vector " + std::to_string(i) +
+                                       " has entry " + std::to_string(u) +
+                                       " outside [-1, 1]");
       }
       flat.push_back(u);
     }
@@ -111,8 +110,8 @@ int ActionDiscretizer::Index(std::span<const double> control) const {
   if (static_cast<int>(control.size()) != num_actuators_) return -1;
   // a linear scan: exact match of every entry, first row wins
   for (int i = 0; i < size_; ++i) {
-    const double* row = controls_.data() + static_cast<size_t>(i) *
-                                               num_actuators_;
+    const double* row =
+        controls_.data() + static_cast<size_t>(i) * num_actuators_;
     if (std::equal(control.begin(), control.end(), row)) return i;
   }
   return -1;

@@ -20,9 +20,9 @@ TEST(ActionDiscretizer, GridOfThreeLevelsOnTwoActuatorsIsInProductOrder) {
   ASSERT_EQ(grid->size(), 9);
   ASSERT_EQ(grid->num_actuators(), 2);
   // the last actuator varies fastest
-  const std::vector<std::vector<double>> expected = {
-      {-1, -1}, {-1, 0}, {-1, 1}, {0, -1}, {0, 0},
-      {0, 1},   {1, -1}, {1, 0},  {1, 1}};
+  const std::vector<std::vector<double>> expected = {{-1, -1}, {-1, 0}, {-1, 1},
+                                                     {0, -1},  {0, 0},  {0, 1},
+                                                     {1, -1},  {1, 0},  {1, 1}};
   for (int i = 0; i < 9; ++i) EXPECT_EQ(ControlVector(*grid, i), expected[i]);
 }
 

@@ -146,8 +146,8 @@ StatusOr<std::shared_ptr<const mjModel>> LoadModelFromXml(
   if (mj_makeEmptyFileVFS(vfs.get(), kName, static_cast<int>(xml.size())) !=
       0) {
     mj_deleteVFS(vfs.get());
-    return Status::Internal("MuJoCo could not make a virtual file for the "
-                            "inline model");
+    return Status::Internal(
+        "MuJoCo could not make a virtual file for the inline model");
   }
   const int i = mj_findFileVFS(vfs.get(), kName);
   DSF_CHECK_GE(i, 0);
@@ -176,8 +176,8 @@ Status TakeWarnings(mjData* d) {
   if (!any) return Status::Ok();
 
   // every raised warning by name, its count and MuJoCo's last info index
-  std::string message = "MuJoCo warning at time " + std::to_string(d->time) +
-                        ":";
+  std::string message =
+      "MuJoCo warning at time " + std::to_string(d->time) + ":";
   for (int i = 0; i < mjNWARNING; ++i) {
     const mjWarningStat& w = d->warning[i];
     if (w.number == 0) continue;

@@ -1,6 +1,7 @@
 #include "dsf/envs/mujoco/mujoco_model.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -9,8 +10,6 @@
 #include <fstream>
 #include <memory>
 #include <string>
-
-#include <unistd.h>
 
 namespace dsf {
 namespace {

@@ -25,8 +25,8 @@ StatusOr<std::unique_ptr<Reacher>> Reacher::Make(std::string name) {
 
   DSF_ASSIGN_OR_RETURN(ActionDiscretizer actions,
                        ActionDiscretizer::Grid(model->nu, 3));
-  return std::unique_ptr<Reacher>(new Reacher(
-      std::move(name), std::move(model), std::move(actions), tip_site));
+  return std::unique_ptr<Reacher>(new Reacher(std::move(name), std::move(model),
+                                              std::move(actions), tip_site));
 }
 
 Reacher::Reacher(std::string name, std::shared_ptr<const mjModel> model,
@@ -71,8 +71,8 @@ void Reacher::Reset(Rng& rng, TimeStep* out) {
 }
 
 void Reacher::Step(int action, TimeStep* out) {
-  DSF_CHECK_MSG(active_, "reacher Step without Reset or after the episode "
-                         "ended");
+  DSF_CHECK_MSG(active_,
+                "reacher Step without Reset or after the episode ended");
   DSF_CHECK_GE(action, 0);
   DSF_CHECK_LT(action, spec_.num_actions);
   mjData* d = data_.get();

@@ -69,9 +69,9 @@ class Reacher : public Environment {
   std::shared_ptr<const mjModel> model_;
   MjDataPtr data_;
   ActionDiscretizer actions_;
-  int tip_site_;       // the "fingertip" site's id
-  Rng rng_{0};         // the episode's generator, from Reset's rng
-  int t_ = 0;          // steps taken in this episode
+  int tip_site_;         // the "fingertip" site's id
+  Rng rng_{0};           // the episode's generator, from Reset's rng
+  int t_ = 0;            // steps taken in this episode
   bool active_ = false;  // Reset was called and the episode has not ended
 };
 

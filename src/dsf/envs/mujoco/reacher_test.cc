@@ -147,8 +147,8 @@ TEST_F(ReacherTest, PhiIsOneMinusFourDistanceToEachTarget) {
       env_->Step(actions.UniformInt(9), &ts);
       const auto tip = TipFromBody();
       for (int i = 0; i < 4; ++i) {
-        const double distance = std::hypot(tip[0] - targets[i][0],
-                                           tip[1] - targets[i][1]);
+        const double distance =
+            std::hypot(tip[0] - targets[i][0], tip[1] - targets[i][1]);
         ASSERT_NEAR(ts.phi[i], 1.0 - 4.0 * distance, 1e-12) << i;
       }
     }
