@@ -276,6 +276,80 @@ TEST_F(DsfBinary, ResumeNeedsAnOuterRunWithACheckpoint) {
                   {"--resume RUN_DIR takes no CONFIG"});
 }
 
+// The step rows of a rollout CSV: those whose third field (the action) is
+// not empty, so the header and the reset rows are left out.
+int RolloutStepRows(const std::string& csv) {
+  std::istringstream lines(csv);
+  std::string line;
+  std::getline(lines, line);
+  int steps = 0;
+  while (std::getline(lines, line)) {
+    const size_t second = line.find(',', line.find(',') + 1);
+    if (line.at(second + 1) != ',') ++steps;
+  }
+  return steps;
+}
+
+TEST_F(DsfBinary, RolloutWritesOneRowPerStepToStdoutOrAFile) {
+  // down from the start lands on the 0.7 treasure and terminates
+  const std::string expected =
+      "episode,t,action,obs_0,obs_1,phi_0,phi_1,terminated,truncated\n"
+      "0,0,,0,0,,,0,0\n"
+      "0,1,1,1,0,0.7,-1,1,0\n"
+      "1,0,,0,0,,,0,0\n"
+      "1,1,1,1,0,0.7,-1,1,0\n";
+  const Outcome o = Dsf("rollout deep_sea_treasure --steps 2 --policy 1");
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_EQ(o.out, expected);
+  EXPECT_EQ(o.err, "");
+
+  const std::string path = dir_ + "/rollout.csv";
+  const Outcome f =
+      Dsf("rollout deep_sea_treasure --steps 2 --policy 1 --out " + path);
+  ASSERT_EQ(f.code, 0) << f.err;
+  EXPECT_EQ(f.out, "");
+  EXPECT_EQ(*ReadFile(path), expected);
+}
+
+TEST_F(DsfBinary, RolloutDefaultsToAThousandRandomStepsAndIsSeeded) {
+  const Outcome a = Dsf("rollout deep_sea_treasure");
+  ASSERT_EQ(a.code, 0) << a.err;
+  EXPECT_EQ(RolloutStepRows(a.out), 1000);
+  EXPECT_EQ(Dsf("rollout deep_sea_treasure --seed 0 --policy random").out,
+            a.out);
+  const Outcome b = Dsf("rollout 'random_mdp(seed=3)' --seed 7 --steps 300");
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(RolloutStepRows(b.out), 300);
+  EXPECT_EQ(Dsf("rollout 'random_mdp(seed=3)' --seed 7 --steps 300").out,
+            b.out);
+  EXPECT_NE(Dsf("rollout 'random_mdp(seed=3)' --seed 8 --steps 300").out,
+            b.out);
+}
+
+TEST_F(DsfBinary, RolloutErrorsSayWhatIsWrong) {
+  ExpectUserError(Dsf("rollout nowhere"),
+                  {"unknown environment 'nowhere'", "deep_sea_treasure"});
+  ExpectUserError(Dsf("rollout 'random_mdp(colour=3)'"),
+                  {"unknown parameter 'colour'"});
+  ExpectUserError(Dsf("rollout deep_sea_treasure --policy sideways"),
+                  {"unknown policy 'sideways'", "random, zero or an action"});
+  ExpectUserError(Dsf("rollout deep_sea_treasure --policy 4"),
+                  {"action index 4 is out of range", "[0, 4)"});
+  ExpectUserError(Dsf("rollout deep_sea_treasure --policy zero"),
+                  {"policy 'zero' needs actions that are control vectors"});
+  ExpectUserError(Dsf("rollout deep_sea_treasure --steps -5"),
+                  {"steps = -5 is out of range"});
+  ExpectUserError(Dsf("rollout deep_sea_treasure --steps many"), {"--steps"});
+  ExpectUserError(Dsf("rollout deep_sea_treasure --seed -1"), {"--seed"});
+  ExpectUserError(Dsf("rollout"), {"ENV is required"});
+  ExpectUserError(
+      Dsf("rollout deep_sea_treasure --out '" + dir_ + "/absent/r.csv'"),
+      {"cannot create rollout file", "absent/r.csv",
+       "No such file or directory"});
+  ExpectUserError(Dsf("rollout deep_sea_treasure --out '" + dir_ + "'"),
+                  {"cannot rename", dir_});
+}
+
 // metrics.csv without the rows that time the run.
 std::string UntimedMetrics(const std::string& path) {
   std::istringstream lines(*ReadFile(path));

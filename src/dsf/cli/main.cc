@@ -7,6 +7,8 @@
 //                                  every config key, or a resolved config
 //   dsf train CONFIG [--set k=v]... [--out DIR] [--overwrite]
 //   dsf train --resume RUN_DIR     continue a killed outer-loop run
+//   dsf rollout ENV [--steps N] [--seed S] [--policy random|zero|ACTION]
+//               [--out FILE.csv]   one CSV row per step of an environment
 //
 // Exit codes: 0 success, 2 any user error (bad arguments, config, name or
 // file; the message on stderr starts with "error: "), 1 an internal failure.
@@ -24,6 +26,7 @@
 #include "dsf/envs/registry.h"
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outer_run.h"
+#include "dsf/experiments/rollout.h"
 #include "dsf/experiments/run.h"
 #include "dsf/experiments/run_config.h"
 #include "dsf/risk/risk_operator.h"
@@ -177,6 +180,13 @@ int Train(const std::string& path, const std::vector<std::string>& sets,
   return kExitOk;
 }
 
+int Rollout(const RolloutOptions& options, const std::string& out_path) {
+  const Status status = out_path.empty() ? WriteRollout(options, std::cout)
+                                         : WriteRolloutFile(options, out_path);
+  if (!status.ok()) return Fail(status.WithContext("rollout " + options.env));
+  return kExitOk;
+}
+
 int Main(int argc, char** argv) {
   CLI::App app{
       "dsf: distributional successor features. Train learners on tasks w, "
@@ -237,6 +247,39 @@ int Main(int argc, char** argv) {
   train->footer("\n" + ConfigKeysHelp() + "\nRisk operators (risk = ...):\n" +
                 RiskOperatorHelp());
 
+  RolloutOptions rollout_options;
+  std::string rollout_out;
+  CLI::App* rollout = app.add_subcommand(
+      "rollout",
+      "Run an environment without a learner and write one CSV row per step: "
+      "episode, t, action, its control vector (ctrl_*, for environments "
+      "whose actions are control vectors), observation (obs_*), phi_*, "
+      "terminated, truncated. Each episode starts with a reset row (t = 0, "
+      "action and phi empty); episodes reset when they end");
+  rollout
+      ->add_option("ENV", rollout_options.env,
+                   "Environment spec, e.g. deep_sea_treasure or "
+                   "\"hopper(levels=5)\" (see `dsf envs`)")
+      ->required();
+  rollout
+      ->add_option("--steps", rollout_options.steps,
+                   "Environment steps in total, over all episodes")
+      ->capture_default_str();
+  rollout
+      ->add_option("--seed", rollout_options.seed,
+                   "Seed of the resets and of the random policy")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  rollout
+      ->add_option("--policy", rollout_options.policy,
+                   "random (uniform), zero (the action whose control vector "
+                   "is all zeros) or an action index")
+      ->capture_default_str();
+  rollout
+      ->add_option("-o,--out", rollout_out,
+                   "CSV file to write (replaced); stdout without it")
+      ->type_name("FILE.csv");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -252,6 +295,7 @@ int Main(int argc, char** argv) {
   if (risks->parsed()) return ListRisks();
   if (learners->parsed()) return ListLearnerKinds();
   if (config->parsed()) return ShowConfig(config_path, sets, out_dir);
+  if (rollout->parsed()) return Rollout(rollout_options, rollout_out);
   return Train(config_path, sets, out_dir, overwrite, progress, resume);
 }
 

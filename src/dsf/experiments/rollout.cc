@@ -190,7 +190,9 @@ Status WriteRolloutFile(const RolloutOptions& options,
   // rows into a temp file beside `path`, then renamed over it
   const std::string temp = path + ".tmp." + std::to_string(::getpid());
   std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-  if (!out) return Status::IoError(SystemError("cannot create", temp));
+  if (!out) {
+    return Status::IoError(SystemError("cannot create rollout file", path));
+  }
   WriteRolloutRows(*p.env, p.policy, options.steps, options.seed, out);
   out.close();
   if (!out) {
