@@ -16,6 +16,8 @@ dsf_library(dsf_envs_mujoco
     action_discretizer.cc
     mujoco/mujoco_model.cc
     mujoco/reacher.cc
+    mujoco/hopper.cc
+    mujoco/swimmer.cc
   DEPS dsf_core mujoco::mujoco)
 # the models directory the build falls back to when DSF_MODELS_DIR is unset
 target_compile_definitions(dsf_envs_mujoco PRIVATE
@@ -38,3 +40,11 @@ dsf_test(dsf_envs_mujoco_test
     mujoco/reacher_test.cc
   DEPS dsf_envs_mujoco)
 dsf_test(dsf_envs_test SOURCES registry_test.cc conformance_test.cc DEPS dsf_envs)
+# the hopper and swimmer tests also make them by name through the registry
+dsf_test(dsf_envs_locomotion_test
+  SOURCES mujoco/hopper_test.cc mujoco/swimmer_test.cc
+  DEPS dsf_envs)
+# its own binary: it replaces the global operator new to count allocations
+dsf_test(dsf_envs_step_allocation_test
+  SOURCES mujoco/step_allocation_test.cc
+  DEPS dsf_envs_mujoco)

@@ -5,7 +5,9 @@
 #include <utility>
 
 #include "dsf/core/spec.h"
+#include "dsf/envs/mujoco/hopper.h"
 #include "dsf/envs/mujoco/reacher.h"
+#include "dsf/envs/mujoco/swimmer.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/envs/tabular/four_room.h"
 #include "dsf/envs/tabular/random_mdp.h"
@@ -112,6 +114,27 @@ const std::vector<EnvEntry>& Table() {
                    DSF_ASSIGN_OR_RETURN(std::unique_ptr<Reacher> env,
                                         Reacher::Make(std::move(name)));
                    return std::unique_ptr<Environment>(std::move(env));
+                 }});
+    t.push_back({"hopper",
+                 "MuJoCo one-legged hopper (Gymnasium Hopper v4), levels^3 "
+                 "discrete torques, phi = [x-velocity, 10 * height gain, "
+                 "-energy] + survival bonus, terminates when it falls, 1000 "
+                 "steps (MO-Gymnasium mo-hopper)",
+                 {{"levels", ParamKind::kInt, double(HopperConfig{}.levels)}},
+                 [](const EnvArgs& args, std::string name) {
+                   HopperConfig config;
+                   config.levels = args.Int("levels");
+                   return MakeHopper(config, std::move(name));
+                 }});
+    t.push_back({"swimmer",
+                 "MuJoCo three-link swimmer (Gymnasium Swimmer v4), levels^2 "
+                 "discrete torques, phi = [x-velocity, -energy, dx, dy, "
+                 "x-speed, y-speed] of the torso, 1000 steps",
+                 {{"levels", ParamKind::kInt, double(SwimmerConfig{}.levels)}},
+                 [](const EnvArgs& args, std::string name) {
+                   SwimmerConfig config;
+                   config.levels = args.Int("levels");
+                   return MakeSwimmer(config, std::move(name));
                  }});
     return t;
   }();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <span>
 #include <string>
 #include <utility>
@@ -90,9 +91,13 @@ void Hopper::Reset(Rng& rng, TimeStep* out) {
   for (int i = 0; i < model_->nv; ++i) {
     d->qvel[i] = rng_.Uniform(-kHopperResetNoise, kHopperResetNoise);
   }
-  mj_forward(model_.get(), d);
+  try {
+    mj_forward(model_.get(), d);
+  } catch (const std::exception& e) {
+    DSF_CHECK_MSG(false, "hopper reset: " << e.what());
+  }
   const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), warnings.message());
+  DSF_CHECK_MSG(warnings.ok(), "hopper reset: " << warnings.message());
 
   WriteObservation(out);
   out->phi.assign(spec_.feature_dim, 0.0);
@@ -112,9 +117,13 @@ void Hopper::Step(int action, TimeStep* out) {
   const std::span<const double> control = actions_.Control(action);
   std::copy(control.begin(), control.end(), d->ctrl);
   const double x_before = d->qpos[0];
-  for (int k = 0; k < kHopperFrameSkip; ++k) mj_step(model_.get(), d);
+  try {
+    for (int k = 0; k < kHopperFrameSkip; ++k) mj_step(model_.get(), d);
+  } catch (const std::exception& e) {
+    DSF_CHECK_MSG(false, "hopper step: " << e.what());
+  }
   const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), warnings.message());
+  DSF_CHECK_MSG(warnings.ok(), "hopper step: " << warnings.message());
 
   // φ = [x-velocity, 10·(z − z0), −Σa²] + h·1 (MO-Gymnasium's mo-hopper)
   double energy = 0.0;

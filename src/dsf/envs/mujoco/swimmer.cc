@@ -1,6 +1,7 @@
 #include "dsf/envs/mujoco/swimmer.h"
 
 #include <algorithm>
+#include <exception>
 #include <span>
 #include <string>
 #include <utility>
@@ -76,9 +77,13 @@ void Swimmer::Reset(Rng& rng, TimeStep* out) {
   for (int i = 0; i < model_->nv; ++i) {
     d->qvel[i] = rng_.Uniform(-kSwimmerResetNoise, kSwimmerResetNoise);
   }
-  mj_forward(model_.get(), d);
+  try {
+    mj_forward(model_.get(), d);
+  } catch (const std::exception& e) {
+    DSF_CHECK_MSG(false, "swimmer reset: " << e.what());
+  }
   const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), warnings.message());
+  DSF_CHECK_MSG(warnings.ok(), "swimmer reset: " << warnings.message());
 
   WriteObservation(out);
   out->phi.assign(spec_.feature_dim, 0.0);
@@ -99,9 +104,13 @@ void Swimmer::Step(int action, TimeStep* out) {
   std::copy(control.begin(), control.end(), d->ctrl);
   const double x_before = d->qpos[0];
   const double y_before = d->qpos[1];
-  for (int k = 0; k < kSwimmerFrameSkip; ++k) mj_step(model_.get(), d);
+  try {
+    for (int k = 0; k < kSwimmerFrameSkip; ++k) mj_step(model_.get(), d);
+  } catch (const std::exception& e) {
+    DSF_CHECK_MSG(false, "swimmer step: " << e.what());
+  }
   const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), warnings.message());
+  DSF_CHECK_MSG(warnings.ok(), "swimmer step: " << warnings.message());
 
   // φ = [Δx/dt, −Σa², Δx, Δy, ẋ', ẏ'] of the torso origin (root slides)
   double energy = 0.0;

@@ -63,8 +63,8 @@ class Swimmer final : public Environment {
   // Holds the action's controls for frame_skip substeps, then writes the
   // observation, φ and the flags. Does not allocate once out's vectors have
   // their sizes. REQUIRES (checked): Reset was called, the episode has not
-  // ended, 0 <= action < num_actions, and MuJoCo raised no warning during
-  // the step (a warning aborts with MuJoCo's message).
+  // ended, 0 <= action < num_actions, and MuJoCo raised no error or warning
+  // during the step (either aborts with MuJoCo's message).
   void Step(int action, TimeStep* out) override;
 
   // The control vector of an action: actions().Control(action).
