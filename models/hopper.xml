@@ -10,10 +10,14 @@
   armature 1 and damping 1 (0 on the root joints), friction 0.9 (foot 2.0),
   the same contact softness, three gear-200 motors with ctrlrange [-1, 1],
   RK4 at timestep 0.002 and a floor plane. Gymnasium writes the model in
-  global coordinates; here every body, joint and geom is written in its
-  parent's frame (the same world positions), because MuJoCo 3 drops
-  coordinate="global". Visual assets (textures, materials, camera) are left
-  out: they do not change the dynamics.
+  global coordinates, which MuJoCo 3 drops; here every joint and geom is
+  written in its body's frame at the world position Gymnasium gives it, and
+  each body's frame sits at its joint (Gymnasium puts the leg's at z 0.35
+  and writes the foot's as pos="0.13/2 0 0.1", which MuJoCo 2.2.2 cannot
+  parse), which moves no mass and no joint: on MuJoCo 2.2.2 the two files
+  give the same masses, inertias and trajectories (hopper_test.cc checks
+  it, with the foot's frame at x 0.065). Visual assets (textures,
+  materials, camera, light) are left out: they do not change the dynamics.
 
   qpos = (rootx, rootz, rooty, thigh, leg, foot); rootz's ref makes qpos[1]
   the torso height, 1.25 in this pose.

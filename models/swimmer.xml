@@ -8,16 +8,17 @@
   viscosity 0.1), a root of two slides (x, y) and a hinge about z at the
   torso origin, two rotor hinges with range [-100, 100] degrees driven by
   gear-150 motors with ctrlrange [-1, 1], joint armature 0.1, RK4 at
-  timestep 0.01. The swimmer's geoms have contype = conaffinity = 0, so
-  nothing collides (Gymnasium also sets collision="predefined", an option
-  MuJoCo 2.2 no longer has). Visual assets are left out.
+  timestep 0.01, and collision="predefined" with no pairs (nothing
+  collides; the swimmer's geoms also have contype = conaffinity = 0).
+  Visual assets (textures, materials, camera, light) are left out: they do
+  not change the dynamics.
 
   qpos = (slider1 x, slider2 y, free_body_rot, motor1_rot, motor2_rot);
   (qpos[0], qpos[1]) is the torso origin's position in the plane.
 -->
 <mujoco model="swimmer">
   <compiler angle="degree" inertiafromgeom="true"/>
-  <option density="4000" integrator="RK4" timestep="0.01" viscosity="0.1"/>
+  <option collision="predefined" density="4000" integrator="RK4" timestep="0.01" viscosity="0.1"/>
   <default>
     <geom conaffinity="0" condim="3" contype="0"/>
     <joint armature="0.1"/>

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -78,6 +79,100 @@ std::vector<CheckedStep> RandomRollout(Hopper& env, uint64_t seed,
   return steps;
 }
 
+// Gymnasium's hopper.xml (v4) as it is written there, in global coordinates,
+// without its visual assets; the foot body's pos "0.13/2 0 0.1", which
+// MuJoCo 2.2.2 cannot parse, is written 0.065 (a body frame in global
+// coordinates moves no mass or joint).
+constexpr char kGymnasiumHopperXml[] = R"(
+<mujoco model="hopper">
+  <compiler angle="degree" coordinate="global" inertiafromgeom="true"/>
+  <default>
+    <joint armature="1" damping="1" limited="true"/>
+    <geom conaffinity="1" condim="1" contype="1" margin="0.001"
+          solimp=".8 .8 .01" solref=".02 1"/>
+    <motor ctrllimited="true" ctrlrange="-.4 .4"/>
+  </default>
+  <option integrator="RK4" timestep="0.002"/>
+  <worldbody>
+    <geom conaffinity="1" condim="3" name="floor" pos="0 0 0"
+          size="20 20 .125" type="plane"/>
+    <body name="torso" pos="0 0 1.25">
+      <joint armature="0" axis="1 0 0" damping="0" limited="false"
+             name="rootx" pos="0 0 0" stiffness="0" type="slide"/>
+      <joint armature="0" axis="0 0 1" damping="0" limited="false"
+             name="rootz" pos="0 0 0" ref="1.25" stiffness="0" type="slide"/>
+      <joint armature="0" axis="0 1 0" damping="0" limited="false"
+             name="rooty" pos="0 0 1.25" stiffness="0" type="hinge"/>
+      <geom friction="0.9" fromto="0 0 1.45 0 0 1.05" name="torso_geom"
+            size="0.05" type="capsule"/>
+      <body name="thigh" pos="0 0 1.05">
+        <joint axis="0 -1 0" name="thigh_joint" pos="0 0 1.05"
+               range="-150 0" type="hinge"/>
+        <geom friction="0.9" fromto="0 0 1.05 0 0 0.6" name="thigh_geom"
+              size="0.05" type="capsule"/>
+        <body name="leg" pos="0 0 0.35">
+          <joint axis="0 -1 0" name="leg_joint" pos="0 0 0.6" range="-150 0"
+                 type="hinge"/>
+          <geom friction="0.9" fromto="0 0 0.6 0 0 0.1" name="leg_geom"
+                size="0.04" type="capsule"/>
+          <body name="foot" pos="0.065 0 0.1">
+            <joint axis="0 -1 0" name="foot_joint" pos="0 0 0.1"
+                   range="-45 45" type="hinge"/>
+            <geom friction="2.0" fromto="-0.13 0 0.1 0.26 0 0.1"
+                  name="foot_geom" size="0.06" type="capsule"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor ctrllimited="true" ctrlrange="-1.0 1.0" gear="200.0"
+           joint="thigh_joint"/>
+    <motor ctrllimited="true" ctrlrange="-1.0 1.0" gear="200.0"
+           joint="leg_joint"/>
+    <motor ctrllimited="true" ctrlrange="-1.0 1.0" gear="200.0"
+           joint="foot_joint"/>
+  </actuator>
+</mujoco>
+)";
+
+TEST(Hopper, ModelMovesLikeGymnasiumsGlobalCoordinateModel) {
+  auto ours = LoadModel("hopper.xml");
+  ASSERT_TRUE(ours.ok()) << ours.status().message();
+  auto gym = LoadModelFromXml(kGymnasiumHopperXml);
+  ASSERT_TRUE(gym.ok()) << gym.status().message();
+  const mjModel& a = **ours;
+  const mjModel& b = **gym;
+  ASSERT_EQ(a.nbody, b.nbody);
+  for (int i = 0; i < a.nbody; ++i) {
+    EXPECT_NEAR(a.body_mass[i], b.body_mass[i], 1e-12) << i;
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(a.body_inertia[3 * i + k], b.body_inertia[3 * i + k], 1e-12);
+    }
+  }
+  // 100 steps of random grid controls through a fall, with the floor in
+  // contact on 267 of the 400 substeps: measured to agree to 6.1e-15
+  MjDataPtr da = MakeData(a), db = MakeData(b);
+  Rng controls(3);
+  double max_diff = 0.0;
+  for (int t = 0; t < 100; ++t) {
+    for (int j = 0; j < 3; ++j) {
+      da->ctrl[j] = db->ctrl[j] = controls.UniformInt(3) - 1.0;
+    }
+    for (int k = 0; k < 4; ++k) {
+      mj_step(&a, da.get());
+      mj_step(&b, db.get());
+    }
+    for (int i = 0; i < 6; ++i) {
+      max_diff = std::max(max_diff, std::abs(da->qpos[i] - db->qpos[i]));
+    }
+  }
+  EXPECT_LT(max_diff, 1e-12);
+  // it fell: the torso is below the healthy height
+  EXPECT_LT(da->qpos[1], 0.7);
+  EXPECT_TRUE(TakeWarnings(da.get()).ok());
+}
+
 TEST(Hopper, SpecFollowsTheDesignTable) {
   auto env = MakeTestHopper();
   const EnvSpec& spec = env->Spec();
@@ -117,8 +212,8 @@ TEST(Hopper, ResetIsTheModelPoseWithinTheNoiseAndObservesIt) {
 }
 
 TEST(Hopper, ZeroActionFallsAndTerminatesBeforeTheLimit) {
-  // without torque the hopper tips over: measured 140 steps from the
-  // noiseless pose (|angle| passes 0.2 first)
+  // without torque the hopper tips over, |angle| passing 0.2 first:
+  // measured 145, 192 and 138 steps for seeds 1, 2, 3
   auto env = MakeTestHopper();
   const int zero = env->actions().Index(std::vector<double>{0.0, 0.0, 0.0});
   for (uint64_t seed : {1u, 2u, 3u}) {
@@ -132,8 +227,8 @@ TEST(Hopper, ZeroActionFallsAndTerminatesBeforeTheLimit) {
     }
     EXPECT_TRUE(ts.terminated) << seed;
     EXPECT_FALSE(ts.truncated) << seed;
-    EXPECT_GT(t, 20) << seed;
-    EXPECT_LT(t, 1000) << seed;
+    EXPECT_GT(t, 100) << seed;
+    EXPECT_LT(t, 300) << seed;
     EXPECT_FALSE(HealthyByHand(env->data())) << seed;
     // the terminating step pays no survival bonus: φ_2 = −Σ0² = 0
     EXPECT_EQ(ts.phi[2], 0.0) << seed;
@@ -166,8 +261,9 @@ TEST(Hopper, SurvivalBonusIsInEveryFeatureWhileHealthyAndAbsentAtTheEnd) {
     }
     terminations += s.terminated;
   }
-  // random actions fall within tens of steps: many episodes in 2000 steps
-  EXPECT_GT(terminations, 10);
+  // random actions fall within tens of steps: measured 101 episodes, all
+  // terminated, in these 2000 steps
+  EXPECT_GT(terminations, 50);
 }
 
 TEST(Hopper, TwentyOneLevelsGiveNineThousandTwoHundredSixtyOneActions) {
