@@ -35,17 +35,23 @@ bool Contains(const std::string& text, const std::string& part) {
 class ModelFile : public testing::Test {
  protected:
   void SetUp() override {
+    if (const char* dir = std::getenv("DSF_MODELS_DIR")) saved_dir_ = dir;
     dir_ = std::filesystem::temp_directory_path() /
            ("dsf_mujoco_model_test_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir_);
     std::ofstream(dir_ / "pendulum.xml") << kPendulum;
   }
   void TearDown() override {
-    unsetenv("DSF_MODELS_DIR");
+    if (saved_dir_.empty()) {
+      unsetenv("DSF_MODELS_DIR");
+    } else {
+      setenv("DSF_MODELS_DIR", saved_dir_.c_str(), 1);
+    }
     std::filesystem::remove_all(dir_);
   }
   std::string Path() const { return (dir_ / "pendulum.xml").string(); }
   std::filesystem::path dir_;
+  std::string saved_dir_;  // DSF_MODELS_DIR before the test, "" if unset
 };
 
 TEST(LoadModelFromXml, CompilesATinyInlineModel) {
@@ -129,7 +135,9 @@ TEST_F(ModelFile, AMissingFileIsNotFound) {
 }
 
 TEST(ModelsDir, DefaultsToTheSourceTreesModels) {
-  unsetenv("DSF_MODELS_DIR");
+  if (std::getenv("DSF_MODELS_DIR") != nullptr) {
+    GTEST_SKIP() << "DSF_MODELS_DIR is set";
+  }
   const std::filesystem::path dir = ModelsDir();
   EXPECT_EQ(dir.filename(), "models");
   EXPECT_TRUE(std::filesystem::is_regular_file(dir / "reacher.xml"));
