@@ -43,8 +43,9 @@ void KeepMujocoWarning(const char* message) {
 }
 
 // MuJoCo's error and warning hooks are process-wide function pointers; they
-// are set once, before the first model is compiled. (mj_loadXML swaps in its
-// own compiler handlers while it runs and restores these afterwards.)
+// are set once, before the first model is compiled or data made. (While
+// mj_loadXML compiles, MuJoCo's compiler catches engine errors through
+// thread-local handlers of its own and reports them in the error buffer.)
 void InstallMujocoHandlers() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -74,8 +75,8 @@ std::shared_ptr<const mjModel> Share(mjModel* m) {
 StatusOr<std::shared_ptr<const mjModel>> Compile(const std::string& path,
                                                  const mjVFS* vfs) {
   InstallMujocoHandlers();
-  // mj_loadXML swaps MuJoCo's global handlers while it compiles, so compiles
-  // are serialized
+  // mj_loadXML keeps process-wide state (the last parsed model, for
+  // mj_saveLastXML), so compiles are serialized
   static std::mutex compile_mutex;
   std::lock_guard<std::mutex> lock(compile_mutex);
   char error[1024] = "";
@@ -119,11 +120,12 @@ StatusOr<std::shared_ptr<const mjModel>> LoadModel(const std::string& file) {
   }
   const std::string key = fs::weakly_canonical(path, ec).string();
 
-  // The one piece of process state of dsf: the issue asks for one shared
-  // immutable mjModel per model file, so environments made independently (by
-  // the registry, in any order) must find each other's model. The cache holds
-  // weak references only, so a model is freed with its last environment, and
-  // a mutex guards it because environments may be made on several threads.
+  // Process state on purpose (besides MuJoCo's own hooks, the only mutable
+  // global of dsf): DESIGN.md §4.2 asks for one shared immutable mjModel per
+  // model file, so environments made independently (by the registry, in any
+  // order) must find each other's model. The cache holds weak references
+  // only, so a model is freed with its last environment, and a mutex guards
+  // it because environments may be made on several threads.
   static std::mutex cache_mutex;
   static std::map<std::string, std::weak_ptr<const mjModel>> cache;
   std::lock_guard<std::mutex> lock(cache_mutex);
