@@ -69,7 +69,7 @@ TEST(ActionDiscretizer, GridRejectsBadArguments) {
   // 2^21 actions is past the cap; 2^20 is on it
   EXPECT_FALSE(ActionDiscretizer::Grid(21, 2).ok());
   EXPECT_FALSE(ActionDiscretizer::Grid(3, 1 << 20).ok());
-  EXPECT_TRUE(ActionDiscretizer::Grid(20, 2).ok());
+  EXPECT_TRUE(ActionDiscretizer::Grid(1, 1 << 20).ok());
 }
 
 TEST(ActionDiscretizer, FromListKeepsTheOrderGiven) {
