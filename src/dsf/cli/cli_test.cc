@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outputs.h"
@@ -324,6 +325,29 @@ TEST_F(DsfBinary, RolloutDefaultsToAThousandRandomStepsAndIsSeeded) {
             b.out);
   EXPECT_NE(Dsf("rollout 'random_mdp(seed=3)' --seed 8 --steps 300").out,
             b.out);
+}
+
+TEST_F(DsfBinary, RolloutOfAMujocoEnvironmentWritesItsControls) {
+  // reacher: action 4 of the {−1, 0, 1}² grid is (0, 0); 50-step episodes
+  const Outcome o = Dsf("rollout reacher --steps 51 --policy zero");
+  ASSERT_EQ(o.code, 0) << o.err;
+  std::istringstream lines(o.out);
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(lines, line);) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 1u + 1 + 50 + 1 + 1);
+  EXPECT_EQ(rows[0],
+            "episode,t,action,ctrl_0,ctrl_1,obs_0,obs_1,obs_2,obs_3,obs_4,"
+            "obs_5,phi_0,phi_1,phi_2,phi_3,terminated,truncated");
+  EXPECT_EQ(rows[1].rfind("0,0,,,,", 0), 0u) << rows[1];
+  EXPECT_EQ(rows[2].rfind("0,1,4,0,0,", 0), 0u) << rows[2];
+  EXPECT_EQ(rows[51].rfind("0,50,4,0,0,", 0), 0u) << rows[51];
+  EXPECT_EQ(rows[51].substr(rows[51].size() - 4), ",0,1") << rows[51];
+  EXPECT_EQ(rows[52].rfind("1,0,,,,", 0), 0u) << rows[52];
+
+  ExpectUserError(Dsf("rollout 'hopper(levels=4)' --policy zero"),
+                  {"no action of hopper(levels=4) has an all-zero control"});
+  ExpectUserError(Dsf("rollout swimmer --policy 49"),
+                  {"action index 49 is out of range", "[0, 49)"});
 }
 
 TEST_F(DsfBinary, RolloutErrorsSayWhatIsWrong) {
