@@ -91,13 +91,7 @@ void Hopper::Reset(Rng& rng, TimeStep* out) {
   for (int i = 0; i < model_->nv; ++i) {
     d->qvel[i] = rng_.Uniform(-kHopperResetNoise, kHopperResetNoise);
   }
-  try {
-    mj_forward(model_.get(), d);
-  } catch (const std::exception& e) {
-    DSF_CHECK_MSG(false, "hopper reset: " << e.what());
-  }
-  const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), "hopper reset: " << warnings.message());
+  ForwardOrDie(*model_, d, "hopper reset");
 
   WriteObservation(out);
   out->phi.assign(spec_.feature_dim, 0.0);
@@ -115,15 +109,8 @@ void Hopper::Step(int action, TimeStep* out) {
 
   // hold the controls for frame_skip substeps
   const std::span<const double> control = actions_.Control(action);
-  std::copy(control.begin(), control.end(), d->ctrl);
   const double x_before = d->qpos[0];
-  try {
-    for (int k = 0; k < kHopperFrameSkip; ++k) mj_step(model_.get(), d);
-  } catch (const std::exception& e) {
-    DSF_CHECK_MSG(false, "hopper step: " << e.what());
-  }
-  const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), "hopper step: " << warnings.message());
+  StepFramesOrDie(*model_, d, control, kHopperFrameSkip, "hopper step");
 
   // φ = [x-velocity, 10·(z − z0), −Σa²] + h·1 (MO-Gymnasium's mo-hopper)
   double energy = 0.0;

@@ -10,6 +10,8 @@
 #include <string>
 #include <utility>
 
+#include "dsf/core/check.h"
+
 namespace dsf {
 namespace {
 
@@ -194,6 +196,30 @@ Status TakeWarnings(mjData* d) {
     last_warning[0] = '\0';
   }
   return Status::Internal(message);
+}
+
+void ForwardOrDie(const mjModel& m, mjData* d, const char* who) {
+  try {
+    mj_forward(&m, d);
+  } catch (const std::exception& e) {
+    DSF_CHECK_MSG(false, who << ": " << e.what());
+  }
+  const Status warnings = TakeWarnings(d);
+  DSF_CHECK_MSG(warnings.ok(), who << ": " << warnings.message());
+}
+
+void StepFramesOrDie(const mjModel& m, mjData* d,
+                     std::span<const double> control, int frame_skip,
+                     const char* who) {
+  DSF_CHECK_EQ(control.size(), static_cast<size_t>(m.nu));
+  for (int j = 0; j < m.nu; ++j) d->ctrl[j] = control[j];
+  try {
+    for (int k = 0; k < frame_skip; ++k) mj_step(&m, d);
+  } catch (const std::exception& e) {
+    DSF_CHECK_MSG(false, who << ": " << e.what());
+  }
+  const Status warnings = TakeWarnings(d);
+  DSF_CHECK_MSG(warnings.ok(), who << ": " << warnings.message());
 }
 
 }  // namespace dsf

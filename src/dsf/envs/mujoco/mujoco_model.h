@@ -7,6 +7,7 @@
 #include <mujoco/mujoco.h>
 
 #include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -42,6 +43,17 @@ MjDataPtr MakeData(const mjModel& model);
 // control, ...) in d since the last call; the error names the warning and
 // the time. Clears the counters it reported.
 Status TakeWarnings(mjData* d);
+
+// The guarded physics calls every environment uses: a MuJoCo error (thrown
+// by the handlers this file installs) or a warning raised during the call
+// aborts with `who` (e.g. "hopper step") and MuJoCo's message — a broken
+// simulation is an invariant failure, not a user error.
+// mj_forward(m, d).
+void ForwardOrDie(const mjModel& m, mjData* d, const char* who);
+// Holds `control` [nu] in d->ctrl for frame_skip mj_step calls.
+void StepFramesOrDie(const mjModel& m, mjData* d,
+                     std::span<const double> control, int frame_skip,
+                     const char* who);
 
 }  // namespace dsf
 

@@ -54,13 +54,7 @@ void Reacher::Reset(Rng& rng, TimeStep* out) {
   for (int j = 0; j < 2; ++j) {
     d->qvel[j] = rng_.Uniform(-kReacherVelocityNoise, kReacherVelocityNoise);
   }
-  try {
-    mj_forward(model_.get(), d);
-  } catch (const std::exception& e) {
-    DSF_CHECK_MSG(false, "reacher reset: " << e.what());
-  }
-  const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), "reacher reset: " << warnings.message());
+  ForwardOrDie(*model_, d, "reacher reset");
 
   t_ = 0;
   active_ = true;
@@ -79,14 +73,7 @@ void Reacher::Step(int action, TimeStep* out) {
 
   // hold the action's control for frame_skip physics steps
   const std::span<const double> control = actions_.Control(action);
-  for (int j = 0; j < model_->nu; ++j) d->ctrl[j] = control[j];
-  try {
-    for (int k = 0; k < kReacherFrameSkip; ++k) mj_step(model_.get(), d);
-  } catch (const std::exception& e) {
-    DSF_CHECK_MSG(false, "reacher step: " << e.what());
-  }
-  const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), "reacher step: " << warnings.message());
+  StepFramesOrDie(*model_, d, control, kReacherFrameSkip, "reacher step");
 
   // mj_step leaves the positions of the new state without kinematics (it
   // computes them at the start of the next step), so φ(s, a, s') needs them

@@ -77,13 +77,7 @@ void Swimmer::Reset(Rng& rng, TimeStep* out) {
   for (int i = 0; i < model_->nv; ++i) {
     d->qvel[i] = rng_.Uniform(-kSwimmerResetNoise, kSwimmerResetNoise);
   }
-  try {
-    mj_forward(model_.get(), d);
-  } catch (const std::exception& e) {
-    DSF_CHECK_MSG(false, "swimmer reset: " << e.what());
-  }
-  const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), "swimmer reset: " << warnings.message());
+  ForwardOrDie(*model_, d, "swimmer reset");
 
   WriteObservation(out);
   out->phi.assign(spec_.feature_dim, 0.0);
@@ -101,16 +95,9 @@ void Swimmer::Step(int action, TimeStep* out) {
 
   // hold the controls for frame_skip substeps
   const std::span<const double> control = actions_.Control(action);
-  std::copy(control.begin(), control.end(), d->ctrl);
   const double x_before = d->qpos[0];
   const double y_before = d->qpos[1];
-  try {
-    for (int k = 0; k < kSwimmerFrameSkip; ++k) mj_step(model_.get(), d);
-  } catch (const std::exception& e) {
-    DSF_CHECK_MSG(false, "swimmer step: " << e.what());
-  }
-  const Status warnings = TakeWarnings(d);
-  DSF_CHECK_MSG(warnings.ok(), "swimmer step: " << warnings.message());
+  StepFramesOrDie(*model_, d, control, kSwimmerFrameSkip, "swimmer step");
 
   // φ = [Δx/dt, −Σa², Δx, Δy, ẋ', ẏ'] of the torso origin (root slides)
   double energy = 0.0;
