@@ -1,8 +1,12 @@
 dsf_library(dsf_agents
-  SOURCES exact_learner.cc learners.cc policy_io.cc tabular_dsf.cc
-          tabular_sf.cc
+  SOURCES exact_learner.cc learners.cc policy_io.cc replay_buffer.cc
+          tabular_dsf.cc tabular_sf.cc
   DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional)
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc
-          tabular_dsf_test.cc tabular_sf_test.cc
+          replay_buffer_test.cc tabular_dsf_test.cc tabular_sf_test.cc
   DEPS dsf_agents dsf_envs)
+# Replaces the global operator new, so it runs alone.
+dsf_test(dsf_replay_buffer_allocation_test
+  SOURCES replay_buffer_allocation_test.cc
+  DEPS dsf_agents)
