@@ -48,6 +48,16 @@ if(NOT mujoco_FOUND)
   message(FATAL_ERROR "MuJoCo not found: install the Debian packages "
                       "libmujoco-dev and libqhull-dev (tools/setup.sh does)")
 endif()
+# libtorch 1.13 (Debian libtorch-dev) for the deep learners' networks, with
+# OpenBLAS (libopenblas-dev) linked explicitly for its thread setter; without
+# OpenBLAS installed libtorch silently uses reference BLAS, about 7x slower.
+find_package(Torch QUIET)
+find_library(OPENBLAS_LIBRARY openblas)
+if(NOT Torch_FOUND OR NOT OPENBLAS_LIBRARY)
+  message(FATAL_ERROR "libtorch or OpenBLAS not found: install the Debian "
+                      "packages libtorch-dev and libopenblas-dev "
+                      "(tools/setup.sh does)")
+endif()
 if(DSF_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

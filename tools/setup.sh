@@ -13,6 +13,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libcdd-dev libglpk-dev
   libmujoco-dev libqhull-dev
+  libtorch-dev libopenblas-dev
   libgtest-dev libbenchmark-dev
   python3-matplotlib
 )

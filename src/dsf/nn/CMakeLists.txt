@@ -1,0 +1,7 @@
+# libtorch (Debian libtorch-dev) with OpenBLAS; see the root CMakeLists.txt.
+dsf_library(dsf_nn
+  SOURCES networks.cc threads.cc
+  DEPS dsf_core ${TORCH_LIBRARIES} ${OPENBLAS_LIBRARY})
+dsf_test(dsf_nn_test
+  SOURCES networks_test.cc
+  DEPS dsf_nn)

@@ -1,0 +1,146 @@
+// Neural networks of the deep learners (DESIGN.md §5.1, §5.2), in libtorch.
+//
+//   SfNetwork            MLP(obs → H → ... → H → A·D): successor features ψ.
+//   DsfNetwork           IQN-style quantile network over τ: D_τ(s, a) ∈ R^D.
+//   FractionProposalNet  FQF proposal of the fractions τ from the torso
+//                        embedding (Yang et al. 2019).
+//
+// Shapes use the axis letters of DESIGN.md §2: B batch, A actions, N
+// fractions, D feature dim, H hidden width. Every forward checks the shapes
+// (and float dtype) of its inputs on entry and aborts with the offending
+// shape when they are wrong: a wrong shape is a programming error.
+#ifndef DSF_NN_NETWORKS_H_
+#define DSF_NN_NETWORKS_H_
+
+#include <torch/nn.h>
+
+#include "dsf/core/fields.h"
+
+namespace dsf {
+
+// cos(π i τ) for i = 1..n_cos (DESIGN.md §5.2, IQN's embedding).
+// REQUIRES: tau [B, N] float, n_cos >= 1. Returns [B, N, n_cos].
+torch::Tensor CosineEmbedding(const torch::Tensor& tau, int n_cos = 64);
+
+// ---------------------------------------------------------------------------
+// SF network (SFDQN, Barreto et al. 2017).
+
+struct SfNetworkConfig {
+  int hidden = 256;       // H, width of every hidden layer (SFOLS Reacher)
+  int hidden_layers = 2;  // number of ReLU hidden layers of width H
+  void Fields(FieldVisitor& v);
+};
+
+class SfNetworkImpl : public torch::nn::Module {
+ public:
+  SfNetworkImpl(int obs_dim, int num_actions, int feature_dim,
+                const SfNetworkConfig& config = {});
+
+  // REQUIRES: obs [B, obs_dim] float. Returns ψ [B, A, D].
+  torch::Tensor forward(const torch::Tensor& obs);
+
+  int obs_dim() const { return obs_dim_; }
+  int num_actions() const { return num_actions_; }
+  int feature_dim() const { return feature_dim_; }
+
+ private:
+  int obs_dim_;
+  int num_actions_;
+  int feature_dim_;
+  torch::nn::Sequential mlp_;
+};
+TORCH_MODULE(SfNetwork);
+
+// ---------------------------------------------------------------------------
+// DSF network (DSFDQN, DESIGN.md §5.2):
+//   e   = ReLU(torso(obs))                      [B, H]
+//   c   = ReLU(tau_embedding(cos(π i τ)))       [B, N, H]
+//   h   = ReLU(hidden(e ⊙ c))                   [B, N, H]
+//   D_τ = head(h)                               [B, N, A, D]
+
+struct DsfNetworkConfig {
+  int hidden = 256;      // H, torso, embedding and hidden layer width
+  int num_cosines = 64;  // n_cos, cos(π i τ) for i = 1..n_cos (IQN)
+  void Fields(FieldVisitor& v);
+};
+
+class DsfNetworkImpl : public torch::nn::Module {
+ public:
+  DsfNetworkImpl(int obs_dim, int num_actions, int feature_dim,
+                 const DsfNetworkConfig& config = {});
+
+  // State torso embedding, the input of the FQF proposal net.
+  // REQUIRES: obs [B, obs_dim] float. Returns [B, H].
+  torch::Tensor Embed(const torch::Tensor& obs);
+
+  // Quantiles from a torso embedding, so that one embedding serves both the
+  // proposal net and the quantile head.
+  // REQUIRES: embedding [B, H], tau [B, N] float. Returns D_τ [B, N, A, D].
+  torch::Tensor Quantiles(const torch::Tensor& embedding,
+                          const torch::Tensor& tau);
+
+  // Quantiles(Embed(obs), tau).
+  // REQUIRES: obs [B, obs_dim], tau [B, N] float. Returns D_τ [B, N, A, D].
+  torch::Tensor forward(const torch::Tensor& obs, const torch::Tensor& tau);
+
+  int obs_dim() const { return obs_dim_; }
+  int num_actions() const { return num_actions_; }
+  int feature_dim() const { return feature_dim_; }
+  int hidden() const { return config_.hidden; }
+
+ private:
+  int obs_dim_;
+  int num_actions_;
+  int feature_dim_;
+  DsfNetworkConfig config_;
+  torch::nn::Linear torso_{nullptr};
+  torch::nn::Linear tau_embedding_{nullptr};
+  torch::nn::Linear hidden_{nullptr};
+  torch::nn::Linear head_{nullptr};
+};
+TORCH_MODULE(DsfNetwork);
+
+// ---------------------------------------------------------------------------
+// FQF fraction proposal net (Yang et al. 2019; DESIGN.md §5.2):
+// MLP(H → 128 → 128 → N) → softmax → cumulative fractions. It has its own
+// optimizer and is trained only by the fraction loss, so it reads a detached
+// copy of the torso embedding: no gradient flows from it into the torso.
+
+struct FractionProposalConfig {
+  int hidden = 128;        // width of its two hidden layers (DESIGN.md §5.2)
+  int num_fractions = 32;  // N, fractions proposed per state
+  double lr = 1e-5;        // its own Adam step size (FQF paper)
+  double entropy_coef = 0.0;  // weight of the entropy bonus; 0 turns it off
+  void Fields(FieldVisitor& v);
+};
+
+struct ProposedFractions {
+  torch::Tensor tau;      // [B, N+1] edges, τ_0 = 0 < τ_1 < ... < τ_N = 1
+  torch::Tensor tau_hat;  // [B, N] midpoints (τ_k + τ_{k+1}) / 2
+  torch::Tensor entropy;  // [B] entropy of the softmax, in [0, log N]
+};
+
+class FractionProposalNetImpl : public torch::nn::Module {
+ public:
+  // `embedding_dim` is H of the DsfNetwork whose torso feeds it.
+  FractionProposalNetImpl(int embedding_dim,
+                          const FractionProposalConfig& config = {});
+
+  // REQUIRES: embedding [B, embedding_dim] float (detached here).
+  // τ_0 and τ_N are exactly 0 and 1; gradients reach the net through the
+  // interior edges, the midpoints and the entropy.
+  ProposedFractions forward(const torch::Tensor& embedding);
+
+  int embedding_dim() const { return embedding_dim_; }
+  int num_fractions() const { return config_.num_fractions; }
+
+ private:
+  int embedding_dim_;
+  FractionProposalConfig config_;
+  torch::nn::Sequential mlp_;
+};
+TORCH_MODULE(FractionProposalNet);
+
+}  // namespace dsf
+
+#endif  // DSF_NN_NETWORKS_H_
