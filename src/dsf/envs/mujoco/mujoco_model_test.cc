@@ -135,10 +135,12 @@ TEST_F(ModelFile, AMissingFileIsNotFound) {
 }
 
 TEST(ModelsDir, DefaultsToTheSourceTreesModels) {
-  if (std::getenv("DSF_MODELS_DIR") != nullptr) {
-    GTEST_SKIP() << "DSF_MODELS_DIR is set";
-  }
+  // without the override, whatever the caller's environment holds
+  const char* set = std::getenv("DSF_MODELS_DIR");
+  const std::string saved = set != nullptr ? set : "";
+  ::unsetenv("DSF_MODELS_DIR");
   const std::filesystem::path dir = ModelsDir();
+  if (set != nullptr) ::setenv("DSF_MODELS_DIR", saved.c_str(), 1);
   EXPECT_EQ(dir.filename(), "models");
   EXPECT_TRUE(std::filesystem::is_regular_file(dir / "reacher.xml"));
 }
