@@ -1,7 +1,7 @@
 dsf_library(dsf_agents
-  SOURCES exact_learner.cc learners.cc policy_io.cc replay_buffer.cc
-          tabular_dsf.cc tabular_sf.cc
-  DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional)
+  SOURCES deep_common.cc deep_policy.cc exact_learner.cc learners.cc
+          policy_io.cc replay_buffer.cc tabular_dsf.cc tabular_sf.cc
+  DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn)
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc
           replay_buffer_test.cc tabular_dsf_test.cc tabular_sf_test.cc

@@ -9,7 +9,9 @@
 #ifndef DSF_AGENTS_LEARNER_H_
 #define DSF_AGENTS_LEARNER_H_
 
+#include <istream>
 #include <memory>
+#include <ostream>
 #include <span>
 #include <string>
 #include <vector>
@@ -52,6 +54,18 @@ class Learner {
   // False for the exact learner, whose policy is solved in BeginTask from
   // the environment's model: training loops then skip interaction.
   virtual bool LearnsFromExperience() const { return true; }
+
+  // The learner's own state, for checkpoints: everything that is not in the
+  // policies it handed over but that later tasks depend on (the deep
+  // learners' shared replay buffer, step counters, their random stream) and,
+  // between BeginTask and FinishTask, the policy being learned with its
+  // optimizer and target network. Restoring into a learner made from the
+  // same config and environment, then making the same calls, gives the same
+  // results bit for bit (on CPU). Learners whose state lives only in their
+  // policies write nothing. Errors: a stream failure; on restore, a wrong
+  // format or a state from a different config.
+  virtual Status SaveState(std::ostream& out) const { return Status::Ok(); }
+  virtual Status RestoreState(std::istream& in) { return Status::Ok(); }
 };
 
 }  // namespace dsf

@@ -63,6 +63,96 @@ void ExactConfig::Fields(FieldVisitor& v) {
            .max = 1.0});
 }
 
+void DeepTrainConfig::Fields(FieldVisitor& v) {
+  v.Field("lr", lr,
+          {.help = "Adam step size of the network (SFOLS reference: 1e-3)",
+           .min = 0.0,
+           .min_exclusive = true});
+  v.Field("batch_size", batch_size,
+          {.help = "transitions per gradient update (SFOLS reference: 256)",
+           .min = 1.0,
+           .max = 65536.0});
+  v.Field("learning_starts", learning_starts,
+          {.help = "transitions in the replay buffer before the first update",
+           .min = 1.0});
+  v.Field("updates_per_step", updates_per_step,
+          {.help = "gradient updates per environment step (SFOLS: 1)",
+           .min = 0.0,
+           .max = 64.0});
+  v.Field("target_update", target_update,
+          {.help = "hard: copy the online network every target_every "
+                   "updates; polyak: θ' ← (1−polyak)θ' + polyak·θ each update",
+           .choices = {"hard", "polyak"}});
+  v.Field("target_every", target_every,
+          {.help = "updates between hard target copies (SFOLS: 500)",
+           .min = 1.0});
+  v.Field("polyak", polyak,
+          {.help = "Polyak averaging rate of the target network",
+           .min = 0.0,
+           .min_exclusive = true,
+           .max = 1.0});
+  v.Field("grad_clip", grad_clip,
+          {.help = "largest L2 norm of the gradient; 0 = no clipping",
+           .min = 0.0});
+  v.Field("target_action", target_action,
+          {.help = "own: a' from this policy's online network (Algorithm 1, "
+                   "line 15); gpi: the (D)GPI action over the library (SFOLS)",
+           .choices = {"own", "gpi"}});
+  v.Field("seed", seed,
+          {.help = "seed of the network initialisation (mixed with the task "
+                   "index); minibatches use the run's random stream",
+           .min = 0.0});
+  v.BeginSection("replay", "replay buffer shared by every policy");
+  replay.Fields(v);
+  v.EndSection();
+}
+
+void SfdqnConfig::Fields(FieldVisitor& v) {
+  v.BeginSection("network", "ψ network MLP(obs → H → ... → A·D)");
+  network.Fields(v);
+  v.EndSection();
+  train.Fields(v);
+  v.Field("huber", huber,
+          {.help = "Huber threshold of the per-feature TD loss; 0 = squared "
+                   "error",
+           .min = 0.0});
+}
+
+void DsfdqnConfig::Fields(FieldVisitor& v) {
+  v.BeginSection("network", "quantile network (torso, cosine τ-embedding)");
+  network.Fields(v);
+  v.EndSection();
+  train.Fields(v);
+  v.Field("fractions", fractions,
+          {.help = "training fractions: fixed (QR-DQN midpoints), sampled "
+                   "(IQN, U(0,1) each update), proposed (FQF proposal net)",
+           .choices = {"fixed", "sampled", "proposed"}});
+  v.Field("loss", loss,
+          {.help = "both: marginal + projected; marginal: per-feature "
+                   "quantile loss; projected: J_Z on Dᵀw (DESIGN.md §5.2)",
+           .choices = {"both", "marginal", "projected"}});
+  v.Field("num_quantiles", num_quantiles,
+          {.help = "N, online fractions per update (paper: 32)",
+           .min = 1.0,
+           .max = 1024.0});
+  v.Field("target_quantiles", target_quantiles,
+          {.help = "M, target fractions per update (paper: 32)",
+           .min = 1.0,
+           .max = 1024.0});
+  v.Field("eval_quantiles", eval_quantiles,
+          {.help = "K, fixed midpoints for acting and evaluation (paper: 32)",
+           .min = 1.0,
+           .max = 1024.0});
+  v.Field("kappa", kappa,
+          {.help = "Huber threshold κ of the quantile loss (paper: 1); 0 = "
+                   "pinball loss",
+           .min = 0.0});
+  v.BeginSection("proposal",
+                 "FQF fraction proposal net (fractions = \"proposed\")");
+  proposal.Fields(v);
+  v.EndSection();
+}
+
 namespace {
 
 using Factory = std::function<std::unique_ptr<Learner>(
@@ -106,6 +196,8 @@ const std::vector<LearnerEntry>& Registry() {
          return std::unique_ptr<Learner>(
              new TabularDsfLearner(c.tabular_dsf, spec, risk));
        }},
+      // sfdqn entry
+      // dsfdqn entry
   };
   return entries;
 }
@@ -141,6 +233,12 @@ void LearnerConfig::Fields(FieldVisitor& v) {
   v.EndSection();
   v.BeginSection("tabular_dsf", "tabular DSF learner");
   tabular_dsf.Fields(v);
+  v.EndSection();
+  v.BeginSection("sfdqn", "deep SF learner (SFDQN)");
+  sfdqn.Fields(v);
+  v.EndSection();
+  v.BeginSection("dsfdqn", "deep DSF learner (DSFDQN, Algorithm 1)");
+  dsfdqn.Fields(v);
   v.EndSection();
 }
 

@@ -3,18 +3,23 @@
 //
 // Kinds: "exact" (value iteration on a tabular model: the ground truth),
 // "tabular_sf" (Q-learning on ψ), "tabular_dsf" (per-feature quantile
-// regression on a table of N×D quantiles per (s, a)).
+// regression on a table of N×D quantiles per (s, a)), "sfdqn" and "dsfdqn"
+// (the deep learners, libtorch; any environment through its float
+// observation).
 #ifndef DSF_AGENTS_LEARNERS_H_
 #define DSF_AGENTS_LEARNERS_H_
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "dsf/agents/learner.h"
+#include "dsf/agents/replay_buffer.h"
 #include "dsf/core/fields.h"
 #include "dsf/core/status.h"
 #include "dsf/envs/environment.h"
+#include "dsf/nn/networks.h"
 
 namespace dsf {
 
@@ -49,11 +54,57 @@ struct ExactConfig {
   void Fields(FieldVisitor& v);
 };
 
+// What SFDQN and DSFDQN share: optimisation, target network, replay and
+// the update schedule. Defaults: the SFOLS reference on Reacher (DESIGN.md
+// §5.2).
+struct DeepTrainConfig {
+  double lr = 1e-3;              // Adam step size of the ψ / quantile network
+  int batch_size = 256;          // transitions per update
+  int64_t learning_starts = 256;  // no update before this many transitions
+  int updates_per_step = 1;      // gradient updates per environment step
+  std::string target_update = "hard";  // "hard" copy | "polyak" averaging
+  int64_t target_every = 500;    // hard: updates between copies
+  double polyak = 0.005;         // polyak: θ' ← (1 − polyak) θ' + polyak θ
+  double grad_clip = 0.0;        // max gradient L2 norm; 0 = no clipping
+  // "own": a' = argmax of this policy's online network (Algorithm 1, line
+  // 15); "gpi": the (D)GPI action over the library plus this policy (SFOLS).
+  std::string target_action = "own";
+  int64_t seed = 0;              // network initialisation and minibatches
+  ReplayConfig replay;           // one buffer, shared by the whole library
+  void Fields(FieldVisitor& v);
+};
+
+// SFDQN (Barreto et al. 2017; DESIGN.md §5.1): ψ network, vector TD target
+// φ + γ(1 − terminated) ψ_target(s', a'), Huber loss per feature.
+struct SfdqnConfig {
+  SfNetworkConfig network;
+  DeepTrainConfig train;
+  double huber = 1.0;  // Huber threshold of the per-feature TD loss
+  void Fields(FieldVisitor& v);
+};
+
+// DSFDQN (Algorithm 1; DESIGN.md §5.2).
+struct DsfdqnConfig {
+  DsfNetworkConfig network;
+  DeepTrainConfig train;
+  std::string fractions = "sampled";  // "fixed" | "sampled" | "proposed"
+  std::string loss = "both";          // "both" | "marginal" | "projected"
+  int num_quantiles = 32;   // N, online fractions per update
+  int target_quantiles = 32;  // M, target fractions per update
+  int eval_quantiles = 32;    // K, fixed midpoints for acting and evaluation
+  double kappa = 1.0;         // Huber threshold κ of the quantile loss
+  FractionProposalConfig proposal;  // "proposed" only; N is num_quantiles
+  void Fields(FieldVisitor& v);
+};
+
 struct LearnerConfig {
-  std::string kind = "tabular_sf";  // "exact" | "tabular_sf" | "tabular_dsf"
+  // "exact" | "tabular_sf" | "tabular_dsf" | "sfdqn" | "dsfdqn"
+  std::string kind = "tabular_sf";
   ExactConfig exact;
   TabularSfConfig tabular_sf;
   TabularDsfConfig tabular_dsf;
+  SfdqnConfig sfdqn;
+  DsfdqnConfig dsfdqn;
   void Fields(FieldVisitor& v);
 };
 

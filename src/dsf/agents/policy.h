@@ -15,9 +15,19 @@
 
 namespace dsf {
 
+// What a policy is made of, so that (D)GPI can evaluate a whole library of
+// network policies in one batched call (algorithms/batched_gpi.h).
+enum class PolicyKind {
+  kOther,   // tables, exact solutions: evaluated one by one
+  kSfNet,   // an SfNetPolicy (agents/deep_policy.h)
+  kDsfNet,  // a DsfNetPolicy (agents/deep_policy.h)
+};
+
 class Policy {
  public:
   virtual ~Policy() = default;
+
+  virtual PolicyKind Kind() const { return PolicyKind::kOther; }
 
   // A (actions) and D (features).
   virtual int NumActions() const = 0;

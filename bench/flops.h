@@ -1,0 +1,51 @@
+// Achieved GFLOP/s next to the machine's measured sgemm peak (DESIGN.md
+// §10), for the deep-learner benchmarks.
+//
+//   ReportFlops(state, flops_per_iteration);
+//
+// adds counters "GFLOP/s" (flops_per_iteration per iteration, as a rate)
+// and "sgemm_peak_GFLOP/s" (a 1024×1024×1024 libtorch matmul, measured once
+// per process with the current thread settings). Call SetTorchThreads first.
+#ifndef DSF_BENCH_FLOPS_H_
+#define DSF_BENCH_FLOPS_H_
+
+#include <benchmark/benchmark.h>
+#include <torch/torch.h>
+
+#include <chrono>
+
+namespace dsf::bench {
+
+// The best of 5 timed 1024³ sgemms after a warm-up, in GFLOP/s.
+inline double SgemmPeakGflops() {
+  static const double peak = [] {
+    torch::NoGradGuard no_grad;
+    const int64_t n = 1024;
+    torch::Tensor a = torch::randn({n, n});
+    torch::Tensor b = torch::randn({n, n});
+    torch::Tensor c = torch::empty({n, n});
+    torch::mm_out(c, a, b);
+    double best = 1e30;
+    for (int i = 0; i < 5; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      torch::mm_out(c, a, b);
+      const double s = std::chrono::duration<double>(
+                           std::chrono::steady_clock::now() - t0)
+                           .count();
+      if (s < best) best = s;
+    }
+    return 2.0 * n * n * n / best / 1e9;
+  }();
+  return peak;
+}
+
+inline void ReportFlops(benchmark::State& state, double flops_per_iteration) {
+  const double peak = SgemmPeakGflops();
+  state.counters["GFLOP/s"] = benchmark::Counter(
+      flops_per_iteration / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["sgemm_peak_GFLOP/s"] = peak;
+}
+
+}  // namespace dsf::bench
+
+#endif  // DSF_BENCH_FLOPS_H_

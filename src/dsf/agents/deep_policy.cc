@@ -1,0 +1,89 @@
+#include "dsf/agents/deep_policy.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "dsf/core/check.h"
+
+namespace dsf {
+
+torch::Tensor ObservationTensor(const Observation& obs) {
+  return torch::from_blob(const_cast<float*>(obs.x.data()),
+                          {1, static_cast<int64_t>(obs.x.size())},
+                          torch::kFloat32);
+}
+
+SfNetPolicy::SfNetPolicy(SfNetwork network, std::vector<double> task)
+    : network_(std::move(network)), task_(std::move(task)) {
+  DSF_CHECK_EQ(static_cast<int>(task_.size()), network_->feature_dim());
+}
+
+void SfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
+  const int a = NumActions();
+  const int d = FeatureDim();
+  DSF_CHECK_EQ(out.size(), static_cast<size_t>(a * d));
+  torch::NoGradGuard no_grad;
+  const torch::Tensor psi =
+      const_cast<SfNetwork&>(network_)->forward(ObservationTensor(s))
+          .contiguous();  // [1, A, D]
+  const float* p = psi.data_ptr<float>();
+  for (int i = 0; i < a * d; ++i) out[i] = p[i];
+}
+
+void SfNetPolicy::Quantiles(const Observation&, std::span<double>) const {
+  DSF_CHECK_MSG(false, "an SF policy has no quantiles (NumQuantiles() == 0)");
+}
+
+const Fractions& SfNetPolicy::EvalFractions() const {
+  DSF_CHECK_MSG(false, "an SF policy has no fractions (NumQuantiles() == 0)");
+  static const Fractions kNone;
+  return kNone;
+}
+
+DsfNetPolicy::DsfNetPolicy(DsfNetwork network, std::vector<double> task,
+                           int eval_quantiles)
+    : network_(std::move(network)),
+      task_(std::move(task)),
+      eval_(FixedFractions(eval_quantiles)) {
+  DSF_CHECK_GE(eval_quantiles, 1);
+  DSF_CHECK_EQ(static_cast<int>(task_.size()), network_->feature_dim());
+  eval_tau_ = torch::empty({1, eval_quantiles}, torch::kFloat32);
+  float* t = eval_tau_.data_ptr<float>();
+  for (int k = 0; k < eval_quantiles; ++k) {
+    t[k] = static_cast<float>(eval_.tau_hat[k]);
+  }
+}
+
+void DsfNetPolicy::Quantiles(const Observation& s,
+                             std::span<double> out) const {
+  const int a = NumActions();
+  const int d = FeatureDim();
+  const int k = NumQuantiles();
+  DSF_CHECK_EQ(out.size(), static_cast<size_t>(a * k * d));
+  torch::NoGradGuard no_grad;
+  // [1, K, A, D] → [A, K, D], sorted along K per (a, feature).
+  const torch::Tensor q =
+      std::get<0>(const_cast<DsfNetwork&>(network_)
+                      ->forward(ObservationTensor(s), eval_tau_)[0]
+                      .permute({1, 0, 2})
+                      .sort(/*dim=*/1))
+          .contiguous();
+  const float* p = q.data_ptr<float>();
+  for (int i = 0; i < a * k * d; ++i) out[i] = p[i];
+}
+
+void DsfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
+  const int a = NumActions();
+  const int d = FeatureDim();
+  DSF_CHECK_EQ(out.size(), static_cast<size_t>(a * d));
+  torch::NoGradGuard no_grad;
+  const torch::Tensor mean =
+      const_cast<DsfNetwork&>(network_)
+          ->forward(ObservationTensor(s), eval_tau_)[0]
+          .mean(/*dim=*/0)
+          .contiguous();  // [A, D]
+  const float* p = mean.data_ptr<float>();
+  for (int i = 0; i < a * d; ++i) out[i] = p[i];
+}
+
+}  // namespace dsf

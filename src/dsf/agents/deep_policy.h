@@ -1,0 +1,91 @@
+// Policies of the deep learners (DESIGN.md §5.1, §5.2): a network and the
+// task it was trained for.
+//
+// A policy either owns a frozen network (a finished library member) or
+// shares the learner's online network while that task is being learned. The
+// owner calls MarkChanged() after every change of the parameters, so that a
+// batched library evaluator (algorithms/batched_gpi.h) knows when to copy
+// them again; version() is that change count.
+//
+// These per-observation methods run one forward of batch 1 (no gradient);
+// a library of them is evaluated in one batched call by GpiEvaluator.
+#ifndef DSF_AGENTS_DEEP_POLICY_H_
+#define DSF_AGENTS_DEEP_POLICY_H_
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "dsf/agents/policy.h"
+#include "dsf/distributional/fractions.h"
+#include "dsf/nn/networks.h"
+
+namespace dsf {
+
+// Observation x as a [1, obs_dim] float tensor viewing obs.x (no copy; valid
+// while obs lives and is not resized).
+torch::Tensor ObservationTensor(const Observation& obs);
+
+// SFDQN policy: ψ(s, ·) = network(s) [A, D].
+class SfNetPolicy final : public Policy {
+ public:
+  SfNetPolicy(SfNetwork network, std::vector<double> task);
+
+  PolicyKind Kind() const override { return PolicyKind::kSfNet; }
+  int NumActions() const override { return network_->num_actions(); }
+  int FeatureDim() const override { return network_->feature_dim(); }
+  int NumQuantiles() const override { return 0; }
+  std::span<const double> Task() const override { return task_; }
+  void Psi(const Observation& s, std::span<double> out) const override;
+  // An SF policy has no quantiles: both abort.
+  void Quantiles(const Observation& s, std::span<double> out) const override;
+  const Fractions& EvalFractions() const override;
+
+  const SfNetwork& network() const { return network_; }
+  uint64_t version() const { return version_; }
+  void MarkChanged() { ++version_; }
+
+ private:
+  SfNetwork network_;  // forward is non-const in libtorch; guarded by NoGrad
+  std::vector<double> task_;
+  uint64_t version_ = 0;
+};
+
+// DSFDQN policy: D_τ(s, ·) = network(s, τ) [A, D], evaluated at the K fixed
+// midpoints τ̂_k = (2k+1)/2K (DESIGN.md §7: evaluation is deterministic,
+// whatever fractions the learner trained with).
+class DsfNetPolicy final : public Policy {
+ public:
+  // REQUIRES: eval_quantiles >= 1.
+  DsfNetPolicy(DsfNetwork network, std::vector<double> task,
+               int eval_quantiles);
+
+  PolicyKind Kind() const override { return PolicyKind::kDsfNet; }
+  int NumActions() const override { return network_->num_actions(); }
+  int FeatureDim() const override { return network_->feature_dim(); }
+  int NumQuantiles() const override { return eval_.size(); }
+  std::span<const double> Task() const override { return task_; }
+  // The mean of D(s, a): the average of the K quantiles (equal masses).
+  void Psi(const Observation& s, std::span<double> out) const override;
+  // [A*K*D], each feature's K quantiles sorted along τ (monotone
+  // rearrangement, DESIGN.md §6).
+  void Quantiles(const Observation& s, std::span<double> out) const override;
+  const Fractions& EvalFractions() const override { return eval_; }
+
+  const DsfNetwork& network() const { return network_; }
+  // The K midpoints as a [1, K] float tensor.
+  const torch::Tensor& eval_tau() const { return eval_tau_; }
+  uint64_t version() const { return version_; }
+  void MarkChanged() { ++version_; }
+
+ private:
+  DsfNetwork network_;
+  std::vector<double> task_;
+  Fractions eval_;
+  torch::Tensor eval_tau_;  // [1, K]
+  uint64_t version_ = 0;
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_DEEP_POLICY_H_
