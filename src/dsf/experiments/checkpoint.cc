@@ -136,6 +136,7 @@ Status WriteCheckpoint(const std::string& run_dir, const OuterCheckpoint& c) {
                 {"phi_max", Numbers(c.phi_max)},
                 {"policy_files", c.policy_files},
                 {"policy_tasks", c.policy_tasks},
+                {"learner_file", c.learner_file},
                 {"file_bytes",
                  {{"eval.csv", c.eval_bytes},
                   {"metrics.csv", c.metrics_bytes},
@@ -179,6 +180,10 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
           std::to_string(c.policy_files.size()) + " policy files but " +
           std::to_string(c.policy_tasks.size()) + " policy tasks");
     }
+    // absent in checkpoints of learners that keep no state
+    if (state.contains("learner_file")) {
+      c.learner_file = state.at("learner_file").get<std::string>();
+    }
     const json& bytes = state.at("file_bytes");
     c.eval_bytes = bytes.at("eval.csv").get<int64_t>();
     c.metrics_bytes = bytes.at("metrics.csv").get<int64_t>();
@@ -190,6 +195,21 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
                                    ": malformed checkpoint: " + e.what());
   }
   return c;
+}
+
+Status WriteLearnerFile(const std::string& path, const Learner& learner,
+                        bool* written) {
+  std::ostringstream bytes(std::ios::binary);
+  DSF_RETURN_IF_ERROR(learner.SaveState(bytes).WithContext(path));
+  *written = !bytes.str().empty();
+  if (!*written) return Status::Ok();
+  return WriteFileAtomic(path, bytes.str());
+}
+
+Status ReadLearnerFile(const std::string& path, Learner& learner) {
+  DSF_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  std::istringstream in(bytes, std::ios::binary);
+  return learner.RestoreState(in).WithContext(path);
 }
 
 Status WritePolicyFile(const std::string& path, const Policy& policy) {
@@ -204,6 +224,31 @@ StatusOr<std::unique_ptr<Policy>> ReadPolicyFile(const std::string& path) {
   auto policy = ReadPolicy(in);
   if (!policy.ok()) return policy.status().WithContext(path);
   return std::move(policy).value();
+}
+
+StatusOr<Library> RestoreLibrary(const std::string& run_dir,
+                                 const OuterCheckpoint& checkpoint,
+                                 Learner& learner) {
+  Library library;
+  for (size_t i = 0; i < checkpoint.policy_files.size(); ++i) {
+    const std::string& file = checkpoint.policy_files[i];
+    // an exact member: solved again from the model and its task
+    if (file.empty()) {
+      if (learner.LearnsFromExperience()) {
+        return Status::InvalidArgument(
+            "'" + run_dir + "': library member " + std::to_string(i) +
+            " has no policy file, but the run's learner cannot solve it "
+            "again; the checkpoint does not belong to this config");
+      }
+      learner.BeginTask(checkpoint.policy_tasks[i]);
+      library.Add(learner.FinishTask());
+      continue;
+    }
+    DSF_ASSIGN_OR_RETURN(std::unique_ptr<Policy> policy,
+                         ReadPolicyFile(CheckpointDir(run_dir) + "/" + file));
+    library.Add(std::move(policy));
+  }
+  return library;
 }
 
 std::string CcsJson(const std::vector<std::vector<double>>& vectors,

@@ -5,6 +5,10 @@
 //   <run dir>/checkpoint/state.json     OuterCheckpoint (written last)
 //   <run dir>/checkpoint/policy_<i>.bin library member i (WritePolicy),
 //                                       unless it can be solved again
+//   <run dir>/checkpoint/learner_<k>.bin the learner's own state after
+//                                       iteration k (Learner::SaveState:
+//                                       the deep learners' replay buffer,
+//                                       counters), if it has any
 //   <run dir>/ccs.json                  {"vectors": [[...]], "weights":
 //   [[...]]}
 //
@@ -21,7 +25,9 @@
 #include <string>
 #include <vector>
 
+#include "dsf/agents/learner.h"
 #include "dsf/agents/policy.h"
+#include "dsf/algorithms/gpi.h"
 #include "dsf/algorithms/ols.h"
 #include "dsf/algorithms/wcpi.h"
 #include "dsf/core/status.h"
@@ -44,6 +50,10 @@ struct OuterCheckpoint {
   // storing a dense table (57 MB per FourRoom policy).
   std::vector<std::string> policy_files;
   std::vector<std::vector<double>> policy_tasks;  // [P][D]
+  // The learner's state file inside checkpoint/ ("" = the learner keeps no
+  // state of its own). Written before state.json; the file of the previous
+  // iteration is removed only after the new state.json is in place.
+  std::string learner_file;
   // Sizes in bytes of the appended run files when the iteration completed:
   // a resumed run truncates them to these, dropping any partial iteration.
   int64_t eval_bytes = 0, metrics_bytes = 0, log_bytes = 0;
@@ -58,9 +68,27 @@ Status WriteCheckpoint(const std::string& run_dir, const OuterCheckpoint& c);
 // holds no checkpoint; InvalidArgument for a malformed file.
 StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir);
 
+// A learner's state (Learner::SaveState) as a file, written atomically, and
+// read back into a learner made from the same config. WriteLearnerFile
+// writes nothing and returns false in *written when the state is empty.
+Status WriteLearnerFile(const std::string& path, const Learner& learner,
+                        bool* written);
+Status ReadLearnerFile(const std::string& path, Learner& learner);
+
 // One policy as a file, written atomically, and read back.
 Status WritePolicyFile(const std::string& path, const Policy& policy);
 StatusOr<std::unique_ptr<Policy>> ReadPolicyFile(const std::string& path);
+
+// The library a checkpoint lists, in order (for a resumed run, `dsf
+// transfer` and `dsf eval`): a member with a policy file is read from
+// checkpoint/; one without (the exact learner's) is solved again for its
+// task with `learner` (BeginTask + FinishTask: bit-identical, as the solve
+// is a pure function of the model and w). Errors: an unreadable policy
+// file, a member without a file while `learner` learns from experience
+// (the checkpoint belongs to another config).
+StatusOr<Library> RestoreLibrary(const std::string& run_dir,
+                                 const OuterCheckpoint& checkpoint,
+                                 Learner& learner);
 
 // ccs.json text: the value vectors and the weight each was found for.
 std::string CcsJson(const std::vector<std::vector<double>>& vectors,

@@ -296,7 +296,22 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
     run.done.phi_max = run.train_env->phi_max();
   }
   files.Sizes(&run.done);
+  // The learner's own state (deep learners: replay buffer, counters), then
+  // state.json naming it, then the previous iteration's state file.
+  const std::string previous_learner_file = run.done.learner_file;
+  const std::string learner_file = "learner_" + std::to_string(k) + ".bin";
+  bool learner_written = false;
+  DSF_RETURN_IF_ERROR(WriteLearnerFile(
+      CheckpointDir(run.run_dir) + "/" + learner_file, *run.c.learner,
+      &learner_written));
+  run.done.learner_file = learner_written ? learner_file : "";
   DSF_RETURN_IF_ERROR(WriteCheckpoint(run.run_dir, run.done));
+  if (!previous_learner_file.empty() &&
+      previous_learner_file != run.done.learner_file) {
+    std::error_code ignored;
+    fs::remove(CheckpointDir(run.run_dir) + "/" + previous_learner_file,
+               ignored);
+  }
   run.result.expected_return = eval.expected_return;
   run.result.train = trained;
   return true;
@@ -435,24 +450,8 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   DSF_ASSIGN_OR_RETURN(std::unique_ptr<OuterRun> run, Prepare(config, run_dir));
 
   // The library, the loop and the φ range as they were.
-  for (size_t i = 0; i < checkpoint.policy_files.size(); ++i) {
-    const std::string& file = checkpoint.policy_files[i];
-    if (file.empty()) {
-      if (run->c.learner->LearnsFromExperience()) {
-        return Status::InvalidArgument(
-            "'" + run_dir + "': library member " + std::to_string(i) +
-            " has no policy file, but learner \"" + config.learner.kind +
-            "\" cannot solve it again; the checkpoint does not belong to "
-            "this config");
-      }
-      run->c.learner->BeginTask(checkpoint.policy_tasks[i]);
-      run->library.Add(run->c.learner->FinishTask());
-      continue;
-    }
-    DSF_ASSIGN_OR_RETURN(std::unique_ptr<Policy> policy,
-                         ReadPolicyFile(CheckpointDir(run_dir) + "/" + file));
-    run->library.Add(std::move(policy));
-  }
+  DSF_ASSIGN_OR_RETURN(run->library,
+                       RestoreLibrary(run_dir, checkpoint, *run->c.learner));
   if (checkpoint.phi_seen) {
     run->train_env->Include(checkpoint.phi_min, checkpoint.phi_max);
   }

@@ -104,6 +104,11 @@ void RunConfig::Fields(FieldVisitor& v) {
                  "the test tasks after every iteration (outer loops)");
   eval.Fields(v);
   v.EndSection();
+  v.BeginSection("threads",
+                 "thread pools of the deep learners' linear algebra (set "
+                 "once per run, for the whole process; DESIGN.md §10)");
+  threads.Fields(v);
+  v.EndSection();
 }
 
 namespace {

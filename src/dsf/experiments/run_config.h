@@ -14,6 +14,7 @@
 //   [ols]                        # OlsConfig (sfols, rdsfols)
 //   [wcpi]                       # WcpiConfig (wcpi, dgpi_wcpi)
 //   [eval]                       # episodes, eval_every, test_tasks, test_seed
+//   [threads]                    # intra_op, openblas (deep learners)
 #ifndef DSF_EXPERIMENTS_RUN_CONFIG_H_
 #define DSF_EXPERIMENTS_RUN_CONFIG_H_
 
@@ -30,6 +31,7 @@
 #include "dsf/core/fields.h"
 #include "dsf/core/status.h"
 #include "dsf/envs/environment.h"
+#include "dsf/nn/threads.h"
 
 namespace dsf {
 
@@ -75,6 +77,9 @@ struct RunConfig {
   OlsConfig ols;
   WcpiConfig wcpi;
   EvalConfig eval;
+  // libtorch's intra-op pool and OpenBLAS's pool (nn/threads.h): keep one
+  // of them at 1, or they multiply and oversubscribe the cores.
+  TorchThreadsConfig threads;
   void Fields(FieldVisitor& v);
 };
 

@@ -9,6 +9,7 @@
 
 #include "dsf/agents/learners.h"
 #include "dsf/envs/registry.h"
+#include "dsf/nn/threads.h"
 
 namespace dsf::run_parts {
 namespace {
@@ -68,6 +69,7 @@ StatusOr<Components> MakeComponents(const RunConfig& config) {
     return risk.status().WithContext("risk = \"" + config.risk + "\"");
   }
   c.risk = std::move(risk).value();
+  SetTorchThreads(config.threads);
   auto learner = MakeLearner(config.learner, spec, c.env->Model(), *c.risk);
   if (!learner.ok()) {
     return learner.status().WithContext("learner.kind = \"" +
