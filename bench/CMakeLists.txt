@@ -7,3 +7,9 @@ target_link_libraries(tabular_sf_bench PRIVATE dsf_algorithms dsf_envs
 add_executable(env_bench env_bench.cc)
 target_link_libraries(env_bench PRIVATE dsf_envs benchmark::benchmark
                       benchmark::benchmark_main)
+
+# (D)GPI action selection over network-policy libraries: batched vs separate.
+add_executable(dgpi_bench dgpi_bench.cc)
+target_include_directories(dgpi_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(dgpi_bench PRIVATE dsf_algorithms benchmark::benchmark
+                      benchmark::benchmark_main)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <utility>
 
+#include "dsf/algorithms/batched_gpi.h"
 #include "dsf/core/check.h"
 
 namespace dsf {
@@ -42,6 +43,12 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
   }
   return best;
 }
+
+GpiEvaluator::GpiEvaluator(int num_actions, int feature_dim)
+    : num_actions_(num_actions), feature_dim_(feature_dim) {}
+GpiEvaluator::~GpiEvaluator() = default;
+GpiEvaluator::GpiEvaluator(GpiEvaluator&&) noexcept = default;
+GpiEvaluator& GpiEvaluator::operator=(GpiEvaluator&&) noexcept = default;
 
 void GpiEvaluator::ActionValues(const Policy& policy, const Observation& s,
                                 std::span<const double> w,
@@ -97,6 +104,13 @@ GpiChoice GpiEvaluator::Choose(std::span<const Policy* const> policies,
                                std::span<const double> w,
                                const RiskOperator& risk) {
   DSF_CHECK_MSG(!policies.empty(), "GPI over an empty library");
+  // a library of network policies of one kind: one batched forward
+  if (policies[0]->Kind() != PolicyKind::kOther) {
+    DSF_CHECK_EQ(policies[0]->NumActions(), num_actions_);
+    DSF_CHECK_EQ(policies[0]->FeatureDim(), feature_dim_);
+    if (batched_ == nullptr) batched_ = std::make_unique<BatchedGpiEvaluator>();
+    if (batched_->Sync(policies)) return batched_->Choose(policies, s, w, risk);
+  }
   const int num_policies = static_cast<int>(policies.size());
   values_.resize(static_cast<size_t>(num_policies) * num_actions_);  // [P*A]
   const std::span<double> values(values_);

@@ -14,6 +14,8 @@
 
 namespace dsf {
 
+class BatchedGpiEvaluator;  // algorithms/batched_gpi.h
+
 // The policies learned so far (owned).
 class Library {
  public:
@@ -44,12 +46,18 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
 // scratch buffers and the risk operators' bin weights for every set of
 // evaluation fractions it has seen, so one evaluator per thread; no
 // allocation and no distortion evaluation per call once warmed up.
+// A library made only of SF network policies, or only of DSF network
+// policies, is evaluated in one stacked forward by a BatchedGpiEvaluator
+// held here (same values, see batched_gpi.h); any other library one policy
+// at a time.
 // REQUIRES: every risk operator passed in outlives the evaluator (cached
 // weights are keyed by its address).
 class GpiEvaluator {
  public:
-  GpiEvaluator(int num_actions, int feature_dim)
-      : num_actions_(num_actions), feature_dim_(feature_dim) {}
+  GpiEvaluator(int num_actions, int feature_dim);
+  ~GpiEvaluator();
+  GpiEvaluator(GpiEvaluator&&) noexcept;
+  GpiEvaluator& operator=(GpiEvaluator&&) noexcept;
 
   // Values of one policy for every action into out [A].
   void ActionValues(const Policy& policy, const Observation& s,
@@ -72,6 +80,8 @@ class GpiEvaluator {
   const BinWeightCache& WeightsFor(const RiskOperator& risk,
                                    const Fractions& fractions);
   std::vector<BinWeightCache> weights_;
+  // The batched path for network libraries, made on first use.
+  std::unique_ptr<BatchedGpiEvaluator> batched_;
 };
 
 }  // namespace dsf

@@ -1,0 +1,242 @@
+// (D)GPI action selection over a library of network policies (issue 4 item
+// 8, DESIGN.md §10) at the Reacher defaults: obs 6, A = 9, D = 4, H = 256,
+// K = 32 evaluation quantiles, n_cos = 64; P = 1, 4, 16 policies; a batch of
+// 1 or 256 observations per call.
+//
+//   BM_DgpiBatched/P/B        BatchedGpiEvaluator::Choose: one stacked
+//                             forward for all P (the τ-embedding of the K
+//                             midpoints cached between calls), then sort,
+//                             scalarization, risk value, argmax.
+//   BM_DgpiSeparate/P/B       P separate calls: each policy's own network
+//                             forward at batch B (τ-embedding of B·K rows,
+//                             as DsfNetwork::forward does), the same
+//                             reduction per policy, then argmax.
+//   BM_DgpiPerPolicyPath/P    the path GpiEvaluator took before batching,
+//                             B = 1: per policy Quantiles() + RiskValue.
+//   BM_Gpi*                   the same for SF policies (ψᵀw).
+//
+// GFLOP/s counts 2·m·n·k per matmul actually run plus one per Hadamard
+// product element; bias adds, ReLU, the cosines, sort and the scalarization
+// (each O(B·K·(H + A·D)), under 1% of the count) are left out. The cached
+// τ-embedding of BM_DgpiBatched costs nothing per call, so it is not
+// counted; BM_DgpiSeparate's is. Risk operator: CVaR(0.25) for DSF.
+#include <benchmark/benchmark.h>
+#include <c10/core/InferenceMode.h>
+
+#include <memory>
+#include <vector>
+
+#include "bench/flops.h"
+#include "dsf/agents/deep_common.h"
+#include "dsf/agents/deep_policy.h"
+#include "dsf/algorithms/batched_gpi.h"
+#include "dsf/algorithms/gpi.h"
+#include "dsf/nn/threads.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+constexpr int kObs = 6;
+constexpr int kA = 9;
+constexpr int kD = 4;
+constexpr int kH = 256;
+constexpr int kK = 32;
+constexpr int kCos = 64;
+
+struct Setup {
+  std::vector<std::unique_ptr<Policy>> owned;
+  std::vector<const Policy*> policies;
+  torch::Tensor obs;                  // [B, obs]
+  std::vector<Observation> obs_list;  // the same rows
+  std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+  std::unique_ptr<RiskOperator> risk;
+};
+
+Setup MakeSetup(bool distributional, int p, int b) {
+  SetTorchThreads(TorchThreadsConfig{});
+  Setup s;
+  for (int i = 0; i < p; ++i) {
+    SeedTorchForTask(1, i);
+    if (distributional) {
+      s.owned.push_back(std::make_unique<DsfNetPolicy>(
+          DsfNetwork(kObs, kA, kD), std::vector<double>(kD, 0.25), kK));
+    } else {
+      s.owned.push_back(std::make_unique<SfNetPolicy>(
+          SfNetwork(kObs, kA, kD), std::vector<double>(kD, 0.25)));
+    }
+    s.policies.push_back(s.owned.back().get());
+  }
+  torch::manual_seed(2);
+  s.obs = torch::randn({b, kObs});
+  for (int r = 0; r < b; ++r) {
+    Observation o;
+    for (int i = 0; i < kObs; ++i) o.x.push_back(s.obs[r][i].item<float>());
+    s.obs_list.push_back(o);
+  }
+  s.risk = std::move(
+      MakeRiskOperator(distributional ? "cvar(0.25)" : "neutral").value());
+  return s;
+}
+
+// FLOPs of one DSF forward of one policy at batch b (see the header).
+double DsfFlops(double b, bool tau_embedding) {
+  const double per_row = 2.0 * kObs * kH;  // torso
+  const double per_quantile = kH                      // Hadamard
+                              + 2.0 * kH * kH         // hidden
+                              + 2.0 * kH * kA * kD;   // head
+  const double embed = tau_embedding ? 2.0 * kCos * kH : 0.0;
+  return b * (per_row + kK * (per_quantile + embed));
+}
+
+// FLOPs of one SF forward of one policy at batch b: obs → H → H → A·D.
+double SfFlops(double b) {
+  return b * 2.0 * (kObs * kH + kH * kH + kH * kA * kD);
+}
+
+void BM_DgpiBatched(benchmark::State& state) {
+  const int p = state.range(0), b = state.range(1);
+  Setup s = MakeSetup(true, p, b);
+  BatchedGpiEvaluator gpi;
+  std::vector<GpiChoice> out(b);
+  gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);  // sync, warm buffers
+  for (auto _ : state) {
+    gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  bench::ReportFlops(state, p * DsfFlops(b, false));
+}
+
+void BM_DgpiSeparate(benchmark::State& state) {
+  const int p = state.range(0), b = state.range(1);
+  Setup s = MakeSetup(true, p, b);
+  const Fractions& f = s.policies[0]->EvalFractions();
+  const BinWeightCache weights(*s.risk, f.tau, f.tau_hat);
+  std::vector<double> one(static_cast<size_t>(b) * kA);     // [B, 1, A]
+  std::vector<double> values(static_cast<size_t>(b) * p * kA);  // [B, P, A]
+  std::vector<double> scratch;
+  std::vector<GpiChoice> out(b);
+  c10::InferenceMode guard;
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      const auto& policy = static_cast<const DsfNetPolicy&>(*s.policies[i]);
+      const torch::Tensor q =
+          const_cast<DsfNetwork&>(policy.network())
+              ->forward(s.obs, policy.eval_tau().expand({b, kK}))
+              .contiguous();  // [B, K, A, D]
+      DgpiValues(q.data_ptr<float>(), 1, b, kK, kA, kD, s.w, weights, scratch,
+                 one);
+      for (int r = 0; r < b; ++r) {
+        std::copy_n(one.data() + r * kA, kA,
+                    values.data() + (static_cast<size_t>(r) * p + i) * kA);
+      }
+    }
+    for (int r = 0; r < b; ++r) {
+      out[r] = GpiArgmax(std::span<const double>(values).subspan(
+                             static_cast<size_t>(r) * p * kA, p * kA),
+                         p, kA);
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  bench::ReportFlops(state, p * DsfFlops(b, true));
+}
+
+void BM_DgpiPerPolicyPath(benchmark::State& state) {
+  const int p = state.range(0);
+  Setup s = MakeSetup(true, p, 1);
+  GpiEvaluator gpi(kA, kD);
+  std::vector<double> values(static_cast<size_t>(p) * kA);
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      gpi.ActionValues(*s.policies[i], s.obs_list[0], s.w, *s.risk,
+                       std::span<double>(values).subspan(i * kA, kA));
+    }
+    const GpiChoice c = GpiArgmax(values, p, kA);
+    benchmark::DoNotOptimize(c.action);
+  }
+  bench::ReportFlops(state, p * DsfFlops(1, true));
+}
+
+void BM_GpiBatched(benchmark::State& state) {
+  const int p = state.range(0), b = state.range(1);
+  Setup s = MakeSetup(false, p, b);
+  BatchedGpiEvaluator gpi;
+  std::vector<GpiChoice> out(b);
+  gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
+  for (auto _ : state) {
+    gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  bench::ReportFlops(state, p * SfFlops(b));
+}
+
+void BM_GpiSeparate(benchmark::State& state) {
+  const int p = state.range(0), b = state.range(1);
+  Setup s = MakeSetup(false, p, b);
+  std::vector<double> one(static_cast<size_t>(b) * kA);
+  std::vector<double> values(static_cast<size_t>(b) * p * kA);
+  std::vector<GpiChoice> out(b);
+  c10::InferenceMode guard;
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      const auto& policy = static_cast<const SfNetPolicy&>(*s.policies[i]);
+      const torch::Tensor psi =
+          const_cast<SfNetwork&>(policy.network())->forward(s.obs).contiguous();
+      GpiValues(psi.data_ptr<float>(), 1, b, kA, kD, s.w, one);  // [B, 1, A]
+      for (int r = 0; r < b; ++r) {
+        std::copy_n(one.data() + r * kA, kA,
+                    values.data() + (static_cast<size_t>(r) * p + i) * kA);
+      }
+    }
+    for (int r = 0; r < b; ++r) {
+      out[r] = GpiArgmax(std::span<const double>(values).subspan(
+                             static_cast<size_t>(r) * p * kA, p * kA),
+                         p, kA);
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  bench::ReportFlops(state, p * SfFlops(b));
+}
+
+void BM_GpiPerPolicyPath(benchmark::State& state) {
+  const int p = state.range(0);
+  Setup s = MakeSetup(false, p, 1);
+  GpiEvaluator gpi(kA, kD);
+  std::vector<double> values(static_cast<size_t>(p) * kA);
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      gpi.ActionValues(*s.policies[i], s.obs_list[0], s.w, *s.risk,
+                       std::span<double>(values).subspan(i * kA, kA));
+    }
+    const GpiChoice c = GpiArgmax(values, p, kA);
+    benchmark::DoNotOptimize(c.action);
+  }
+  bench::ReportFlops(state, p * SfFlops(1));
+}
+
+void LibraryArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"P", "B"});
+  for (int batch : {1, 256}) {
+    for (int p : {1, 4, 16}) b->Args({p, batch});
+  }
+}
+
+BENCHMARK(BM_DgpiBatched)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DgpiSeparate)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DgpiPerPolicyPath)
+    ->ArgName("P")
+    ->Arg(1)
+    ->Arg(4)
+    ->Arg(16)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GpiBatched)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GpiSeparate)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GpiPerPolicyPath)
+    ->ArgName("P")
+    ->Arg(1)
+    ->Arg(4)
+    ->Arg(16)
+    ->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace dsf

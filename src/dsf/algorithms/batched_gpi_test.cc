@@ -1,0 +1,356 @@
+#include "dsf/algorithms/batched_gpi.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dsf/agents/deep_common.h"
+#include "dsf/agents/deep_policy.h"
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/algorithms/gpi.h"
+#include "dsf/core/rng.h"
+#include "dsf/core/weights.h"
+#include "dsf/nn/threads.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+// Reacher's obs, A and D (DESIGN.md §4.2) with narrow networks, K = 8
+// evaluation quantiles, 6 observations per batch: the comparisons below are
+// about the arithmetic, which does not depend on the width.
+constexpr int kObs = 6;
+constexpr int kA = 9;
+constexpr int kD = 4;
+constexpr int kH = 32;
+constexpr int kK = 8;
+constexpr int kB = 6;
+// Batched and separate forwards round differently in float; values are of
+// order 1, so they agree to ~1e-6. The bound is 1e-5.
+constexpr double kTol = 1e-5;
+
+std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
+  return std::move(MakeRiskOperator(spec).value());
+}
+
+class BatchedGpiTest : public ::testing::Test {
+ protected:
+  void SetUp() override { SetTorchThreads(1, 1); }
+};
+
+std::vector<std::unique_ptr<Policy>> SfLibrary(int p, int64_t seed,
+                                               int hidden = kH) {
+  SfNetworkConfig config;
+  config.hidden = hidden;
+  std::vector<std::unique_ptr<Policy>> out;
+  for (int i = 0; i < p; ++i) {
+    SeedTorchForTask(seed, i);
+    out.push_back(std::make_unique<SfNetPolicy>(
+        SfNetwork(kObs, kA, kD, config), std::vector<double>(kD, 1.0 / kD)));
+  }
+  return out;
+}
+
+std::vector<std::unique_ptr<Policy>> DsfLibrary(int p, int64_t seed) {
+  DsfNetworkConfig config;
+  config.hidden = kH;
+  std::vector<std::unique_ptr<Policy>> out;
+  for (int i = 0; i < p; ++i) {
+    SeedTorchForTask(seed, i);
+    out.push_back(std::make_unique<DsfNetPolicy>(
+        DsfNetwork(kObs, kA, kD, config), std::vector<double>(kD, 1.0 / kD),
+        kK));
+  }
+  return out;
+}
+
+std::vector<const Policy*> Views(
+    const std::vector<std::unique_ptr<Policy>>& owned) {
+  std::vector<const Policy*> out;
+  for (const auto& p : owned) out.push_back(p.get());
+  return out;
+}
+
+// kB observations with x ~ N(0, 1) and the same rows as a [B, obs] tensor.
+struct Batch {
+  std::vector<Observation> obs;
+  torch::Tensor tensor;
+};
+Batch RandomBatch(Rng& rng) {
+  Batch batch;
+  batch.tensor = torch::empty({kB, kObs});
+  for (int b = 0; b < kB; ++b) {
+    Observation o;
+    for (int i = 0; i < kObs; ++i) {
+      o.x.push_back(static_cast<float>(rng.Normal()));
+      batch.tensor[b][i] = o.x.back();
+    }
+    batch.obs.push_back(o);
+  }
+  return batch;
+}
+
+// The old path: each policy's own Psi / Quantiles, one at a time [P*A].
+std::vector<double> SeparateValues(const std::vector<const Policy*>& policies,
+                                   const Observation& s,
+                                   std::span<const double> w,
+                                   const RiskOperator& risk) {
+  GpiEvaluator gpi(kA, kD);
+  std::vector<double> values(policies.size() * kA);
+  for (size_t i = 0; i < policies.size(); ++i) {
+    gpi.ActionValues(*policies[i], s, w, risk,
+                     std::span<double>(values).subspan(i * kA, kA));
+  }
+  return values;
+}
+
+// For every observation of a batch: the batched values equal the separate
+// ones to kTol, the batched choice is GpiArgmax of the separate values.
+void ExpectBatchedEqualsSeparate(const std::vector<const Policy*>& policies,
+                                 const RiskOperator& risk, Rng& rng) {
+  const int p = static_cast<int>(policies.size());
+  const std::vector<double> w = SampleDirichlet1(kD, rng);
+  const Batch batch = RandomBatch(rng);
+  BatchedGpiEvaluator batched;
+  ASSERT_TRUE(batched.Sync(policies));
+  std::vector<GpiChoice> choices(kB);
+  batched.Choose(policies, batch.tensor, w, risk, choices);
+  std::vector<double> values(static_cast<size_t>(p) * kA);
+  for (int b = 0; b < kB; ++b) {
+    const std::vector<double> separate =
+        SeparateValues(policies, batch.obs[b], w, risk);
+    batched.ActionValues(policies, batch.obs[b], w, risk, values);
+    for (size_t j = 0; j < values.size(); ++j) {
+      ASSERT_NEAR(values[j], separate[j], kTol)
+          << risk.Name() << " P " << p << " obs " << b << " entry " << j;
+    }
+    const GpiChoice want = GpiArgmax(separate, p, kA);
+    EXPECT_EQ(choices[b].action, want.action) << risk.Name() << " obs " << b;
+    EXPECT_EQ(choices[b].policy, want.policy) << risk.Name() << " obs " << b;
+    EXPECT_NEAR(choices[b].value, want.value, kTol);
+    // GpiEvaluator::Choose dispatches here and agrees
+    GpiEvaluator gpi(kA, kD);
+    const GpiChoice hooked = gpi.Choose(policies, batch.obs[b], w, risk);
+    EXPECT_EQ(hooked.action, want.action);
+    EXPECT_EQ(hooked.policy, want.policy);
+    EXPECT_NEAR(hooked.value, want.value, kTol);
+  }
+}
+
+TEST_F(BatchedGpiTest, SfLibraryEqualsSeparateEvaluation) {
+  const auto neutral = Risk("neutral");
+  Rng rng(3);
+  for (int p : {1, 3, 16}) {
+    const auto owned = SfLibrary(p, 10 + p);
+    ExpectBatchedEqualsSeparate(Views(owned), *neutral, rng);
+  }
+}
+
+TEST_F(BatchedGpiTest, DsfLibraryEqualsSeparateEvaluationUnderEveryRisk) {
+  Rng rng(5);
+  for (const char* spec :
+       {"neutral", "cvar(0.25)", "wang(0.75)", "mean_variance(0.1)"}) {
+    const auto risk = Risk(spec);
+    for (int p : {1, 3, 16}) {
+      const auto owned = DsfLibrary(p, 20 + p);
+      ExpectBatchedEqualsSeparate(Views(owned), *risk, rng);
+    }
+  }
+}
+
+// Random networks' quantiles are not monotone in τ, so the choice really
+// depends on the per-feature sort and on the operator: CVaR(0.25) and
+// neutral pick different actions somewhere in the batch (else the DSF test
+// above would not tell the operators apart).
+TEST_F(BatchedGpiTest, RiskOperatorChangesTheDgpiChoice) {
+  const auto owned = DsfLibrary(3, 7);
+  const std::vector<const Policy*> policies = Views(owned);
+  Rng rng(9);
+  const std::vector<double> w(kD, 0.25);
+  BatchedGpiEvaluator batched;
+  const auto neutral = Risk("neutral");
+  const auto cvar = Risk("cvar(0.25)");
+  int differ = 0;
+  for (int round = 0; round < 4; ++round) {
+    const Batch batch = RandomBatch(rng);
+    std::vector<GpiChoice> a(kB), b(kB);
+    batched.Choose(policies, batch.tensor, w, *neutral, a);
+    batched.Choose(policies, batch.tensor, w, *cvar, b);
+    for (int i = 0; i < kB; ++i) {
+      differ += a[i].action != b[i].action || a[i].policy != b[i].policy;
+      // CVaR(0.25) ≤ mean for any distribution
+      EXPECT_LE(b[i].value, a[i].value + 1e-12);
+    }
+  }
+  EXPECT_GT(differ, 0);
+}
+
+// Hand-computed: P = B = A = 1, K = 2, D = 2. Feature 0 has quantiles
+// (3, 1), feature 1 (0, 2); sorted per feature (1, 3) and (0, 2). With
+// w = (0.5, 0.5): z = (0.5, 2.5), so neutral = 1.5 and CVaR(0.5) = 0.5
+// (without the sort z would be (1.5, 1.5) and CVaR 1.5).
+TEST(DgpiValues, SortsEachFeatureBeforeScalarizing) {
+  const std::vector<float> q = {3, 0, 1, 2};  // [K=2, D=2]
+  const std::vector<double> w = {0.5, 0.5};
+  const Fractions f = FixedFractions(2);
+  std::vector<double> scratch;
+  std::vector<double> value(1);
+  const auto neutral = Risk("neutral");
+  DgpiValues(q.data(), 1, 1, 2, 1, 2, w,
+             BinWeightCache(*neutral, f.tau, f.tau_hat), scratch, value);
+  EXPECT_DOUBLE_EQ(value[0], 1.5);
+  const auto cvar = Risk("cvar(0.5)");
+  DgpiValues(q.data(), 1, 1, 2, 1, 2, w,
+             BinWeightCache(*cvar, f.tau, f.tau_hat), scratch, value);
+  EXPECT_DOUBLE_EQ(value[0], 0.5);
+  // mean-variance(1): 1.5 − 1 · std{0.5, 2.5} = 1.5 − 1 = 0.5
+  const auto mv = Risk("mean_variance(1)");
+  DgpiValues(q.data(), 1, 1, 2, 1, 2, w,
+             BinWeightCache(*mv, f.tau, f.tau_hat), scratch, value);
+  EXPECT_DOUBLE_EQ(value[0], 0.5);
+}
+
+// Hand-computed: ψ [P=2, B=1, A=2, D=2] = policy 0 (1, 2), (3, 4); policy 1
+// (0, 1), (5, 0). w = (0.5, 0.25): values [B, P, A] = 1, 2.5, 0.25, 2.5.
+TEST(GpiValues, IsPsiTransposeWInBatchPolicyActionOrder) {
+  const std::vector<float> psi = {1, 2, 3, 4, 0, 1, 5, 0};
+  const std::vector<double> w = {0.5, 0.25};
+  std::vector<double> values(4);
+  GpiValues(psi.data(), 2, 1, 2, 2, w, values);
+  EXPECT_EQ(values, (std::vector<double>{1.0, 2.5, 0.25, 2.5}));
+}
+
+// The policy being learned changes after every update: MarkChanged makes
+// the evaluator copy that slot again (and only that slot).
+TEST_F(BatchedGpiTest, RefreshesAChangedPolicyAndOnlyIt) {
+  for (PolicyKind kind : {PolicyKind::kSfNet, PolicyKind::kDsfNet}) {
+    const auto owned =
+        kind == PolicyKind::kSfNet ? SfLibrary(3, 40) : DsfLibrary(3, 40);
+    const std::vector<const Policy*> policies = Views(owned);
+    const auto risk = Risk("wang(0.75)");
+    Rng rng(11);
+    const Batch batch = RandomBatch(rng);
+    const std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+    BatchedGpiEvaluator batched;
+    std::vector<double> before(3 * kA), after(3 * kA);
+    batched.ActionValues(policies, batch.obs[0], w, *risk, before);
+    EXPECT_EQ(batched.refreshes(), 3);
+    batched.ActionValues(policies, batch.obs[0], w, *risk, after);
+    EXPECT_EQ(batched.refreshes(), 3) << "nothing changed, nothing copied";
+
+    // policy 1's parameters change: every output +1 through the last bias
+    {
+      torch::NoGradGuard no_grad;
+      // tensors share storage: adding to a const module's parameter
+      // changes the network
+      const torch::nn::Module& net =
+          kind == PolicyKind::kSfNet
+              ? static_cast<const torch::nn::Module&>(
+                    *static_cast<SfNetPolicy&>(*owned[1]).network())
+              : static_cast<const torch::nn::Module&>(
+                    *static_cast<DsfNetPolicy&>(*owned[1]).network());
+      std::vector<torch::Tensor> params = net.parameters();
+      params.back().add_(1.0);
+    }
+    // not yet marked: the cached copy still answers
+    batched.ActionValues(policies, batch.obs[0], w, *risk, after);
+    EXPECT_EQ(after, before);
+    if (kind == PolicyKind::kSfNet) {
+      static_cast<SfNetPolicy&>(*owned[1]).MarkChanged();
+    } else {
+      static_cast<DsfNetPolicy&>(*owned[1]).MarkChanged();
+    }
+    batched.ActionValues(policies, batch.obs[0], w, *risk, after);
+    EXPECT_EQ(batched.refreshes(), 4);
+    const std::vector<double> separate =
+        SeparateValues(policies, batch.obs[0], w, *risk);
+    for (int j = 0; j < 3 * kA; ++j) {
+      EXPECT_NEAR(after[j], separate[j], kTol) << j;
+      // +1 on every feature of every quantile adds Σw = 1 to policy 1's
+      // values (a shift passes through sort and every operator), and
+      // leaves the others unchanged
+      const double shift = (j / kA == 1) ? 1.0 : 0.0;
+      EXPECT_NEAR(after[j], before[j] + shift, kTol) << j;
+    }
+  }
+}
+
+// A library that grows by one (a task finished) and one whose member was
+// replaced by another object are re-synced to the new members.
+TEST_F(BatchedGpiTest, FollowsALibraryThatGrowsOrChangesMembers) {
+  const auto owned = SfLibrary(4, 50);
+  std::vector<const Policy*> policies = Views(owned);
+  const auto neutral = Risk("neutral");
+  Rng rng(13);
+  const Batch batch = RandomBatch(rng);
+  const std::vector<double> w = {0.4, 0.3, 0.2, 0.1};
+  BatchedGpiEvaluator batched;
+  for (int p : {2, 3}) {
+    std::vector<const Policy*> sub(policies.begin(), policies.begin() + p);
+    std::vector<double> values(p * kA);
+    batched.ActionValues(sub, batch.obs[1], w, *neutral, values);
+    const std::vector<double> separate =
+        SeparateValues(sub, batch.obs[1], w, *neutral);
+    for (int j = 0; j < p * kA; ++j) EXPECT_NEAR(values[j], separate[j], kTol);
+  }
+  // slot 1 now holds policy 3
+  std::vector<const Policy*> swapped = {policies[0], policies[3], policies[2]};
+  const int64_t copies = batched.refreshes();
+  std::vector<double> values(3 * kA);
+  batched.ActionValues(swapped, batch.obs[1], w, *neutral, values);
+  EXPECT_EQ(batched.refreshes(), copies + 1);
+  const std::vector<double> separate =
+      SeparateValues(swapped, batch.obs[1], w, *neutral);
+  for (int j = 0; j < 3 * kA; ++j) EXPECT_NEAR(values[j], separate[j], kTol);
+}
+
+// Tabular + network members, or networks of two widths, cannot be stacked:
+// Sync says so and GpiEvaluator::Choose takes the per-policy path.
+TEST_F(BatchedGpiTest, MixedLibrariesFallBackToThePerPolicyPath) {
+  const auto risk = Risk("neutral");
+  Rng rng(17);
+  const Batch batch = RandomBatch(rng);
+  Observation s = batch.obs[2];
+  s.state = 0;  // the tabular member's state
+  const std::vector<double> w = {0.25, 0.25, 0.25, 0.25};
+
+  // a tabular member whose ψ(0, 4) = (8, 8, 8, 8) beats every net value
+  std::vector<double> psi(kA * kD, -8.0);
+  for (int i = 0; i < kD; ++i) psi[4 * kD + i] = 8.0;
+  auto owned = SfLibrary(2, 60);
+  owned.push_back(std::make_unique<TabularSfPolicy>(
+      1, kA, kD, std::vector<double>(kD, 0.25), psi));
+  const std::vector<const Policy*> mixed = Views(owned);
+  BatchedGpiEvaluator batched;
+  EXPECT_FALSE(batched.Sync(mixed));
+  GpiEvaluator gpi(kA, kD);
+  const GpiChoice c = gpi.Choose(mixed, s, w, *risk);
+  EXPECT_EQ(c.policy, 2);
+  EXPECT_EQ(c.action, 4);
+  EXPECT_DOUBLE_EQ(c.value, 8.0);
+  // the tabular member first: the fallback still evaluates the nets too
+  std::vector<const Policy*> reordered = {mixed[2], mixed[0], mixed[1]};
+  const std::vector<double> separate = SeparateValues(mixed, s, w, *risk);
+  const GpiChoice want = GpiArgmax(separate, 3, kA);
+  const GpiChoice got = gpi.Choose(mixed, s, w, *risk);
+  EXPECT_EQ(got.action, want.action);
+  EXPECT_EQ(got.policy, want.policy);
+  EXPECT_EQ(gpi.Choose(reordered, s, w, *risk).policy, 0);
+
+  // two SF widths: not one architecture
+  auto narrow = SfLibrary(1, 61, kH);
+  auto wide = SfLibrary(1, 62, 2 * kH);
+  const std::vector<const Policy*> widths = {narrow[0].get(), wide[0].get()};
+  EXPECT_FALSE(batched.Sync(widths));
+  const std::vector<double> sep = SeparateValues(widths, s, w, *risk);
+  const GpiChoice want2 = GpiArgmax(sep, 2, kA);
+  const GpiChoice got2 = gpi.Choose(widths, s, w, *risk);
+  EXPECT_EQ(got2.action, want2.action);
+  EXPECT_EQ(got2.policy, want2.policy);
+  EXPECT_DOUBLE_EQ(got2.value, want2.value);  // the very same arithmetic
+}
+
+}  // namespace
+}  // namespace dsf
