@@ -1,6 +1,6 @@
 dsf_library(dsf_agents
   SOURCES deep_common.cc deep_policy.cc exact_learner.cc learners.cc
-          policy_io.cc replay_buffer.cc tabular_dsf.cc tabular_sf.cc
+          policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_sf.cc
   DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn)
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc
@@ -10,3 +10,7 @@ dsf_test(dsf_agents_test
 dsf_test(dsf_replay_buffer_allocation_test
   SOURCES replay_buffer_allocation_test.cc
   DEPS dsf_agents)
+# SFDQN (libtorch): its own binary, so its tests build and run apart.
+dsf_test(dsf_sfdqn_test
+  SOURCES sfdqn_test.cc
+  DEPS dsf_agents dsf_envs)

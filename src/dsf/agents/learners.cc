@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "dsf/agents/exact_learner.h"
+#include "dsf/agents/sfdqn.h"
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/envs/tabular/tabular_model.h"
@@ -196,7 +197,14 @@ const std::vector<LearnerEntry>& Registry() {
          return std::unique_ptr<Learner>(
              new TabularDsfLearner(c.tabular_dsf, spec, risk));
        }},
-      // sfdqn entry
+      {{"sfdqn",
+        "deep successor features, SFDQN (Barreto et al. 2017), libtorch",
+        false},
+       false, false,
+       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+          const RiskOperator&) {
+         return std::unique_ptr<Learner>(new SfdqnLearner(c.sfdqn, spec));
+       }},
       // dsfdqn entry
   };
   return entries;

@@ -10,6 +10,12 @@
 #include <unordered_map>
 #include <vector>
 
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <mutex>
+
+#include "dsf/agents/deep_common.h"
+#include "dsf/agents/deep_policy.h"
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
 
@@ -31,10 +37,23 @@ namespace {
 // increasing and disjoint; the states between them are default rows.
 // Doubles are compared and written by their bits, so a round trip is exact
 // (signed zeros and NaN payloads included).
+//
+// Network policies (kinds 3 and 4) follow the kind with their own body:
+//
+//   u64 × 3  O, A, D (observation size, actions, features)
+//   kind 3 (SfNetPolicy):  u64 × 2  hidden, hidden_layers
+//   kind 4 (DsfNetPolicy): u64 × 3  hidden, num_cosines, K eval quantiles
+//   f64 × D  task w
+//   the parameters and buffers as one length-prefixed libtorch archive
+//            (WriteModule), float32 bit for bit
 constexpr char kMagic[8] = {'D', 'S', 'F', 'P', 'O', 'L', 'C', 'Y'};
 constexpr uint32_t kVersion = 1;
 constexpr uint32_t kKindSf = 1;
 constexpr uint32_t kKindDsf = 2;
+constexpr uint32_t kKindSfNet = 3;
+constexpr uint32_t kKindDsfNet = 4;
+// Networks of more parameters than this (8 GiB of floats) are refused.
+constexpr double kMaxNetworkParameters = double(uint64_t{1} << 31);
 // Tables larger than this many entries (32 GiB of doubles) are refused when
 // reading, so a corrupt header cannot ask for an absurd allocation.
 constexpr uint64_t kMaxEntries = uint64_t{1} << 32;
@@ -191,6 +210,105 @@ Status Truncated(const std::string& what) {
                                  what);
 }
 
+
+// Libtorch's global CPU generator is put back as it was when this goes out
+// of scope: building a network to read into draws initial weights, and
+// reading a policy must not move the stream later code depends on.
+class PreserveTorchRng {
+ public:
+  PreserveTorchRng() : generator_(at::detail::getDefaultCPUGenerator()) {
+    std::lock_guard<std::mutex> lock(generator_.mutex());
+    state_ = generator_.get_state();
+  }
+  ~PreserveTorchRng() {
+    std::lock_guard<std::mutex> lock(generator_.mutex());
+    generator_.set_state(state_);
+  }
+
+ private:
+  at::Generator generator_;
+  at::Tensor state_;
+};
+
+Status WriteNetwork(uint32_t kind, std::span<const uint64_t> dims,
+                    std::span<const double> w, const torch::nn::Module& module,
+                    std::ostream& out) {
+  Writer wr(out);
+  wr.Bytes(kMagic, sizeof(kMagic));
+  wr.U32(kVersion);
+  wr.U32(kind);
+  for (uint64_t x : dims) wr.U64(x);
+  wr.Doubles(w);
+  if (!out) return Status::IoError("writing the policy failed (stream error)");
+  return WriteModule(module, out);
+}
+
+// A u64 field of a network header, in [lo, hi].
+Status ReadBounded(Reader& rd, const char* name, uint64_t lo, uint64_t hi,
+                   uint64_t& x) {
+  if (!rd.U64(x)) return Truncated(std::string("the size ") + name);
+  if (x < lo || x > hi) {
+    return Status::InvalidArgument(
+        std::string("policy network size ") + name + " = " +
+        std::to_string(x) + " is out of range [" + std::to_string(lo) + ", " +
+        std::to_string(hi) + "]");
+  }
+  return Status::Ok();
+}
+
+StatusOr<std::unique_ptr<Policy>> ReadNetworkPolicy(uint32_t kind,
+                                                    Reader& rd,
+                                                    std::istream& in) {
+  // Shape and network config, each within the range its config allows.
+  const uint64_t int_max = std::numeric_limits<int>::max();
+  uint64_t o = 0, a = 0, d = 0, hidden = 0, second = 0, k = 0;
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "O", 1, int_max, o));
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "A", 1, int_max, a));
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "D", 1, int_max, d));
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "hidden", 1, 65536, hidden));
+  if (kind == kKindSfNet) {
+    DSF_RETURN_IF_ERROR(ReadBounded(rd, "hidden_layers", 1, 16, second));
+  } else {
+    DSF_RETURN_IF_ERROR(ReadBounded(rd, "num_cosines", 1, 4096, second));
+    DSF_RETURN_IF_ERROR(ReadBounded(rd, "K", 1, 1024, k));
+  }
+  const double h = double(hidden);
+  const double params =
+      kind == kKindSfNet
+          ? double(o) * h + double(second - 1) * h * h + h * double(a) * double(d)
+          : double(o) * h + double(second) * h + h * h +
+                h * double(a) * double(d);
+  if (params > kMaxNetworkParameters) {
+    return Status::InvalidArgument(
+        "policy network of O = " + std::to_string(o) + ", A = " +
+        std::to_string(a) + ", D = " + std::to_string(d) + ", hidden = " +
+        std::to_string(hidden) + " is too large (more than 2^31 parameters)");
+  }
+  std::vector<double> w(d);
+  if (!rd.Doubles(w)) return Truncated("the task w");
+
+  // The network, built with the config's shape, then its saved tensors.
+  PreserveTorchRng preserve_rng;
+  if (kind == kKindSfNet) {
+    SfNetworkConfig config;
+    config.hidden = static_cast<int>(hidden);
+    config.hidden_layers = static_cast<int>(second);
+    SfNetwork net(static_cast<int>(o), static_cast<int>(a),
+                  static_cast<int>(d), config);
+    DSF_RETURN_IF_ERROR(ReadModule(in, *net).WithContext("policy network"));
+    return std::unique_ptr<Policy>(
+        std::make_unique<SfNetPolicy>(std::move(net), std::move(w)));
+  }
+  DsfNetworkConfig config;
+  config.hidden = static_cast<int>(hidden);
+  config.num_cosines = static_cast<int>(second);
+  DsfNetwork net(static_cast<int>(o), static_cast<int>(a), static_cast<int>(d),
+                 config);
+  DSF_RETURN_IF_ERROR(ReadModule(in, *net).WithContext("policy network"));
+  return std::unique_ptr<Policy>(std::make_unique<DsfNetPolicy>(
+      std::move(net), std::move(w), static_cast<int>(k)));
+}
+
 }  // namespace
 
 Status WritePolicy(const Policy& policy, std::ostream& out) {
@@ -214,9 +332,25 @@ Status WritePolicy(const Policy& policy, std::ostream& out) {
                        .table = dsf->quantile_table()},
                       out);
   }
+  if (const auto* net = dynamic_cast<const SfNetPolicy*>(&policy)) {
+    const SfNetworkImpl& n = *net->network();
+    const uint64_t dims[5] = {
+        uint64_t(n.obs_dim()), uint64_t(n.num_actions()),
+        uint64_t(n.feature_dim()), uint64_t(n.config().hidden),
+        uint64_t(n.config().hidden_layers)};
+    return WriteNetwork(kKindSfNet, dims, net->Task(), n, out);
+  }
+  if (const auto* net = dynamic_cast<const DsfNetPolicy*>(&policy)) {
+    const DsfNetworkImpl& n = *net->network();
+    const uint64_t dims[6] = {
+        uint64_t(n.obs_dim()), uint64_t(n.num_actions()),
+        uint64_t(n.feature_dim()), uint64_t(n.config().hidden),
+        uint64_t(n.config().num_cosines), uint64_t(net->NumQuantiles())};
+    return WriteNetwork(kKindDsfNet, dims, net->Task(), n, out);
+  }
   return Status::InvalidArgument(
-      "cannot write this policy: only tabular SF and tabular DSF policies "
-      "are serializable");
+      "cannot write this policy: only tabular SF / DSF and network SF / DSF "
+      "(SFDQN, DSFDQN) policies are serializable");
 }
 
 StatusOr<std::unique_ptr<Policy>> ReadPolicy(std::istream& in) {
@@ -239,10 +373,14 @@ StatusOr<std::unique_ptr<Policy>> ReadPolicy(std::istream& in) {
                                    std::to_string(kVersion) + ")");
   }
   if (!rd.U32(kind)) return Truncated("the policy kind");
+  if (kind == kKindSfNet || kind == kKindDsfNet) {
+    return ReadNetworkPolicy(kind, rd, in);
+  }
   if (kind != kKindSf && kind != kKindDsf) {
-    return Status::InvalidArgument("unknown policy kind " +
-                                   std::to_string(kind) +
-                                   " (1 = tabular SF, 2 = tabular DSF)");
+    return Status::InvalidArgument(
+        "unknown policy kind " + std::to_string(kind) +
+        " (1 = tabular SF, 2 = tabular DSF, 3 = SF network, 4 = DSF "
+        "network)");
   }
 
   // Shape: S, A, D, N, each a positive int (N = 0 for SF).

@@ -1,4 +1,6 @@
-// Serializing policies (for checkpoints and for `dsf transfer`).
+// Serializing policies (for checkpoints and for `dsf transfer`): tabular SF
+// and DSF tables, and the SFDQN / DSFDQN network policies (shape, network
+// config, task w, evaluation fractions and parameters).
 //
 // A stream holds one policy of any kind; ReadPolicy reads back exactly what
 // WritePolicy wrote (bit-for-bit tables), so a resumed run continues as if

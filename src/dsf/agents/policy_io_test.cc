@@ -11,6 +11,9 @@
 #include <string>
 #include <vector>
 
+#include <torch/torch.h>
+
+#include "dsf/agents/deep_policy.h"
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/core/rng.h"
@@ -191,9 +194,100 @@ TEST(PolicyIo, UnknownPolicyKindIsNotWritten) {
   std::ostringstream out;
   const Status status = WritePolicy(OpaquePolicy(), out);
   ASSERT_FALSE(status.ok());
-  EXPECT_NE(status.message().find("only tabular SF and tabular DSF"),
+  EXPECT_NE(status.message().find("cannot write this policy"),
             std::string::npos);
   EXPECT_TRUE(out.str().empty());
+}
+
+Observation Obs(std::vector<float> x) {
+  Observation obs;
+  obs.x = std::move(x);
+  return obs;
+}
+
+TEST(PolicyIo, SfNetworkRoundTripGivesIdenticalPsi) {
+  torch::manual_seed(21);
+  SfNetworkConfig config{.hidden = 24, .hidden_layers = 3};
+  const SfNetPolicy policy(SfNetwork(5, 4, 3, config), {0.2, 0.3, 0.5});
+  const std::string bytes = Write(policy);
+
+  // Reading builds a network but leaves libtorch's generator where it was.
+  const torch::Tensor before = torch::rand({4});
+  torch::manual_seed(22);
+  const torch::Tensor expected_next = torch::rand({4});
+  torch::manual_seed(22);
+  StatusOr<std::unique_ptr<Policy>> read = Read(bytes);
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  EXPECT_TRUE(torch::equal(torch::rand({4}), expected_next));
+
+  const auto* back = dynamic_cast<const SfNetPolicy*>(read->get());
+  ASSERT_NE(back, nullptr);
+  EXPECT_EQ(back->Kind(), PolicyKind::kSfNet);
+  EXPECT_EQ(back->network()->obs_dim(), 5);
+  EXPECT_EQ(back->NumActions(), 4);
+  EXPECT_EQ(back->FeatureDim(), 3);
+  EXPECT_EQ(back->network()->config().hidden, 24);
+  EXPECT_EQ(back->network()->config().hidden_layers, 3);
+  ExpectBitsEqual(back->Task(), policy.Task());
+  Rng rng(23);
+  for (int k = 0; k < 5; ++k) {
+    const Observation s = Obs({float(rng.Normal()), float(rng.Normal()),
+                               float(rng.Normal()), float(rng.Normal()),
+                               float(rng.Normal())});
+    std::vector<double> want(12), got(12);
+    policy.Psi(s, want);
+    back->Psi(s, got);
+    ExpectBitsEqual(got, want);
+  }
+}
+
+TEST(PolicyIo, DsfNetworkRoundTripGivesIdenticalQuantilesAndPsi) {
+  torch::manual_seed(31);
+  DsfNetworkConfig config{.hidden = 16, .num_cosines = 8};
+  const DsfNetPolicy policy(DsfNetwork(3, 2, 2, config), {0.6, 0.4},
+                            /*eval_quantiles=*/5);
+  StatusOr<std::unique_ptr<Policy>> read = Read(Write(policy));
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  const auto* back = dynamic_cast<const DsfNetPolicy*>(read->get());
+  ASSERT_NE(back, nullptr);
+  EXPECT_EQ(back->Kind(), PolicyKind::kDsfNet);
+  EXPECT_EQ(back->NumQuantiles(), 5);
+  EXPECT_EQ(back->network()->config().hidden, 16);
+  EXPECT_EQ(back->network()->config().num_cosines, 8);
+  ExpectBitsEqual(back->Task(), policy.Task());
+  ExpectBitsEqual(back->EvalFractions().tau_hat,
+                  policy.EvalFractions().tau_hat);
+  const Observation s = Obs({0.3f, -1.2f, 2.0f});
+  std::vector<double> want(2 * 5 * 2), got(2 * 5 * 2);
+  policy.Quantiles(s, want);
+  back->Quantiles(s, got);
+  ExpectBitsEqual(got, want);
+  std::vector<double> psi_want(4), psi_got(4);
+  policy.Psi(s, psi_want);
+  back->Psi(s, psi_got);
+  ExpectBitsEqual(psi_got, psi_want);
+}
+
+TEST(PolicyIo, TruncatedOrOutOfRangeNetworkStreamsAreErrors) {
+  torch::manual_seed(41);
+  const SfNetPolicy policy(SfNetwork(2, 2, 2, SfNetworkConfig{.hidden = 4}),
+                           {0.5, 0.5});
+  const std::string bytes = Write(policy);
+  // Every cut: in the header, in w, in the archive length or its bytes.
+  for (size_t cut = 0; cut < bytes.size(); cut += 7) {
+    StatusOr<std::unique_ptr<Policy>> read = Read(bytes.substr(0, cut));
+    ASSERT_FALSE(read.ok()) << "cut at " << cut;
+    EXPECT_NE(read.status().message().find("truncated"), std::string::npos)
+        << "cut at " << cut << ": " << read.status().message();
+  }
+  // hidden (bytes 40..47) = 0.
+  std::string zero_hidden = bytes;
+  for (int i = 40; i < 48; ++i) zero_hidden[i] = 0;
+  StatusOr<std::unique_ptr<Policy>> read = Read(zero_hidden);
+  ASSERT_FALSE(read.ok());
+  EXPECT_NE(read.status().message().find("hidden = 0 is out of range"),
+            std::string::npos)
+      << read.status().message();
 }
 
 }  // namespace

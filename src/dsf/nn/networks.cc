@@ -74,7 +74,10 @@ void SfNetworkConfig::Fields(FieldVisitor& v) {
 
 SfNetworkImpl::SfNetworkImpl(int obs_dim, int num_actions, int feature_dim,
                              const SfNetworkConfig& config)
-    : obs_dim_(obs_dim), num_actions_(num_actions), feature_dim_(feature_dim) {
+    : obs_dim_(obs_dim),
+      num_actions_(num_actions),
+      feature_dim_(feature_dim),
+      config_(config) {
   DSF_CHECK_GE(obs_dim, 1);
   DSF_CHECK_GE(num_actions, 1);
   DSF_CHECK_GE(feature_dim, 1);

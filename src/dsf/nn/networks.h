@@ -42,11 +42,13 @@ class SfNetworkImpl : public torch::nn::Module {
   int obs_dim() const { return obs_dim_; }
   int num_actions() const { return num_actions_; }
   int feature_dim() const { return feature_dim_; }
+  const SfNetworkConfig& config() const { return config_; }
 
  private:
   int obs_dim_;
   int num_actions_;
   int feature_dim_;
+  SfNetworkConfig config_;
   torch::nn::Sequential mlp_;
 };
 TORCH_MODULE(SfNetwork);
@@ -87,6 +89,7 @@ class DsfNetworkImpl : public torch::nn::Module {
   int num_actions() const { return num_actions_; }
   int feature_dim() const { return feature_dim_; }
   int hidden() const { return config_.hidden; }
+  const DsfNetworkConfig& config() const { return config_; }
 
  private:
   int obs_dim_;

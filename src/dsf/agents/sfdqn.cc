@@ -1,0 +1,426 @@
+#include "dsf/agents/sfdqn.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <cstring>
+#include <mutex>
+#include <string>
+#include <utility>
+
+#include "dsf/core/check.h"
+
+namespace dsf {
+namespace {
+
+// Libtorch's global CPU generator is put back as it was when this goes out
+// of scope: building a network to restore into draws initial weights, and a
+// restore must not move the stream later code depends on.
+class PreserveTorchRng {
+ public:
+  PreserveTorchRng() : generator_(at::detail::getDefaultCPUGenerator()) {
+    std::lock_guard<std::mutex> lock(generator_.mutex());
+    state_ = generator_.get_state();
+  }
+  ~PreserveTorchRng() {
+    std::lock_guard<std::mutex> lock(generator_.mutex());
+    generator_.set_state(state_);
+  }
+
+ private:
+  at::Generator generator_;
+  at::Tensor state_;
+};
+
+void CheckFloat(const torch::Tensor& t, int64_t dims, const char* name) {
+  DSF_CHECK_MSG(
+      t.defined() && t.scalar_type() == torch::kFloat && t.dim() == dims,
+      name << " must be a " << dims << "-d float tensor, got "
+           << (t.defined() ? t.sizes() : c10::IntArrayRef{}));
+}
+
+// ψ(s, a) [B, D] of the taken actions from ψ [B, A, D].
+torch::Tensor GatherAction(const torch::Tensor& psi,
+                           const torch::Tensor& action) {
+  const int64_t b = psi.size(0);
+  const int64_t d = psi.size(2);
+  DSF_CHECK_MSG(action.scalar_type() == torch::kInt64 && action.dim() == 1 &&
+                    action.size(0) == b,
+                "action must be [" << b << "] int64, got " << action.sizes());
+  return psi
+      .gather(1, action.view({b, 1, 1}).expand({b, 1, d}))  // [B, 1, D]
+      .squeeze(1);                                          // [B, D]
+}
+
+}  // namespace
+
+torch::Tensor ScalarizedPsi(const SfNetwork& network, const torch::Tensor& obs,
+                            const torch::Tensor& w) {
+  SfNetworkImpl& net = *network.ptr();
+  CheckFloat(obs, 2, "obs");
+  CheckFloat(w, 1, "w");
+  DSF_CHECK_EQ(obs.size(1), net.obs_dim());
+  DSF_CHECK_EQ(w.size(0), net.feature_dim());
+  torch::NoGradGuard no_grad;
+  const std::vector<torch::Tensor> params = net.parameters();  // W0, b0, ...
+  const size_t layers = params.size() / 2;
+  DSF_CHECK_EQ(params.size(), 2 * layers);
+
+  // Hidden layers: the same addmm + ReLU as torch::nn::Linear and ReLU.
+  torch::Tensor h = obs;  // [B, O]
+  for (size_t l = 0; l + 1 < layers; ++l) {
+    h = torch::addmm(params[2 * l + 1], h, params[2 * l].t())
+            .relu_();  // [B, H]
+  }
+
+  // Output layer contracted with w: W_w = Σ_i w_i W[a, i, :], b_w likewise.
+  const int64_t a = net.num_actions();
+  const int64_t d = net.feature_dim();
+  const torch::Tensor& weight = params[2 * layers - 2];  // [A*D, H]
+  const torch::Tensor& bias = params[2 * layers - 1];    // [A*D]
+  const torch::Tensor w_weight =
+      torch::matmul(w.view({1, 1, d}), weight.view({a, d, -1}))  // [A, 1, H]
+          .squeeze(1);                                           // [A, H]
+  const torch::Tensor w_bias = bias.view({a, d}).mv(w);          // [A]
+  return torch::addmm(w_bias, h, w_weight.t());                  // [B, A]
+}
+
+torch::Tensor SfTargetAction(std::span<const SfNetwork> networks,
+                             const torch::Tensor& next_obs,
+                             const torch::Tensor& w) {
+  DSF_CHECK_MSG(!networks.empty(), "SfTargetAction needs a network");
+  torch::NoGradGuard no_grad;
+  // max_i ψ_i(s', b)ᵀw, then argmax over b (first maximum: lowest action).
+  torch::Tensor q = ScalarizedPsi(networks[0], next_obs, w);  // [B, A]
+  for (size_t i = 1; i < networks.size(); ++i) {
+    q = torch::maximum(q, ScalarizedPsi(networks[i], next_obs, w));  // [B, A]
+  }
+  return q.argmax(/*dim=*/1);  // [B]
+}
+
+torch::Tensor SfTdTarget(const SfNetwork& target, const torch::Tensor& next_obs,
+                         const torch::Tensor& next_action,
+                         const torch::Tensor& phi,
+                         const torch::Tensor& terminated, double gamma) {
+  CheckFloat(phi, 2, "phi");
+  CheckFloat(terminated, 1, "terminated");
+  const int64_t b = phi.size(0);
+  DSF_CHECK_EQ(terminated.size(0), b);
+  DSF_CHECK_EQ(phi.size(1), target->feature_dim());
+  torch::NoGradGuard no_grad;
+  const torch::Tensor next_psi =
+      GatherAction(target.ptr()->forward(next_obs), next_action);  // [B, D]
+  // γ(1 − terminated): 0 where the episode ended.
+  const torch::Tensor discount =
+      (1.0 - terminated).mul_(gamma).unsqueeze(1);  // [B, 1]
+  return torch::addcmul(phi, next_psi, discount);   // [B, D]
+}
+
+SfLoss SfTdLoss(const SfNetwork& online, const torch::Tensor& obs,
+                const torch::Tensor& action, const torch::Tensor& target,
+                const torch::Tensor& weights, double huber) {
+  CheckFloat(target, 2, "target");
+  CheckFloat(weights, 1, "weights");
+  DSF_CHECK_GE(huber, 0.0);
+  const int64_t b = target.size(0);
+  DSF_CHECK_EQ(weights.size(0), b);
+  DSF_CHECK_EQ(target.size(1), online->feature_dim());
+  const torch::Tensor psi =
+      GatherAction(online.ptr()->forward(obs), action);  // [B, D]
+  const torch::Tensor delta = psi - target;              // [B, D]
+  const torch::Tensor per_feature =
+      huber > 0.0 ? torch::huber_loss(psi, target, at::Reduction::None, huber)
+                  : 0.5 * delta.square();  // [B, D]
+  SfLoss out;
+  out.loss = (per_feature.sum(1) * weights).mean();  // []
+  out.td_abs = delta.detach().abs().sum(1);          // [B]
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+
+SfdqnLearner::SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec)
+    : config_(config),
+      obs_dim_(spec.obs_dim),
+      num_actions_(spec.num_actions),
+      feature_dim_(spec.feature_dim),
+      gamma_(spec.gamma),
+      gpi_target_(config.train.target_action == "gpi"),
+      replay_(config.train.replay, spec.obs_dim, spec.feature_dim) {
+  DSF_CHECK_GE(obs_dim_, 1);
+  DSF_CHECK_GE(num_actions_, 1);
+  DSF_CHECK_GE(feature_dim_, 1);
+  priorities_.resize(config_.train.batch_size);
+}
+
+void SfdqnLearner::MakeTaskModules() {
+  online_ = SfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
+  target_ = SfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
+  HardUpdate(*target_, *online_);
+  for (torch::Tensor& p : target_->parameters()) p.set_requires_grad(false);
+  optimizer_ = std::make_unique<torch::optim::Adam>(
+      online_->parameters(), torch::optim::AdamOptions(config_.train.lr));
+  current_ = std::make_unique<SfNetPolicy>(online_, w_);
+  w_tensor_ = torch::empty({feature_dim_}, torch::kFloat32);
+  float* w = w_tensor_.data_ptr<float>();
+  for (int i = 0; i < feature_dim_; ++i) w[i] = static_cast<float>(w_[i]);
+}
+
+void SfdqnLearner::BeginTask(std::span<const double> w) {
+  DSF_CHECK_EQ(w.size(), static_cast<size_t>(feature_dim_));
+  // An unfinished task is dropped, with its place in the GPI set.
+  if (InTask() && gpi_target_) gpi_networks_.pop_back();
+  w_.assign(w.begin(), w.end());
+  SeedTorchForTask(config_.train.seed, task_index_);
+  ++task_index_;
+  MakeTaskModules();
+  updates_ = 0;
+  if (gpi_target_) gpi_networks_.push_back(online_);
+}
+
+const Policy& SfdqnLearner::Current() const {
+  DSF_CHECK_MSG(InTask(), "no task in progress: call BeginTask");
+  return *current_;
+}
+
+const SfNetwork& SfdqnLearner::online() const {
+  DSF_CHECK_MSG(InTask(), "no task in progress: call BeginTask");
+  return online_;
+}
+
+const SfNetwork& SfdqnLearner::target() const {
+  DSF_CHECK_MSG(InTask(), "no task in progress: call BeginTask");
+  return target_;
+}
+
+void SfdqnLearner::Observe(const Transition& t, Rng& rng) {
+  DSF_CHECK_MSG(InTask(), "Observe outside a task: call BeginTask");
+  DSF_CHECK_MSG(
+      t.action >= 0 && t.action < num_actions_,
+      "action " << t.action << " outside [0, " << num_actions_ << ")");
+  replay_.Add(t.obs.x, t.action, t.phi, t.next_obs.x, t.terminated);
+  if (replay_.size() < config_.train.learning_starts) return;
+  for (int k = 0; k < config_.train.updates_per_step; ++k) Update(rng);
+}
+
+void SfdqnLearner::Update(Rng& rng) {
+  DSF_CHECK_MSG(InTask(), "Update outside a task: call BeginTask");
+  const int b = config_.train.batch_size;
+  replay_.Sample(b, rng, &batch_);
+  const BatchTensors batch = ViewBatch(batch_, obs_dim_, feature_dim_);
+
+  // Target: a' from the online network ("own", Algorithm 1 line 15) or GPI
+  // over the finished networks and the online one, ψ from the target net.
+  torch::Tensor y;
+  {
+    torch::NoGradGuard no_grad;
+    const std::span<const SfNetwork> set =
+        gpi_target_ ? std::span<const SfNetwork>(gpi_networks_)
+                    : std::span<const SfNetwork>(&online_, 1);
+    const torch::Tensor next_action =
+        SfTargetAction(set, batch.next_obs, w_tensor_);  // [B]
+    y = SfTdTarget(target_, batch.next_obs, next_action, batch.phi,
+                   batch.terminated, gamma_);  // [B, D]
+  }
+
+  // Adam step on the per-feature Huber loss.
+  const SfLoss loss = SfTdLoss(online_, batch.obs, batch.action, y,
+                               batch.weights, config_.huber);
+  optimizer_->zero_grad();
+  loss.loss.backward();
+  if (config_.train.grad_clip > 0.0) {
+    torch::nn::utils::clip_grad_norm_(online_->parameters(),
+                                      config_.train.grad_clip);
+  }
+  optimizer_->step();
+
+  // New priorities: |δ| summed over features.
+  if (replay_.prioritized()) {
+    const torch::Tensor td = loss.td_abs.contiguous();  // [B]
+    std::memcpy(priorities_.data(), td.data_ptr<float>(), b * sizeof(float));
+    replay_.UpdatePriorities(std::span(batch_.indices).first(b),
+                             std::span(priorities_).first(b));
+  }
+
+  ++updates_;
+  UpdateTarget(config_.train, updates_, *target_, *online_);
+  current_->MarkChanged();
+}
+
+std::unique_ptr<Policy> SfdqnLearner::FinishTask() {
+  DSF_CHECK_MSG(InTask(), "FinishTask without BeginTask");
+  // The online network now belongs to the policy (and, for "gpi", stays in
+  // gpi_networks_); nothing here changes it again.
+  optimizer_.reset();
+  target_ = SfNetwork(nullptr);
+  online_ = SfNetwork(nullptr);
+  return std::move(current_);
+}
+
+// ---------------------------------------------------------------------------
+// State: host byte order, as ReplayBuffer::Save.
+//
+//   char[8] "DSFSFDQN", u32 version (1)
+//   i64 × 8 obs_dim, A, D, hidden, hidden_layers, gpi target (0/1),
+//           task index, updates
+//   u8      in task; if so: f64 × D w, then archives online, target, Adam
+//   u64     finished networks kept for GPI targets, then one archive each
+//   the replay buffer (ReplayBuffer::Save)
+
+namespace {
+
+constexpr char kStateMagic[8] = {'D', 'S', 'F', 'S', 'F', 'D', 'Q', 'N'};
+constexpr uint32_t kStateVersion = 1;
+
+template <typename T>
+void Put(std::ostream& out, T x) {
+  out.write(reinterpret_cast<const char*>(&x), sizeof(x));
+}
+template <typename T>
+bool Get(std::istream& in, T& x) {
+  in.read(reinterpret_cast<char*>(&x), sizeof(x));
+  return static_cast<bool>(in);
+}
+
+Status Truncated(const std::string& what) {
+  return Status::InvalidArgument("SFDQN state is truncated: it ends inside " +
+                                 what);
+}
+
+}  // namespace
+
+Status SfdqnLearner::SaveState(std::ostream& out) const {
+  out.write(kStateMagic, sizeof(kStateMagic));
+  Put<uint32_t>(out, kStateVersion);
+  for (int64_t x :
+       {int64_t{obs_dim_}, int64_t{num_actions_}, int64_t{feature_dim_},
+        int64_t{config_.network.hidden}, int64_t{config_.network.hidden_layers},
+        int64_t{gpi_target_ ? 1 : 0}, task_index_, updates_}) {
+    Put<int64_t>(out, x);
+  }
+  Put<uint8_t>(out, InTask() ? 1 : 0);
+  if (InTask()) {
+    for (double x : w_) Put<double>(out, x);
+    DSF_RETURN_IF_ERROR(WriteModule(*online_, out));
+    DSF_RETURN_IF_ERROR(WriteModule(*target_, out));
+    DSF_RETURN_IF_ERROR(WriteOptimizer(*optimizer_, out));
+  }
+  const size_t finished = gpi_networks_.size() - (InTask() && gpi_target_);
+  Put<uint64_t>(out, finished);
+  for (size_t i = 0; i < finished; ++i) {
+    DSF_RETURN_IF_ERROR(WriteModule(*gpi_networks_[i], out));
+  }
+  if (!out) return Status::IoError("writing the SFDQN state failed");
+  return replay_.Save(out);
+}
+
+Status SfdqnLearner::RestoreState(std::istream& in) {
+  // Header and shape.
+  char magic[sizeof(kStateMagic)];
+  in.read(magic, sizeof(magic));
+  if (!in) return Truncated("the magic string");
+  if (std::memcmp(magic, kStateMagic, sizeof(magic)) != 0) {
+    return Status::InvalidArgument(
+        "not an SFDQN learner state (bad magic string; expected "
+        "\"DSFSFDQN\")");
+  }
+  uint32_t version = 0;
+  if (!Get(in, version)) return Truncated("the version");
+  if (version != kStateVersion) {
+    return Status::InvalidArgument(
+        "unsupported SFDQN state version " + std::to_string(version) +
+        " (this build reads version " + std::to_string(kStateVersion) + ")");
+  }
+  int64_t header[8];
+  for (int64_t& x : header) {
+    if (!Get(in, x)) return Truncated("the header");
+  }
+  const int64_t want[6] = {obs_dim_,
+                           num_actions_,
+                           feature_dim_,
+                           config_.network.hidden,
+                           config_.network.hidden_layers,
+                           gpi_target_ ? 1 : 0};
+  const char* names[6] = {"obs_dim",
+                          "actions",
+                          "features",
+                          "network.hidden",
+                          "network.hidden_layers",
+                          "target_action = gpi"};
+  for (int i = 0; i < 6; ++i) {
+    if (header[i] != want[i]) {
+      return Status::InvalidArgument(
+          std::string("SFDQN state is from another learner shape: ") +
+          names[i] + " is " + std::to_string(header[i]) + " there but " +
+          std::to_string(want[i]) + " here; restore into a learner made " +
+          "from the same config and environment");
+    }
+  }
+  const int64_t task_index = header[6];
+  const int64_t updates = header[7];
+  if (task_index < 0 || updates < 0) {
+    return Status::InvalidArgument("SFDQN state has a negative counter");
+  }
+
+  // From here on a failure leaves the learner as freshly made.
+  Clear();
+  auto fail = [this](Status status) {
+    Clear();
+    return status.WithContext("SFDQN state");
+  };
+
+  // The task in progress. Its networks are built (their initial draws
+  // undone) and then overwritten.
+  PreserveTorchRng preserve_rng;
+  uint8_t in_task = 0;
+  if (!Get(in, in_task)) return fail(Truncated("the task flag"));
+  if (in_task != 0) {
+    std::vector<double> w(feature_dim_);
+    for (double& x : w) {
+      if (!Get(in, x)) return fail(Truncated("the task w"));
+    }
+    w_ = std::move(w);
+    MakeTaskModules();
+    Status status = ReadModule(in, *online_);
+    if (status.ok()) status = ReadModule(in, *target_);
+    if (status.ok()) status = ReadOptimizer(in, *optimizer_);
+    if (!status.ok()) return fail(status);
+  }
+
+  // Finished networks for GPI targets.
+  uint64_t finished = 0;
+  if (!Get(in, finished)) return fail(Truncated("the finished network count"));
+  if (finished > static_cast<uint64_t>(task_index)) {
+    return fail(Status::InvalidArgument("it lists " + std::to_string(finished) +
+                                        " finished networks after " +
+                                        std::to_string(task_index) + " tasks"));
+  }
+  std::vector<SfNetwork> networks;
+  for (uint64_t i = 0; i < finished; ++i) {
+    SfNetwork net(obs_dim_, num_actions_, feature_dim_, config_.network);
+    const Status status = ReadModule(in, *net);
+    if (!status.ok()) return fail(status);
+    for (torch::Tensor& p : net->parameters()) p.set_requires_grad(false);
+    networks.push_back(std::move(net));
+  }
+  if (InTask() && gpi_target_) networks.push_back(online_);
+  gpi_networks_ = std::move(networks);
+  task_index_ = task_index;
+  updates_ = updates;
+  const Status replay = replay_.Restore(in);
+  if (!replay.ok()) return fail(replay);
+  return Status::Ok();
+}
+
+void SfdqnLearner::Clear() {
+  task_index_ = 0;
+  updates_ = 0;
+  w_.clear();
+  online_ = SfNetwork(nullptr);
+  target_ = SfNetwork(nullptr);
+  optimizer_.reset();
+  current_.reset();
+  gpi_networks_.clear();
+  replay_.Clear();
+}
+
+}  // namespace dsf

@@ -1,0 +1,151 @@
+// SFDQN (Barreto et al. 2017; DESIGN.md §5.1): successor features ψ(s, a)
+// learned by a network with a target network, the vector TD target
+// y = φ + γ(1 − terminated) ψ_target(s', a') and a Huber loss per feature,
+// optimized with Adam, from a replay buffer shared by the whole library.
+//
+// The math of one update is free functions (SfTargetAction, SfTdTarget,
+// SfTdLoss) over networks and minibatch tensors; SfdqnLearner is the
+// stateful shell: replay, networks, optimizer, counters.
+#ifndef DSF_AGENTS_SFDQN_H_
+#define DSF_AGENTS_SFDQN_H_
+
+#include <torch/torch.h>
+
+#include <cstdint>
+#include <istream>
+#include <memory>
+#include <ostream>
+#include <span>
+#include <vector>
+
+#include "dsf/agents/deep_common.h"
+#include "dsf/agents/deep_policy.h"
+#include "dsf/agents/learner.h"
+#include "dsf/agents/learners.h"
+#include "dsf/agents/replay_buffer.h"
+#include "dsf/nn/networks.h"
+
+namespace dsf {
+
+// ψ(s, ·)ᵀw [B, A] with the output layer scalarized first (DESIGN.md §10):
+// its A·D rows are contracted with w into A rows before the matmul, so the
+// last layer costs H·A instead of H·A·D per state. Equal to
+// (network(obs) · w).sum(-1) up to float rounding. No gradient.
+// REQUIRES: obs [B, O] float, w [D] float.
+torch::Tensor ScalarizedPsi(const SfNetwork& network, const torch::Tensor& obs,
+                            const torch::Tensor& w);
+
+// a' = argmax_b max_i ψ_i(s', b)ᵀw over `networks` (one network: its greedy
+// action, Algorithm 1 line 15; several: the GPI action of Eq. 2), lowest
+// action among ties. No gradient.
+// REQUIRES: networks non-empty; next_obs [B, O], w [D] float.
+// Returns [B] int64.
+torch::Tensor SfTargetAction(std::span<const SfNetwork> networks,
+                             const torch::Tensor& next_obs,
+                             const torch::Tensor& w);
+
+// The vector TD target y = φ + γ(1 − terminated) ψ_target(s', a')
+// (DESIGN.md §5.1). No gradient.
+// REQUIRES: next_obs [B, O], phi [B, D], terminated [B] float (1 = no
+// bootstrap); next_action [B] int64 in [0, A). Returns [B, D].
+torch::Tensor SfTdTarget(const SfNetwork& target, const torch::Tensor& next_obs,
+                         const torch::Tensor& next_action,
+                         const torch::Tensor& phi,
+                         const torch::Tensor& terminated, double gamma);
+
+struct SfLoss {
+  torch::Tensor loss;    // [] Σ_i (1/B) Σ_b weight_b · Huber_κ(δ_bi)
+  torch::Tensor td_abs;  // [B] Σ_i |δ_bi| (detached), the new priorities
+};
+
+// Huber loss per feature of δ = ψ_online(s, a) − y, summed over features,
+// weighted by the importance weights and averaged over the batch. Huber_κ(x)
+// = x²/2 for |x| <= κ, κ(|x| − κ/2) beyond; κ = 0 means x²/2 everywhere
+// (the κ → ∞ limit, so the gradient is δ). Gradients flow into `online`.
+// REQUIRES: obs [B, O], target [B, D], weights [B] float; action [B] int64;
+// huber >= 0.
+SfLoss SfTdLoss(const SfNetwork& online, const torch::Tensor& obs,
+                const torch::Tensor& action, const torch::Tensor& target,
+                const torch::Tensor& weights, double huber);
+
+// The SFDQN learner. Each task gets a fresh online network (seeded from
+// (config.train.seed, task index)), its target copy and a fresh Adam; the
+// replay buffer lives as long as the learner and is shared by every task
+// (DESIGN.md §5.2). Observe stores the transition and, once the buffer
+// holds learning_starts transitions, runs updates_per_step updates on
+// minibatches drawn with the caller's Rng.
+//
+// Policies: Current() is an SfNetPolicy sharing the online network (marked
+// changed after every update); FinishTask hands it over, and with
+// target_action = "gpi" the learner keeps sharing the finished networks to
+// compute GPI target actions in later tasks.
+class SfdqnLearner final : public Learner {
+ public:
+  // REQUIRES: ValidateFields(config) is OK; spec.obs_dim, num_actions,
+  // feature_dim >= 1.
+  SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec);
+
+  void BeginTask(std::span<const double> w) override;
+  const Policy& Current() const override;
+  void Observe(const Transition& t, Rng& rng) override;
+  std::unique_ptr<Policy> FinishTask() override;
+
+  // Writes (versioned): the shape and config dimensions, the task index,
+  // counters, whether a task is in progress and then its w, online and
+  // target networks and Adam state, the finished networks kept for GPI
+  // targets, and the replay buffer.
+  Status SaveState(std::ostream& out) const override;
+  // Restores what SaveState wrote into a learner made from the same config
+  // and spec. Errors: a stream that is not an SFDQN state, another format
+  // version, a state of another shape (obs, actions, features, hidden
+  // width or depth, target action or replay settings), truncated data.
+  // On error the learner is as freshly made (no task, empty buffer).
+  // libtorch's global generator is left as it was.
+  Status RestoreState(std::istream& in) override;
+
+  // One gradient update on a minibatch drawn with rng (what Observe runs
+  // after learning_starts). REQUIRES: inside a task; replay non-empty.
+  void Update(Rng& rng);
+
+  const ReplayBuffer& replay() const { return replay_; }
+  // Tasks begun so far (the index of the current task is task_index() − 1).
+  int64_t task_index() const { return task_index_; }
+  // Gradient updates in the current task.
+  int64_t updates() const { return updates_; }
+  // Online and target networks of the current task. REQUIRES: inside a task.
+  const SfNetwork& online() const;
+  const SfNetwork& target() const;
+
+ private:
+  bool InTask() const { return current_ != nullptr; }
+  // Online and target networks, Adam and the current policy for w_.
+  void MakeTaskModules();
+  // Back to the state of a freshly made learner.
+  void Clear();
+
+  SfdqnConfig config_;
+  int obs_dim_;
+  int num_actions_;
+  int feature_dim_;
+  double gamma_;
+  bool gpi_target_;  // target_action == "gpi"
+
+  ReplayBuffer replay_;
+  ReplayBuffer::Batch batch_;      // reused by every update
+  std::vector<float> priorities_;  // [B] scratch for UpdatePriorities
+
+  int64_t task_index_ = 0;
+  int64_t updates_ = 0;
+  std::vector<double> w_;   // [D]
+  torch::Tensor w_tensor_;  // [D] float
+  SfNetwork online_{nullptr};
+  SfNetwork target_{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::unique_ptr<SfNetPolicy> current_;
+  // GPI target set: the finished networks ("gpi" only), then online_.
+  std::vector<SfNetwork> gpi_networks_;
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_SFDQN_H_
