@@ -58,6 +58,17 @@ if(NOT Torch_FOUND OR NOT OPENBLAS_LIBRARY)
                       "packages libtorch-dev and libopenblas-dev "
                       "(tools/setup.sh does)")
 endif()
+# OpenMPI (Debian libopenmpi-dev + openmpi-bin), optional: with it `dsf
+# sweep` under mpirun / srun shares the runs among the ranks (DESIGN.md §9);
+# without it a sweep runs on one process.
+enable_language(C)  # FindMPI's C component needs a C compiler
+find_package(MPI COMPONENTS C QUIET)
+if(MPI_C_FOUND)
+  message(STATUS "MPI found (${MPI_C_LIBRARIES}): dsf sweep runs under mpirun")
+else()
+  message(STATUS "MPI not found: dsf sweep runs on one process "
+                 "(install libopenmpi-dev openmpi-bin for mpirun)")
+endif()
 if(DSF_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

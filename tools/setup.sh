@@ -16,6 +16,7 @@ packages=(
   libtorch-dev libopenblas-dev
   libgtest-dev libbenchmark-dev
   python3-matplotlib
+  libopenmpi-dev openmpi-bin
 )
 
 missing=()

@@ -10,3 +10,18 @@ if(TARGET dsf_cli_test)
   target_compile_definitions(dsf_cli_test PRIVATE DSF_BINARY="$<TARGET_FILE:dsf>")
   add_dependencies(dsf_cli_test dsf)
 endif()
+
+# `dsf sweep` through the real binary: a tabular sweep run, re-run, killed
+# and resumed, with and without mpirun (the MPI test skips only in a build
+# without MPI).
+target_link_libraries(dsf PRIVATE dsf_sweep)
+dsf_test(dsf_sweep_cli_test SOURCES sweep_cli_test.cc DEPS dsf_sweep)
+if(TARGET dsf_sweep_cli_test)
+  target_compile_definitions(dsf_sweep_cli_test PRIVATE
+                             DSF_BINARY="$<TARGET_FILE:dsf>")
+  if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
+    target_compile_definitions(dsf_sweep_cli_test PRIVATE
+                               DSF_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  endif()
+  add_dependencies(dsf_sweep_cli_test dsf)
+endif()

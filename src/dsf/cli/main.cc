@@ -9,9 +9,13 @@
 //   dsf train --resume RUN_DIR     continue a killed outer-loop run
 //   dsf rollout ENV [--steps N] [--seed S] [--policy random|zero|ACTION]
 //               [--out FILE.csv]   one CSV row per step of an environment
+//   dsf sweep FILE [--jobs N] [--out DIR] [--progress ...] [--list]
+//                                  every run of a grid not yet finished;
+//                                  under mpirun the ranks share the runs
 //
 // Exit codes: 0 success, 2 any user error (bad arguments, config, name or
-// file; the message on stderr starts with "error: "), 1 an internal failure.
+// file; the message on stderr starts with "error: "), 1 an internal failure
+// or, for sweep, any of its runs failed.
 // This is the only place a Status becomes an exit code.
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -29,6 +33,7 @@
 #include "dsf/experiments/rollout.h"
 #include "dsf/experiments/run.h"
 #include "dsf/experiments/run_config.h"
+#include "dsf/experiments/sweep.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
@@ -187,6 +192,33 @@ int Rollout(const RolloutOptions& options, const std::string& out_path) {
   return kExitOk;
 }
 
+// `dsf sweep`: the plan (validated whole before anything runs), then the
+// runs not yet finished; exit 1 when any run failed on any rank.
+int Sweep(const std::string& path, const std::string& out_dir, int jobs,
+          const std::string& progress, bool list) {
+  auto plan = LoadSweep(path, out_dir);
+  if (!plan.ok()) return Fail(plan.status());
+  if (list) {
+    for (const SweepRun& run : plan->runs) {
+      std::cout << run.name << "\n";
+    }
+    std::cout << plan->runs.size() << " runs in " << plan->dir << "\n";
+    return kExitOk;
+  }
+  SweepOptions options;
+  options.jobs = jobs;
+  if (progress == "none") options.progress = ProgressStyle::kNone;
+  auto outcome = RunSweep(*plan, options);
+  if (!outcome.ok()) return Fail(outcome.status().WithContext(path));
+  if (outcome->failed_all_ranks > 0) {
+    std::cerr << "error: " << outcome->failed_all_ranks
+              << " run(s) of the sweep failed (reported above); run the "
+                 "same command again to retry only the unfinished runs\n";
+    return kExitInternal;
+  }
+  return kExitOk;
+}
+
 int Main(int argc, char** argv) {
   CLI::App app{
       "dsf: distributional successor features. Train learners on tasks w, "
@@ -280,6 +312,31 @@ int Main(int argc, char** argv) {
                    "CSV file to write (replaced); stdout without it")
       ->type_name("FILE.csv");
 
+  std::string sweep_path, sweep_out, sweep_progress = "auto";
+  int sweep_jobs = 1;
+  bool sweep_list = false;
+  CLI::App* sweep = app.add_subcommand(
+      "sweep",
+      "Run a sweep file: a [grid] of config keys and value lists over a base "
+      "config, expanded into one run per combination (configs/sweeps/). "
+      "Runs already finished are skipped, a killed outer-loop run resumes "
+      "from its checkpoint; each run is a child `dsf train` process whose "
+      "output goes to <run dir>/console.log. Under `mpirun -np R` rank r "
+      "takes runs r, r+R, ...; the sweep directory gets summary.csv");
+  sweep->add_option("FILE", sweep_path, "Sweep file (TOML)")->required();
+  sweep->add_option("-j,--jobs", sweep_jobs, "Runs at a time (per MPI rank)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sweep->add_option("-o,--out", sweep_out,
+                    "Folder that holds the sweep directory (sets out_dir)");
+  sweep
+      ->add_option("--progress", sweep_progress,
+                   "auto, tty or plain: a line per run start and finish; "
+                   "none: only failures and the final line")
+      ->check(CLI::IsMember({"auto", "tty", "plain", "none"}));
+  sweep->add_flag("--list", sweep_list,
+                  "Print the run names of the expanded grid and exit");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -296,6 +353,9 @@ int Main(int argc, char** argv) {
   if (learners->parsed()) return ListLearnerKinds();
   if (config->parsed()) return ShowConfig(config_path, sets, out_dir);
   if (rollout->parsed()) return Rollout(rollout_options, rollout_out);
+  if (sweep->parsed()) {
+    return Sweep(sweep_path, sweep_out, sweep_jobs, sweep_progress, sweep_list);
+  }
   return Train(config_path, sets, out_dir, overwrite, progress, resume);
 }
 
