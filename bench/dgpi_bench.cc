@@ -20,9 +20,17 @@
 // (each O(B·K·(H + A·D)), under 1% of the count) are left out. The cached
 // τ-embedding of BM_DgpiBatched costs nothing per call, so it is not
 // counted; BM_DgpiSeparate's is. Risk operator: CVaR(0.25) for DSF.
+// Times and rates are wall-clock (UseRealTime): libtorch's pool runs on
+// other threads than the one Google Benchmark times.
+//
+// Threads: TorchThreadsConfig's defaults (intra_op 2, OpenBLAS 1), or
+// DSF_INTRA_OP / DSF_OPENBLAS from the environment, e.g. DSF_INTRA_OP=1
+// on a loaded machine, where a pool thread that is descheduled stalls
+// every parallel region.
 #include <benchmark/benchmark.h>
 #include <c10/core/InferenceMode.h>
 
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -53,8 +61,20 @@ struct Setup {
   std::unique_ptr<RiskOperator> risk;
 };
 
+// The thread setting of the header, once per process.
+void SetThreads() {
+  static const bool done = [] {
+    TorchThreadsConfig config;
+    if (const char* v = std::getenv("DSF_INTRA_OP")) config.intra_op = std::atoi(v);
+    if (const char* v = std::getenv("DSF_OPENBLAS")) config.openblas = std::atoi(v);
+    SetTorchThreads(config);
+    return true;
+  }();
+  (void)done;
+}
+
 Setup MakeSetup(bool distributional, int p, int b) {
-  SetTorchThreads(TorchThreadsConfig{});
+  SetThreads();
   Setup s;
   for (int i = 0; i < p; ++i) {
     SeedTorchForTask(1, i);
@@ -219,24 +239,20 @@ void LibraryArgs(benchmark::internal::Benchmark* b) {
   for (int batch : {1, 256}) {
     for (int p : {1, 4, 16}) b->Args({p, batch});
   }
+  b->UseRealTime()->Unit(benchmark::kMicrosecond);
 }
 
-BENCHMARK(BM_DgpiBatched)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_DgpiSeparate)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_DgpiPerPolicyPath)
-    ->ArgName("P")
-    ->Arg(1)
-    ->Arg(4)
-    ->Arg(16)
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_GpiBatched)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_GpiSeparate)->Apply(LibraryArgs)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_GpiPerPolicyPath)
-    ->ArgName("P")
-    ->Arg(1)
-    ->Arg(4)
-    ->Arg(16)
-    ->Unit(benchmark::kMicrosecond);
+void PerPolicyArgs(benchmark::internal::Benchmark* b) {
+  b->ArgName("P")->Arg(1)->Arg(4)->Arg(16);
+  b->UseRealTime()->Unit(benchmark::kMicrosecond);
+}
+
+BENCHMARK(BM_DgpiBatched)->Apply(LibraryArgs);
+BENCHMARK(BM_DgpiSeparate)->Apply(LibraryArgs);
+BENCHMARK(BM_DgpiPerPolicyPath)->Apply(PerPolicyArgs);
+BENCHMARK(BM_GpiBatched)->Apply(LibraryArgs);
+BENCHMARK(BM_GpiSeparate)->Apply(LibraryArgs);
+BENCHMARK(BM_GpiPerPolicyPath)->Apply(PerPolicyArgs);
 
 }  // namespace
 }  // namespace dsf
