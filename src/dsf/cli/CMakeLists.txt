@@ -25,3 +25,14 @@ if(TARGET dsf_sweep_cli_test)
   endif()
   add_dependencies(dsf_sweep_cli_test dsf)
 endif()
+
+# `dsf plot` runs tools/dsf_plot.py of this source tree; `dsf transfer`,
+# `dsf eval` and `dsf plot` through the real binary (plot_cli_test.cc).
+target_compile_definitions(dsf PRIVATE
+                           DSF_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/dsf_plot.py")
+dsf_test(dsf_plot_cli_test SOURCES plot_cli_test.cc DEPS dsf_experiments)
+if(TARGET dsf_plot_cli_test)
+  target_compile_definitions(dsf_plot_cli_test PRIVATE
+                             DSF_BINARY="$<TARGET_FILE:dsf>")
+  add_dependencies(dsf_plot_cli_test dsf)
+endif()

@@ -9,6 +9,12 @@
 //   dsf train --resume RUN_DIR     continue a killed outer-loop run
 //   dsf rollout ENV [--steps N] [--seed S] [--policy random|zero|ACTION]
 //               [--out FILE.csv]   one CSV row per step of an environment
+//   dsf transfer RUN_DIR --w W [--risk SPEC] [--episodes E] [--seed S]
+//                                  zero-shot (D)GPI of a saved library on w
+//   dsf eval RUN_DIR [--episodes E] [--out FILE.csv]
+//                                  the run's evaluation protocol, again
+//   dsf plot DIR... --out FILE.png [--kind return|bias|risk|fractions]
+//                                  figures (tools/dsf_plot.py, matplotlib)
 //   dsf sweep FILE [--jobs N] [--out DIR] [--progress ...] [--list]
 //                                  every run of a grid not yet finished;
 //                                  under mpirun the ranks share the runs
@@ -17,23 +23,33 @@
 // file; the message on stderr starts with "error: "), 1 an internal failure
 // or, for sweep, any of its runs failed.
 // This is the only place a Status becomes an exit code.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <iostream>
 #include <new>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "dsf/agents/learners.h"
 #include "dsf/core/status.h"
+#include "dsf/core/weights.h"
 #include "dsf/envs/registry.h"
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outer_run.h"
+#include "dsf/experiments/outputs.h"
 #include "dsf/experiments/rollout.h"
 #include "dsf/experiments/run.h"
 #include "dsf/experiments/run_config.h"
 #include "dsf/experiments/sweep.h"
+#include "dsf/experiments/transfer.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
@@ -219,6 +235,201 @@ int Sweep(const std::string& path, const std::string& out_dir, int jobs,
   return kExitOk;
 }
 
+// "  key                   value": the rows of a report.
+void ReportRow(const std::string& key, const std::string& value) {
+  std::string line = "  " + key;
+  line.resize(std::max<size_t>(line.size() + 1, 24), ' ');
+  std::cout << line << value << "\n";
+}
+
+std::string Fixed(const char* format, double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), format, x);
+  return buf;
+}
+
+// "1 episode", "5 episodes".
+std::string Count(int n, const std::string& noun) {
+  return std::to_string(n) + " " + noun + (n == 1 ? "" : "s");
+}
+
+// "[0.2, 0.3, 0.5]".
+std::string Weights(const std::vector<double>& w) {
+  std::string out = "[";
+  for (size_t i = 0; i < w.size(); ++i) {
+    out += (i > 0 ? ", " : "") + Number(w[i]);
+  }
+  return out + "]";
+}
+
+std::string LibraryLine(const SavedRun& run) {
+  return run.run_dir + ": " + run.config.algorithm + " with " +
+         run.config.learner.kind + " on " + run.config.env + ", library of " +
+         std::to_string(run.library.size()) + " policies after iteration " +
+         std::to_string(run.iteration);
+}
+
+// `dsf transfer`: the saved library acting on a new task.
+int TransferCmd(const std::string& run_dir, const std::string& w_text,
+                const std::string& risk, int episodes,
+                const std::optional<int64_t>& seed) {
+  auto w = ParseWeights(w_text);
+  if (!w.ok()) return Fail(w.status().WithContext("--w"));
+  auto run = LoadSavedRun(run_dir);
+  if (!run.ok()) return Fail(run.status());
+  TransferOptions options;
+  options.w = *w;
+  options.risk = risk;
+  options.episodes = episodes;
+  options.seed = seed;
+  auto t = Transfer(*run, options);
+  if (!t.ok()) return Fail(t.status().WithContext(run_dir));
+  const TaskEvaluation& e = t->eval;
+  std::cout << "transfer of " << LibraryLine(*run) << "\n";
+  ReportRow("task w", Weights(t->w));
+  ReportRow("return",
+            Fixed("%.4f", e.scalar_return) +
+                "   wᵀG discounted (γ = " + Number(run->config.gamma) +
+                "), mean of " + Count(e.episodes, "greedy (D)GPI episode") +
+                ", seed " + std::to_string(t->seed));
+  if (t->optimal_return) {
+    ReportRow("exact optimum",
+              Fixed("%.4f", *t->optimal_return) +
+                  "   V*(s0) of w by value iteration on the model");
+    ReportRow("regret", Fixed("%.4f", *t->optimal_return - e.scalar_return) +
+                            "   exact optimum − return");
+  }
+  ReportRow("undiscounted return",
+            Fixed("%.4f", Dot(t->w, e.undiscounted_return)));
+  ReportRow("predicted", Fixed("%.4f", e.predicted) +
+                             "   v̂(s0) = max_a max_i φ[D_i(s0,a)ᵀw] (" +
+                             t->risk + ")");
+  ReportRow("bias", Fixed("%+.4f", e.bias) +
+                        "   predicted − return; negative = underestimation");
+  return kExitOk;
+}
+
+// `dsf eval`: the run's evaluation protocol on its saved library.
+int EvalCmd(const std::string& run_dir, int episodes,
+            const std::string& out_path) {
+  auto run = LoadSavedRun(run_dir);
+  if (!run.ok()) return Fail(run.status());
+  auto e = EvaluateSavedRun(*run, episodes);
+  if (!e.ok()) return Fail(e.status().WithContext(run_dir));
+  std::cout << "eval of " << LibraryLine(*run) << "\n";
+  ReportRow("test tasks",
+            std::to_string(e->tasks.size()) + " (Dirichlet(1), " +
+                "test_seed " + std::to_string(run->config.eval.test_seed) +
+                "), " + Count(e->episodes, "episode") + " each, seed " +
+                std::to_string(run->config.seed));
+  ReportRow("expected return",
+            Fixed("%.4f", e->expected_return) +
+                "   mean over test tasks of wᵀG discounted (γ = " +
+                Number(run->config.gamma) + ")");
+  ReportRow("undiscounted return", Fixed("%.4f", e->undiscounted_return));
+  ReportRow("predicted", Fixed("%.4f", e->predicted) + "   mean v̂(s0) (" +
+                             run->config.risk + ")");
+  ReportRow("bias mean", Fixed("%+.4f", e->bias.mean) +
+                             "   predicted − return; negative = "
+                             "underestimation");
+  ReportRow("bias median", Fixed("%+.4f", e->bias.median));
+  ReportRow("bias p10 / p90",
+            Fixed("%+.4f", e->bias.p10) + " / " + Fixed("%+.4f", e->bias.p90));
+  ReportRow("bias max", Fixed("%+.4f", e->bias.max));
+  if (!out_path.empty()) {
+    const Status written = WriteFileAtomic(out_path, EvaluationCsv(*e));
+    if (!written.ok()) return Fail(written);
+    ReportRow("rows", out_path + " (eval.csv's columns)");
+  }
+  return kExitOk;
+}
+
+bool IsExecutable(const std::string& path) {
+  return !path.empty() && ::access(path.c_str(), X_OK) == 0;
+}
+
+// The plot script: the source tree this binary was built from
+// (DSF_PLOT_SCRIPT), else $DSF_SOURCE_DIR/tools/dsf_plot.py.
+StatusOr<std::string> PlotScript() {
+  std::vector<std::string> tried;
+#ifdef DSF_PLOT_SCRIPT
+  tried.push_back(DSF_PLOT_SCRIPT);
+#endif
+  if (const char* dir = std::getenv("DSF_SOURCE_DIR")) {
+    tried.push_back(std::string(dir) + "/tools/dsf_plot.py");
+  }
+  std::string names;
+  for (const std::string& path : tried) {
+    if (::access(path.c_str(), R_OK) == 0) return path;
+    names += (names.empty() ? "" : ", ") + ("'" + path + "'");
+  }
+  return Status::NotFound(
+      "cannot find the plot script tools/dsf_plot.py (tried " +
+      (names.empty() ? std::string("nothing") : names) +
+      "); set DSF_SOURCE_DIR to the dsf source tree");
+}
+
+// The interpreter: $DSF_PYTHON, else Debian's /usr/bin/python3 (the one
+// python3-matplotlib is installed for; a python3 earlier on PATH, e.g. a
+// pyenv shim, may lack it), else python3 on PATH.
+StatusOr<std::string> Python() {
+  if (const char* chosen = std::getenv("DSF_PYTHON")) {
+    if (IsExecutable(chosen)) return std::string(chosen);
+    return Status::NotFound("DSF_PYTHON = '" + std::string(chosen) +
+                            "' is not an executable file");
+  }
+  if (IsExecutable("/usr/bin/python3")) return std::string("/usr/bin/python3");
+  const char* path = std::getenv("PATH");
+  std::string dirs = path != nullptr ? path : "";
+  size_t start = 0;
+  while (start <= dirs.size()) {
+    const size_t end = std::min(dirs.find(':', start), dirs.size());
+    const std::string candidate = dirs.substr(start, end - start) + "/python3";
+    if (end > start && IsExecutable(candidate)) return candidate;
+    start = end + 1;
+  }
+  return Status::NotFound(
+      "python3 not found (dsf plot draws with matplotlib); install the Debian "
+      "packages python3 and python3-matplotlib (tools/setup.sh does), or set "
+      "DSF_PYTHON");
+}
+
+// `dsf plot`: runs tools/dsf_plot.py, whose exit status it returns (its
+// errors are on stderr, starting with "error: ").
+int PlotCmd(const std::vector<std::string>& dirs, const std::string& out,
+            const std::string& kind, const std::string& title) {
+  auto script = PlotScript();
+  if (!script.ok()) return Fail(script.status());
+  auto python = Python();
+  if (!python.ok()) return Fail(python.status());
+  std::vector<std::string> args = {*python, *script};
+  args.insert(args.end(), dirs.begin(), dirs.end());
+  for (const std::string& a :
+       {std::string("--out"), out, std::string("--kind"), kind}) {
+    args.push_back(a);
+  }
+  if (!title.empty()) {
+    args.push_back("--title");
+    args.push_back(title);
+  }
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::cout.flush();
+  pid_t pid = 0;
+  const int spawned = ::posix_spawn(&pid, python->c_str(), nullptr, nullptr,
+                                    argv.data(), environ);
+  if (spawned != 0) {
+    return Fail(Status::Internal("cannot start " + *python + ": " +
+                                 std::strerror(spawned)));
+  }
+  int status = 0;
+  if (::waitpid(pid, &status, 0) < 0 || !WIFEXITED(status)) {
+    return Fail(Status::Internal(*script + " did not exit normally"));
+  }
+  return WEXITSTATUS(status);
+}
+
 int Main(int argc, char** argv) {
   CLI::App app{
       "dsf: distributional successor features. Train learners on tasks w, "
@@ -337,6 +548,71 @@ int Main(int argc, char** argv) {
   sweep->add_flag("--list", sweep_list,
                   "Print the run names of the expanded grid and exit");
 
+  std::string transfer_dir, transfer_w, transfer_risk;
+  int transfer_episodes = 0;
+  int64_t transfer_seed = 0;
+  CLI::App* transfer = app.add_subcommand(
+      "transfer",
+      "Zero-shot transfer: load the library of an outer-loop run (its last "
+      "checkpoint) and act with (D)GPI on a new task w; prints the realised "
+      "return, the predicted value v̂(s0), the bias and, for tabular "
+      "environments, the exact optimum");
+  transfer->add_option("RUN_DIR", transfer_dir, "Run directory of dsf train")
+      ->required();
+  transfer
+      ->add_option("--w", transfer_w,
+                   "The new task, e.g. 0.2,0.3,0.5: one weight per feature, "
+                   "non-negative, summing to 1")
+      ->required();
+  transfer->add_option("--risk", transfer_risk,
+                       "Risk operator, e.g. cvar(0.25) (see `dsf risks`); "
+                       "default: the run's");
+  transfer
+      ->add_option("--episodes", transfer_episodes,
+                   "Greedy episodes; 0 = the run's eval.episodes")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  CLI::Option* transfer_seed_option =
+      transfer->add_option("--seed", transfer_seed,
+                           "Seed of the episodes' resets; default: the run's");
+
+  std::string eval_dir, eval_out;
+  int eval_episodes = 0;
+  CLI::App* eval = app.add_subcommand(
+      "eval",
+      "Re-run the evaluation protocol of an outer-loop run (its test tasks, "
+      "episodes and seed) on its saved library: expected return and bias "
+      "statistics; with the run's episodes the rows equal the last "
+      "iteration's rows of its eval.csv");
+  eval->add_option("RUN_DIR", eval_dir, "Run directory of dsf train")
+      ->required();
+  eval->add_option("--episodes", eval_episodes,
+                   "Episodes per test task; 0 = the run's eval.episodes")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  eval->add_option("-o,--out", eval_out,
+                   "CSV file to write, with eval.csv's columns (replaced)")
+      ->type_name("FILE.csv");
+
+  std::vector<std::string> plot_dirs;
+  std::string plot_out, plot_kind = "return", plot_title;
+  CLI::App* plot = app.add_subcommand(
+      "plot",
+      "Figures from run directories or folders of them (a sweep), one "
+      "subplot per environment: expected return per iteration, mean ± std "
+      "over seeds, one line per algorithm (return), risk operator (risk) or "
+      "fraction kind (fractions); or the bias per iteration, SF against DSF "
+      "learners (bias). Runs tools/dsf_plot.py with matplotlib");
+  plot->add_option("DIR", plot_dirs, "Run directories or folders of them")
+      ->required();
+  plot->add_option("-o,--out", plot_out, "Image to write, e.g. fig2.png")
+      ->required()
+      ->type_name("FILE.png");
+  plot->add_option("--kind", plot_kind, "return, bias, risk or fractions")
+      ->check(CLI::IsMember({"return", "bias", "risk", "fractions"}))
+      ->capture_default_str();
+  plot->add_option("--title", plot_title, "Figure title (default per kind)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -355,6 +631,16 @@ int Main(int argc, char** argv) {
   if (rollout->parsed()) return Rollout(rollout_options, rollout_out);
   if (sweep->parsed()) {
     return Sweep(sweep_path, sweep_out, sweep_jobs, sweep_progress, sweep_list);
+  }
+  if (transfer->parsed()) {
+    std::optional<int64_t> seed;
+    if (transfer_seed_option->count() > 0) seed = transfer_seed;
+    return TransferCmd(transfer_dir, transfer_w, transfer_risk,
+                       transfer_episodes, seed);
+  }
+  if (eval->parsed()) return EvalCmd(eval_dir, eval_episodes, eval_out);
+  if (plot->parsed()) {
+    return PlotCmd(plot_dirs, plot_out, plot_kind, plot_title);
   }
   return Train(config_path, sets, out_dir, overwrite, progress, resume);
 }

@@ -6,7 +6,7 @@ dsf_library(dsf_config_io
             DEPS dsf_core tomlplusplus::tomlplusplus)
 dsf_library(dsf_experiments
   SOURCES checkpoint.cc outer_eval.cc outer_run.cc outputs.cc rollout.cc
-          run.cc run_config.cc run_parts.cc task_loop.cc
+          run.cc run_config.cc run_parts.cc task_loop.cc transfer.cc
   DEPS dsf_config_io dsf_algorithms dsf_envs tomlplusplus::tomlplusplus
        nlohmann_json::nlohmann_json)
 
@@ -14,6 +14,7 @@ dsf_test(dsf_config_io_test SOURCES config_io_test.cc DEPS dsf_config_io)
 dsf_test(dsf_experiments_test
   SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc
           outputs_test.cc rollout_test.cc run_config_test.cc run_test.cc
+          transfer_test.cc
   DEPS dsf_experiments)
 
 # Sweeps (sweep.h): grid expansion, child processes, MPI ranks when MPI was
