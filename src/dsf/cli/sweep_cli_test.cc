@@ -74,8 +74,8 @@ class SweepBinary : public ::testing::Test {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     const char* source = std::getenv("DSF_SOURCE_DIR");
-    sweep_ = std::string(source ? source : ".") +
-             "/configs/sweeps/dst_tabular.toml";
+    sweep_ =
+        std::string(source ? source : ".") + "/configs/sweeps/dst_tabular.toml";
   }
   void TearDown() override { fs::remove_all(dir_); }
 
@@ -100,9 +100,10 @@ class SweepBinary : public ::testing::Test {
   }
 #ifdef DSF_MPIEXEC
   Outcome MpiSweep(const std::string& out, const std::string& mpi_extra = "") {
-    return Sweep(out, "", std::string("'") + DSF_MPIEXEC +
-                              "' --allow-run-as-root --oversubscribe -np 2 " +
-                              mpi_extra);
+    return Sweep(out, "",
+                 std::string("'") + DSF_MPIEXEC +
+                     "' --allow-run-as-root --oversubscribe -np 2 " +
+                     mpi_extra);
   }
 #endif
 
@@ -177,8 +178,8 @@ TEST_F(SweepBinary, FourRunSweepCompletesAndARerunStartsNothing) {
     EXPECT_TRUE(Contains(first.out, "start  " + run)) << first.out;
     EXPECT_TRUE(Contains(first.out, "done   " + run)) << first.out;
     // the child's console output is in its run directory
-    EXPECT_TRUE(Contains(Text(RunDir("a", run) + "/console.log"),
-                         "run " + run + ": "));
+    EXPECT_TRUE(
+        Contains(Text(RunDir("a", run) + "/console.log"), "run " + run + ": "));
   }
   EXPECT_TRUE(Contains(first.out, "4/4 done, ETA")) << first.out;
   EXPECT_TRUE(Contains(first.out, "0 finished before, 4 to run, 2 at a time"))
@@ -230,8 +231,7 @@ TEST_F(SweepBinary, AFailedRunIsReportedAndTheOthersFinish) {
 
 TEST_F(SweepBinary, AKilledSweepFinishesOnlyTheMissingRuns) {
   // the sweep kills itself (SIGKILL) once two runs have finished
-  const Outcome killed =
-      Sweep("a", "", "DSF_TEST_SWEEP_STOP_AFTER=2");
+  const Outcome killed = Sweep("a", "", "DSF_TEST_SWEEP_STOP_AFTER=2");
   EXPECT_NE(killed.code, 0) << killed.out;
   EXPECT_TRUE(Finished("a", kRuns[0]));
   EXPECT_TRUE(Finished("a", kRuns[1]));
@@ -263,8 +263,9 @@ TEST_F(SweepBinary, MpiRanksShareTheRunsAndMatchTheOneProcessSweep) {
                                     "/2] start  " + kRuns[i]))
         << o.out;
   }
-  EXPECT_TRUE(Contains(o.out, "[sweep rank 0/2] sweep dst_tabular: 2 runs on "
-                              "this rank"))
+  EXPECT_TRUE(Contains(o.out,
+                       "[sweep rank 0/2] sweep dst_tabular: 2 runs on "
+                       "this rank"))
       << o.out;
   EXPECT_EQ(WithoutWallTime(Csv("mpi")), WithoutWallTime(Reference()));
 #endif
@@ -277,8 +278,7 @@ TEST_F(SweepBinary, AKilledMpiSweepFinishesOnlyTheMissingRuns) {
 #else
   // killed (each rank kills itself after its first finished run), then run
   // again: the runs finished before are not started again
-  const Outcome killed =
-      MpiSweep("killed", "-x DSF_TEST_SWEEP_STOP_AFTER=1");
+  const Outcome killed = MpiSweep("killed", "-x DSF_TEST_SWEEP_STOP_AFTER=1");
   EXPECT_NE(killed.code, 0) << killed.out;
   std::map<std::string, fs::file_time_type> before;
   for (const std::string& run : kRuns) {
@@ -311,8 +311,8 @@ TEST_F(SweepBinary, UserErrorsExitWithTwoAndSayWhatIsWrong) {
     EXPECT_EQ(o.code, 2) << o.out << o.err;
     EXPECT_EQ(o.err.rfind("error: ", 0), 0u) << o.err;
     for (const std::string& part : parts) {
-      EXPECT_TRUE(Contains(o.err, part)) << "missing '" << part << "' in "
-                                         << o.err;
+      EXPECT_TRUE(Contains(o.err, part))
+          << "missing '" << part << "' in " << o.err;
     }
   };
   expect_user_error(Run("", "sweep '" + dir_ + "/absent.toml'"),
@@ -332,11 +332,11 @@ TEST_F(SweepBinary, UserErrorsExitWithTwoAndSayWhatIsWrong) {
   // a run directory of the same name left by another config: `dsf train`
   // of the sweep's base with a smaller budget
   const char* source = std::getenv("DSF_SOURCE_DIR");
-  const Outcome trained = Run(
-      "", "train '" + std::string(source ? source : ".") +
-              "/configs/dst_sfols.toml' --set train.steps=10 --set "
-              "ols.max_iterations=1 --set eval.test_tasks=1 --out '" + dir_ +
-              "/a/dst_tabular' --progress none");
+  const Outcome trained =
+      Run("", "train '" + std::string(source ? source : ".") +
+                  "/configs/dst_sfols.toml' --set train.steps=10 --set "
+                  "ols.max_iterations=1 --set eval.test_tasks=1 --out '" +
+                  dir_ + "/a/dst_tabular' --progress none");
   ASSERT_EQ(trained.code, 0) << trained.err;
   ASSERT_TRUE(fs::exists(RunDir("a", kRuns[0]) + "/config.toml"));
   expect_user_error(Sweep("a"), {"holds a run of a different config",

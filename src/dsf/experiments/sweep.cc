@@ -2,11 +2,12 @@
 // (sweep.h). Running and the summary table are in sweep_run.cc.
 #include "dsf/experiments/sweep.h"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <map>
 #include <set>
-#include <toml++/toml.h>
 #include <utility>
 
 #include "dsf/experiments/config_io.h"
@@ -45,9 +46,9 @@ std::vector<Leaf> Leaves(const toml::table& table) {
   const auto walk = [&out](const auto& self, const toml::table& t,
                            const std::string& prefix) -> void {
     for (const auto& [key, node] : t) {
-      const std::string dotted =
-          prefix.empty() ? std::string(key.str())
-                         : prefix + "." + std::string(key.str());
+      const std::string dotted = prefix.empty()
+                                     ? std::string(key.str())
+                                     : prefix + "." + std::string(key.str());
       if (const toml::table* sub = node.as_table()) {
         self(self, *sub, dotted);
       } else {
@@ -84,8 +85,8 @@ StatusOr<std::string> OverrideText(const toml::node& node,
         return Status::InvalidArgument(
             what + " must be a number list such as [0.5, 0.5]");
       }
-      text += (i ? ", " : "") +
-              FieldNumberText(x.value<double>().value_or(0.0));
+      text +=
+          (i ? ", " : "") + FieldNumberText(x.value<double>().value_or(0.0));
     }
     return text + "]";
   }
@@ -151,9 +152,10 @@ StatusOr<std::vector<SweepGridKey>> ReadGrid(const toml::table& grid,
     const std::string what = "grid key '" + leaf.key + "'";
     if (leaf.key == "name" || leaf.key == "out_dir") {
       return Status::InvalidArgument(
-          where + what + " cannot be swept: the sweep names its runs and "
-                         "sets their out_dir (use the sweep's own name and "
-                         "out_dir keys)");
+          where + what +
+          " cannot be swept: the sweep names its runs and "
+          "sets their out_dir (use the sweep's own name and "
+          "out_dir keys)");
     }
     const toml::array* list = leaf.node->as_array();
     if (list == nullptr) {
@@ -172,16 +174,14 @@ StatusOr<std::vector<SweepGridKey>> ReadGrid(const toml::table& grid,
       DSF_ASSIGN_OR_RETURN(
           std::string text,
           OverrideText(x, what + " value " + std::to_string(i + 1)));
-      const std::string value_what =
-          where + what + " value '" + text + "'";
+      const std::string value_what = where + what + " value '" + text + "'";
       if (std::find(key.values.begin(), key.values.end(), text) !=
           key.values.end()) {
         return Status::InvalidArgument(value_what +
                                        " appears twice; each value once");
       }
       RunConfig probe = base;
-      DSF_RETURN_IF_ERROR(ApplyOverride(leaf.key + "=" + text,
-                                        FieldsOf(probe))
+      DSF_RETURN_IF_ERROR(ApplyOverride(leaf.key + "=" + text, FieldsOf(probe))
                               .WithContext(value_what));
       key.values.push_back(std::move(text));
     }
@@ -189,8 +189,9 @@ StatusOr<std::vector<SweepGridKey>> ReadGrid(const toml::table& grid,
   }
   if (out.empty()) {
     return Status::InvalidArgument(
-        path + ": [grid] has no keys; give each swept config key a list, "
-               "e.g. seed = [0, 1, 2]");
+        path +
+        ": [grid] has no keys; give each swept config key a list, "
+        "e.g. seed = [0, 1, 2]");
   }
   return out;
 }
@@ -213,8 +214,7 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
   plan.source = path;
 
   // The sweep's own keys.
-  const auto string_key = [&](const char* key,
-                              std::string* value) -> Status {
+  const auto string_key = [&](const char* key, std::string* value) -> Status {
     const toml::node* node = root.get(key);
     if (node == nullptr) return Status::Ok();
     if (!node->is_string()) {
@@ -234,7 +234,8 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
     return Status::InvalidArgument(
         path + ": sweep name '" + plan.name +
         "' is not a usable directory name; use letters, digits, '.', '_' "
-        "and '-' (e.g. name = \"" + SanitizeName(plan.name + "x") + "\")");
+        "and '-' (e.g. name = \"" +
+        SanitizeName(plan.name + "x") + "\")");
   }
   if (sweep_out.empty()) {
     return Status::InvalidArgument(
@@ -266,17 +267,18 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
   const toml::node* grid_node = root.get("grid");
   if (grid_node == nullptr || !grid_node->is_table()) {
     return Status::InvalidArgument(
-        path + ": a sweep needs a [grid] table of config keys and value "
-               "lists, e.g. [grid] seed = [0, 1]");
+        path +
+        ": a sweep needs a [grid] table of config keys and value "
+        "lists, e.g. [grid] seed = [0, 1]");
   }
   DSF_ASSIGN_OR_RETURN(plan.grid, ReadGrid(*grid_node->as_table(), base, path));
   size_t total = 1;
   for (const SweepGridKey& key : plan.grid) {
     total *= key.values.size();
     if (total > kMaxRuns) {
-      return Status::InvalidArgument(
-          path + ": the grid expands to more than " +
-          std::to_string(kMaxRuns) + " runs; split it into several sweeps");
+      return Status::InvalidArgument(path + ": the grid expands to more than " +
+                                     std::to_string(kMaxRuns) +
+                                     " runs; split it into several sweeps");
     }
   }
 
@@ -296,10 +298,9 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
                               PointText(plan.grid, run.values) + ")";
     RunConfig config = base;
     for (size_t g = 0; g < plan.grid.size(); ++g) {
-      DSF_RETURN_IF_ERROR(
-          ApplyOverride(plan.grid[g].key + "=" + run.values[g],
-                        FieldsOf(config))
-              .WithContext(path + ": " + point));
+      DSF_RETURN_IF_ERROR(ApplyOverride(plan.grid[g].key + "=" + run.values[g],
+                                        FieldsOf(config))
+                              .WithContext(path + ": " + point));
     }
     config.out_dir = plan.dir;
     DSF_RETURN_IF_ERROR(
@@ -312,8 +313,7 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
     run.name = RunName(run.config);
     plan.runs.push_back(std::move(run));
   }
-  DSF_RETURN_IF_ERROR(
-      MakeNamesUnique(plan.grid, plan.runs).WithContext(path));
+  DSF_RETURN_IF_ERROR(MakeNamesUnique(plan.grid, plan.runs).WithContext(path));
   for (SweepRun& run : plan.runs) run.config.name = run.name;
   return plan;
 }

@@ -115,15 +115,15 @@ struct SweepOptions {
   int jobs = 1;  // child processes at a time (per MPI rank)
   ProgressStyle progress = ProgressStyle::kAuto;  // kNone: only failures
                                                   // and the final line
-  std::string binary = "/proc/self/exe";  // the `dsf` binary to run
-  std::ostream* console = nullptr;        // nullptr = stdout
+  std::string binary = "/proc/self/exe";          // the `dsf` binary to run
+  std::ostream* console = nullptr;                // nullptr = stdout
 };
 
 struct SweepOutcome {
-  int rank = 0, ranks = 1;  // this process among the MPI ranks
-  int total = 0;            // runs of this rank
-  int skipped = 0;          // already finished before this call
-  int finished = 0;         // finished by this call
+  int rank = 0, ranks = 1;          // this process among the MPI ranks
+  int total = 0;                    // runs of this rank
+  int skipped = 0;                  // already finished before this call
+  int finished = 0;                 // finished by this call
   std::vector<std::string> failed;  // this rank's failed runs
   int failed_all_ranks = 0;         // failures summed over every rank
   std::string summary_csv;          // path; written by rank 0 only

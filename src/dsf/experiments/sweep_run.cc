@@ -143,8 +143,7 @@ Status CheckSameConfig(const SweepRun& run, const std::string& dir) {
                                            WriteToml(FieldsOf(existing)));
   if (diff.empty()) return Status::Ok();
   return Status::FailedPrecondition(
-      "run directory '" + dir +
-      "' holds a run of a different config (" + diff +
+      "run directory '" + dir + "' holds a run of a different config (" + diff +
       "): the sweep file changed since it ran; remove that directory to "
       "run it again, or give the sweep another name");
 }
@@ -156,8 +155,8 @@ std::string ExitText(int status) {
   }
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
-    return "killed by signal " + std::to_string(sig) + " (" +
-           strsignal(sig) + ")";
+    return "killed by signal " + std::to_string(sig) + " (" + strsignal(sig) +
+           ")";
   }
   return "ended with status " + std::to_string(status);
 }
@@ -214,7 +213,8 @@ StatusOr<pid_t> Spawn(const std::vector<std::string>& argv,
   }
   env_text.insert(env_text.end(), extra.begin(), extra.end());
   std::vector<char*> args, envp;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  for (const std::string& a : argv)
+    args.push_back(const_cast<char*>(a.c_str()));
   for (const std::string& e : env_text) {
     envp.push_back(const_cast<char*>(e.c_str()));
   }
@@ -343,7 +343,8 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
     DSF_RETURN_IF_ERROR(WriteFileAtomic(
         ConfigPath(plan, run),
         WriteToml(FieldsOf(written), "Run " + run.name + " of sweep " +
-                                         plan.source + ", written by `dsf "
+                                         plan.source +
+                                         ", written by `dsf "
                                          "sweep`.")));
   }
   console.Line("sweep " + plan.name + ": " + std::to_string(outcome.total) +
@@ -386,11 +387,11 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
       DSF_ASSIGN_OR_RETURN(const pid_t pid,
                            Spawn(argv, extra, dir + "/console.log"));
       running.push_back({pid, &run, Clock::now()});
-      console.Progress(
-          std::string(state[&run] == SweepRunState::kResumable ? "resume "
-                                                               : "start  ") +
-          run.name + "  (" + counts() + ", " +
-          std::to_string(running.size()) + " running)");
+      console.Progress(std::string(state[&run] == SweepRunState::kResumable
+                                       ? "resume "
+                                       : "start  ") +
+                       run.name + "  (" + counts() + ", " +
+                       std::to_string(running.size()) + " running)");
     }
     std::this_thread::sleep_for(kPollInterval);
     for (size_t i = 0; i < running.size();) {
@@ -420,10 +421,9 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
                          FormatDuration(per_run * left / options.jobs) + ")");
       } else {
         outcome.failed.push_back(run.name);
-        const std::string why =
-            WIFEXITED(status) && WEXITSTATUS(status) == 0
-                ? "exit code 0 but no summary.json"
-                : ExitText(status);
+        const std::string why = WIFEXITED(status) && WEXITSTATUS(status) == 0
+                                    ? "exit code 0 but no summary.json"
+                                    : ExitText(status);
         console.Line("FAILED " + run.name + ": " + why + " after " +
                      Printf("%.1f", seconds) + " s (" + counts() +
                      "); last lines of " + RunDir(run) + "/console.log:");
@@ -441,15 +441,15 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
     outcome.summary_csv = plan.dir + "/summary.csv";
     DSF_RETURN_IF_ERROR(WriteFileAtomic(outcome.summary_csv, csv));
   }
-  console.Line(
-      "sweep " + plan.name + ": " + std::to_string(outcome.finished) +
-      " finished now, " + std::to_string(outcome.skipped) + " before, " +
-      std::to_string(outcome.failed.size()) + " failed" +
-      (outcome.ranks > 1 ? " on this rank (" +
-                               std::to_string(outcome.failed_all_ranks) +
-                               " on all ranks)"
-                         : "") +
-      (outcome.summary_csv.empty() ? "" : "; " + outcome.summary_csv));
+  console.Line("sweep " + plan.name + ": " + std::to_string(outcome.finished) +
+               " finished now, " + std::to_string(outcome.skipped) +
+               " before, " + std::to_string(outcome.failed.size()) + " failed" +
+               (outcome.ranks > 1
+                    ? " on this rank (" +
+                          std::to_string(outcome.failed_all_ranks) +
+                          " on all ranks)"
+                    : "") +
+               (outcome.summary_csv.empty() ? "" : "; " + outcome.summary_csv));
   return outcome;
 }
 
@@ -465,8 +465,8 @@ std::string CsvField(const std::string& s) {
 
 // metrics.csv as iteration → key → (step, value text), the last step of a
 // key kept (a single run evaluates at several steps).
-using Metrics = std::map<int64_t, std::map<std::string, std::pair<int64_t,
-                                                                  std::string>>>;
+using Metrics =
+    std::map<int64_t, std::map<std::string, std::pair<int64_t, std::string>>>;
 StatusOr<Metrics> ReadMetrics(const std::string& path) {
   DSF_ASSIGN_OR_RETURN(const std::string text, ReadFile(path));
   Metrics metrics;

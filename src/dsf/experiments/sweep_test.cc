@@ -86,9 +86,9 @@ TEST(ParseSweep, SweepKeysAndOutOverrideNameTheDirectory) {
                  "s.toml", "");
   ASSERT_TRUE(plan.ok()) << plan.status().message();
   EXPECT_EQ(plan->dir, "results/fig");
-  const auto moved = ParseSweep(std::string("name = \"fig\"\n") + kBase +
-                                    "[grid]\nseed = [3]\n",
-                                "s.toml", "/tmp/elsewhere");
+  const auto moved = ParseSweep(
+      std::string("name = \"fig\"\n") + kBase + "[grid]\nseed = [3]\n",
+      "s.toml", "/tmp/elsewhere");
   ASSERT_TRUE(moved.ok()) << moved.status().message();
   EXPECT_EQ(moved->dir, "/tmp/elsewhere/fig");
   EXPECT_EQ(moved->runs[0].config.out_dir, "/tmp/elsewhere/fig");
@@ -123,17 +123,16 @@ TEST(ParseSweep, CollidingRunNamesGetTheDifferingGridKeyAppended) {
       "[grid]\nseed = [0, 1]\n\"learner.tabular_sf.lr\" = [0.5, 1.0]\n",
       "s.toml", "");
   ASSERT_TRUE(plan.ok()) << plan.status().message();
-  EXPECT_EQ(
-      Names(*plan),
-      (std::vector<std::string>{
-          "deep_sea_treasure__sfols__tabular_sf_neutral__seed0__learner."
-          "tabular_sf.lr_0.5",
-          "deep_sea_treasure__sfols__tabular_sf_neutral__seed0__learner."
-          "tabular_sf.lr_1",
-          "deep_sea_treasure__sfols__tabular_sf_neutral__seed1__learner."
-          "tabular_sf.lr_0.5",
-          "deep_sea_treasure__sfols__tabular_sf_neutral__seed1__learner."
-          "tabular_sf.lr_1"}));
+  EXPECT_EQ(Names(*plan),
+            (std::vector<std::string>{
+                "deep_sea_treasure__sfols__tabular_sf_neutral__seed0__learner."
+                "tabular_sf.lr_0.5",
+                "deep_sea_treasure__sfols__tabular_sf_neutral__seed0__learner."
+                "tabular_sf.lr_1",
+                "deep_sea_treasure__sfols__tabular_sf_neutral__seed1__learner."
+                "tabular_sf.lr_0.5",
+                "deep_sea_treasure__sfols__tabular_sf_neutral__seed1__learner."
+                "tabular_sf.lr_1"}));
   for (const SweepRun& run : plan->runs) {
     EXPECT_EQ(run.config.name, run.name);
     EXPECT_EQ(RunName(run.config), run.name);
@@ -182,8 +181,9 @@ TEST(ParseSweep, InvalidCombinationsNameTheGridPoint) {
               {"grid point 1 (algorithm=sfols, risk=cvar(0.25))",
                "risk must be \"neutral\""});
   // only resolving the environment finds this one
-  ExpectError(std::string(kBase) + "[grid]\nenv = [\"deep_sea_treasure\", "
-                                   "\"nowhere\"]\n",
+  ExpectError(std::string(kBase) +
+                  "[grid]\nenv = [\"deep_sea_treasure\", "
+                  "\"nowhere\"]\n",
               {"grid point 2 (env=nowhere)", "unknown environment 'nowhere'"});
 }
 
@@ -311,10 +311,9 @@ TEST_F(SweepDir, SummaryHasOneRowPerIterationOfEachFinishedRun) {
 }
 
 TEST(SweepSummaryCsv, ASingleRunHasItsFinalEvaluationAsIterationZero) {
-  const std::string dir =
-      (fs::temp_directory_path() /
-       ("dsf_sweep_single_" + std::to_string(::getpid())))
-          .string();
+  const std::string dir = (fs::temp_directory_path() /
+                           ("dsf_sweep_single_" + std::to_string(::getpid())))
+                              .string();
   fs::remove_all(dir);
   const auto plan = ParseSweep(
       "env = \"deep_sea_treasure\"\nw = [0.5, 0.5]\n"
