@@ -1,5 +1,5 @@
 dsf_library(dsf_agents
-  SOURCES deep_common.cc deep_policy.cc exact_learner.cc learners.cc
+  SOURCES deep_common.cc deep_policy.cc dsfdqn.cc exact_learner.cc learners.cc
           policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_sf.cc
   DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn)
 dsf_test(dsf_agents_test
@@ -13,4 +13,8 @@ dsf_test(dsf_replay_buffer_allocation_test
 # SFDQN (libtorch): its own binary, so its tests build and run apart.
 dsf_test(dsf_sfdqn_test
   SOURCES sfdqn_test.cc
+  DEPS dsf_agents dsf_envs)
+# DSFDQN (libtorch): its own binary, so its tests build and run apart.
+dsf_test(dsf_dsfdqn_test
+  SOURCES dsfdqn_test.cc
   DEPS dsf_agents dsf_envs)

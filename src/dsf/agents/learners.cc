@@ -6,6 +6,7 @@
 #include <string>
 #include <string_view>
 
+#include "dsf/agents/dsfdqn.h"
 #include "dsf/agents/exact_learner.h"
 #include "dsf/agents/sfdqn.h"
 #include "dsf/agents/tabular_dsf.h"
@@ -205,7 +206,16 @@ const std::vector<LearnerEntry>& Registry() {
           const RiskOperator&) {
          return std::unique_ptr<Learner>(new SfdqnLearner(c.sfdqn, spec));
        }},
-      // dsfdqn entry
+      {{"dsfdqn",
+        "deep distributional SFs, DSFDQN (Algorithm 1) with "
+        "fixed/sampled/proposed fractions, libtorch",
+        true},
+       false, false,
+       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+          const RiskOperator& risk) {
+         return std::unique_ptr<Learner>(
+             new DsfdqnLearner(c.dsfdqn, spec, risk));
+       }},
   };
   return entries;
 }
@@ -274,6 +284,10 @@ StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
   LearnerConfig copy = config;
   const Status fields = ValidateFields([&](FieldVisitor& v) { copy.Fields(v); });
   if (!fields.ok()) return fields.WithContext("learner config");
+  if (config.kind == "dsfdqn") {
+    const Status dsfdqn = ValidateDsfdqnConfig(config.dsfdqn);
+    if (!dsfdqn.ok()) return dsfdqn.WithContext("learner config");
+  }
 
   // The environment can serve this kind.
   const std::string env = "environment \"" + spec.name + "\"";

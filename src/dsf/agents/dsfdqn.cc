@@ -1,0 +1,559 @@
+#include "dsf/agents/dsfdqn.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <iterator>
+#include <string>
+#include <utility>
+
+#include "dsf/agents/deep_common.h"
+#include "dsf/core/check.h"
+#include "dsf/risk/risk_operator.h"
+
+namespace dsf {
+namespace {
+
+// [rows, n] float tensor whose every row is the midpoints (2k+1)/2n.
+torch::Tensor MidpointRows(int64_t rows, int n) {
+  torch::Tensor t = torch::empty({rows, n}, torch::kFloat32);
+  float* p = t.data_ptr<float>();
+  for (int64_t r = 0; r < rows; ++r) {
+    for (int k = 0; k < n; ++k) p[r * n + k] = (2.0f * k + 1.0f) / (2.0f * n);
+  }
+  return t;
+}
+
+torch::Tensor Param(DsfNetworkImpl& net, const char* name) {
+  const auto params = net.named_parameters();
+  const torch::Tensor* t = params.find(name);
+  DSF_CHECK_MSG(t != nullptr, "DsfNetwork has no parameter " << name);
+  return *t;
+}
+
+// Stream helpers for the state header (native byte order, as the replay
+// buffer's own format).
+template <typename T>
+void Put(std::ostream& out, const T& v) {
+  out.write(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <typename T>
+bool Get(std::istream& in, T* v) {
+  in.read(reinterpret_cast<char*>(v), sizeof(T));
+  return static_cast<bool>(in);
+}
+
+constexpr char kMagic[8] = {'D', 'S', 'F', 'D', 'Q', 'N', 'S', 'T'};
+constexpr uint32_t kVersion = 1;
+
+}  // namespace
+
+DsfNetParams ParamsOf(DsfNetworkImpl& net) {
+  DsfNetParams p;
+  p.embedding_w = Param(net, "tau_embedding.weight");
+  p.embedding_b = Param(net, "tau_embedding.bias");
+  p.hidden_w = Param(net, "hidden.weight");
+  p.hidden_b = Param(net, "hidden.bias");
+  p.head_w = Param(net, "head.weight");
+  p.head_b = Param(net, "head.bias");
+  p.num_actions = net.num_actions();
+  p.feature_dim = net.feature_dim();
+  return p;
+}
+
+torch::Tensor HiddenFeatures(const DsfNetParams& p,
+                             const torch::Tensor& embedding,
+                             const torch::Tensor& tau) {
+  DSF_CHECK_EQ(embedding.dim(), 2);
+  DSF_CHECK_EQ(tau.dim(), 2);
+  DSF_CHECK_EQ(tau.size(0), embedding.size(0));
+  DSF_CHECK_EQ(embedding.size(1), p.hidden_w.size(0));
+  // c = ReLU(emb(cos(π i τ)))
+  const torch::Tensor cos =
+      CosineEmbedding(tau, static_cast<int>(p.embedding_w.size(1)));  // [B, N, C]
+  const torch::Tensor c =
+      torch::relu(torch::linear(cos, p.embedding_w, p.embedding_b));  // [B, N, H]
+  // h = ReLU(hidden(e ⊙ c))
+  const torch::Tensor x = embedding.unsqueeze(1) * c;  // [B, N, H]
+  return torch::relu(torch::linear(x, p.hidden_w, p.hidden_b));  // [B, N, H]
+}
+
+torch::Tensor TakenActionQuantiles(const DsfNetParams& p,
+                                   const torch::Tensor& embedding,
+                                   const torch::Tensor& tau,
+                                   const torch::Tensor& action) {
+  DSF_CHECK_EQ(action.dim(), 1);
+  DSF_CHECK_EQ(action.size(0), embedding.size(0));
+  DSF_CHECK(action.scalar_type() == torch::kInt64);
+  const int64_t a = p.num_actions, d = p.feature_dim;
+  const int64_t h_dim = p.head_w.size(1);
+  const torch::Tensor h = HiddenFeatures(p, embedding, tau);  // [B, N, H]
+  // the taken action's head rows
+  const torch::Tensor w =
+      p.head_w.view({a, d, h_dim}).index_select(0, action);  // [B, D, H]
+  const torch::Tensor b = p.head_b.view({a, d}).index_select(0, action);  // [B, D]
+  return torch::baddbmm(b.unsqueeze(1), h, w.transpose(1, 2));  // [B, N, D]
+}
+
+torch::Tensor RiskValues(const torch::Tensor& q, const torch::Tensor& w,
+                         const BinWeightCache& risk) {
+  DSF_CHECK_EQ(q.dim(), 4);
+  const int64_t b = q.size(0), k = q.size(1), a = q.size(2), d = q.size(3);
+  DSF_CHECK_EQ(k, static_cast<int64_t>(risk.size()));
+  DSF_CHECK_EQ(w.numel(), d);
+  // monotone rearrangement per feature, then Z = Dᵀw
+  const torch::Tensor sorted = std::get<0>(q.sort(/*dim=*/1));  // [B, K, A, D]
+  const torch::Tensor z = torch::matmul(sorted, w);              // [B, K, A]
+  if (risk.op().IsLinear()) {
+    // Σ_k c_k z_k
+    const std::span<const double> c = risk.weights();
+    const torch::Tensor ct =
+        torch::tensor(std::vector<double>(c.begin(), c.end()),
+                      torch::kFloat64)
+            .to(z.scalar_type());
+    return (z * ct.view({1, k, 1})).sum(1);  // [B, A]
+  }
+  // not linear (mean-variance): the operator itself on each sorted column
+  const torch::Tensor zc =
+      z.to(torch::kFloat64).permute({0, 2, 1}).contiguous();  // [B, A, K]
+  torch::Tensor out = torch::empty({b, a}, torch::kFloat64);    // [B, A]
+  const double* zp = zc.data_ptr<double>();
+  double* op = out.data_ptr<double>();
+  for (int64_t r = 0; r < b * a; ++r) {
+    op[r] = risk.Evaluate(std::span<const double>(zp + r * k, k));
+  }
+  return out.to(z.scalar_type());
+}
+
+torch::Tensor ActionRiskValues(const DsfNetParams& p,
+                               const torch::Tensor& embedding,
+                               const torch::Tensor& eval_tau,
+                               const torch::Tensor& w,
+                               const BinWeightCache& risk) {
+  const int64_t a = p.num_actions, d = p.feature_dim;
+  const int64_t b = embedding.size(0), k = eval_tau.size(1);
+  const int64_t h_dim = p.head_w.size(1);
+  const torch::Tensor h = HiddenFeatures(p, embedding, eval_tau);  // [B, K, H]
+  const std::span<const double> c = risk.weights();
+  const bool uniform =
+      risk.op().IsLinear() &&
+      std::all_of(c.begin(), c.end(),
+                  [&](double x) { return std::abs(x - c[0]) <= 1e-12; });
+  if (uniform) {
+    // mean over K commutes with the affine head: scalarize the head with w
+    const torch::Tensor head_w =
+        (p.head_w.view({a, d, h_dim}) * w.view({1, d, 1})).sum(1);  // [A, H]
+    const torch::Tensor head_b = torch::mv(p.head_b.view({a, d}), w);  // [A]
+    return torch::addmm(head_b, h.mean(1), head_w.t());  // [B, A]
+  }
+  const torch::Tensor q = torch::linear(h, p.head_w, p.head_b)
+                              .view({b, k, a, d});  // [B, K, A, D]
+  return RiskValues(q, w, risk);                    // [B, A]
+}
+
+Status ValidateDsfdqnConfig(const DsfdqnConfig& config) {
+  if (!ParseFractionKind(config.fractions).ok()) {
+    return Status::InvalidArgument("dsfdqn.fractions \"" + config.fractions +
+                                   "\" is not fixed, sampled or proposed");
+  }
+  if (!ParseDsfLossKind(config.loss).ok()) {
+    return Status::InvalidArgument("dsfdqn.loss \"" + config.loss +
+                                   "\" is not both, marginal or projected");
+  }
+  if (config.fractions == "proposed") {
+    if (config.proposal.num_fractions != config.num_quantiles) {
+      return Status::InvalidArgument(
+          "dsfdqn.proposal.num_fractions = " +
+          std::to_string(config.proposal.num_fractions) +
+          " but dsfdqn.num_quantiles = " +
+          std::to_string(config.num_quantiles) +
+          ": the proposal net proposes the N training fractions, set both "
+          "to the same value");
+    }
+    if (config.target_quantiles != config.num_quantiles) {
+      return Status::InvalidArgument(
+          "dsfdqn.target_quantiles = " +
+          std::to_string(config.target_quantiles) +
+          " but dsfdqn.num_quantiles = " +
+          std::to_string(config.num_quantiles) +
+          ": with fractions = \"proposed\" the target fractions are the "
+          "proposal for s', N of them; set target_quantiles to N");
+    }
+  }
+  return Status::Ok();
+}
+
+DsfdqnLearner::DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
+                             const RiskOperator& risk)
+    : config_(config),
+      risk_(risk),
+      obs_dim_(spec.obs_dim),
+      num_actions_(spec.num_actions),
+      feature_dim_(spec.feature_dim),
+      gamma_(spec.gamma),
+      fraction_kind_(ParseFractionKind(config.fractions).value()),
+      loss_kind_(ParseDsfLossKind(config.loss).value()),
+      eval_risk_(risk, FixedFractions(config.eval_quantiles).tau,
+                 FixedFractions(config.eval_quantiles).tau_hat),
+      replay_(config.train.replay, spec.obs_dim, spec.feature_dim) {
+  const Status valid = ValidateDsfdqnConfig(config);
+  DSF_CHECK_MSG(valid.ok(), valid.message());
+  DSF_CHECK_GE(obs_dim_, 1);
+  DSF_CHECK_GE(num_actions_, 1);
+  DSF_CHECK_GE(feature_dim_, 1);
+  const int64_t b = config.train.batch_size;
+  const int n = config.num_quantiles, m = config.target_quantiles;
+  fixed_tau_hat_ = MidpointRows(b, n);
+  fixed_target_tau_ = MidpointRows(b, m);
+  uniform_mass_ = torch::full({b, m}, 1.0f / m);
+  sampled_tau_ = torch::empty({b, n}, torch::kFloat32);
+  sampled_target_tau_ = torch::empty({b, m}, torch::kFloat32);
+  eval_tau_ = MidpointRows(b, config.eval_quantiles);
+}
+
+void DsfdqnLearner::MakeNetworks() {
+  online_ = DsfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
+  target_ = DsfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
+  HardUpdate(*target_, *online_);
+  optimizer_ = std::make_unique<torch::optim::Adam>(
+      online_->parameters(), torch::optim::AdamOptions(config_.train.lr));
+  proposal_ = FractionProposalNet(nullptr);
+  proposal_optimizer_.reset();
+  if (fraction_kind_ == FractionKind::kProposed) {
+    proposal_ = FractionProposalNet(online_->hidden(), config_.proposal);
+    proposal_optimizer_ = std::make_unique<torch::optim::Adam>(
+        proposal_->parameters(), torch::optim::AdamOptions(config_.proposal.lr));
+  }
+}
+
+void DsfdqnLearner::CacheParams() {
+  online_params_ = ParamsOf(*online_);
+  target_params_ = ParamsOf(*target_);
+  current_ = std::make_unique<DsfNetPolicy>(online_, w_,
+                                            config_.eval_quantiles);
+}
+
+void DsfdqnLearner::BeginTask(std::span<const double> w) {
+  DSF_CHECK_EQ(w.size(), static_cast<size_t>(feature_dim_));
+  w_.assign(w.begin(), w.end());
+  w_tensor_ = torch::tensor(w_, torch::kFloat64).to(torch::kFloat32);
+  SeedTorchForTask(config_.train.seed, tasks_);
+  ++tasks_;
+  MakeNetworks();
+  CacheParams();
+  updates_ = 0;
+  in_task_ = true;
+}
+
+const Policy& DsfdqnLearner::Current() const {
+  DSF_CHECK_MSG(in_task_, "no task in progress: call BeginTask");
+  return *current_;
+}
+
+void DsfdqnLearner::Observe(const Transition& t, Rng& rng) {
+  DSF_CHECK_MSG(in_task_, "Observe outside a task");
+  DSF_CHECK_MSG(t.action >= 0 && t.action < num_actions_,
+                "action " << t.action << " out of range");
+  replay_.Add(t.obs.x, t.action, t.phi, t.next_obs.x, t.terminated);
+  ++steps_;
+  if (replay_.size() < config_.train.learning_starts) return;
+  for (int u = 0; u < config_.train.updates_per_step; ++u) Update(rng);
+}
+
+void DsfdqnLearner::FillUniform(Rng& rng, torch::Tensor& t) {
+  float* p = t.data_ptr<float>();
+  const int64_t n = t.numel();
+  for (int64_t i = 0; i < n; ++i) p[i] = static_cast<float>(rng.Uniform());
+}
+
+torch::Tensor DsfdqnLearner::TargetActions(const torch::Tensor& next_obs) {
+  DSF_CHECK_MSG(in_task_, "TargetActions outside a task");
+  torch::NoGradGuard no_grad;
+  const int64_t b = next_obs.size(0);
+  const torch::Tensor eval_tau =
+      b == eval_tau_.size(0) ? eval_tau_
+                             : MidpointRows(b, config_.eval_quantiles);
+  // this policy's φ[D(s', b)ᵀw] [B, A] (Algorithm 1, line 15)
+  torch::Tensor values = ActionRiskValues(
+      online_params_, online_->Embed(next_obs), eval_tau, w_tensor_,
+      eval_risk_);  // [B, A]
+  if (config_.train.target_action == "gpi") {
+    // DGPI: the best over the finished networks too (Definition 2)
+    for (size_t i = 0; i < finished_.size(); ++i) {
+      values = torch::maximum(
+          values, ActionRiskValues(finished_params_[i],
+                                   finished_[i]->Embed(next_obs), eval_tau,
+                                   w_tensor_, eval_risk_));  // [B, A]
+    }
+  }
+  return values.argmax(1);  // [B]
+}
+
+void DsfdqnLearner::Update(Rng& rng) {
+  DSF_CHECK_MSG(in_task_, "Update outside a task");
+  const int64_t b = config_.train.batch_size;
+  const int n = config_.num_quantiles;
+  replay_.Sample(static_cast<int>(b), rng, &batch_);
+  const BatchTensors t = ViewBatch(batch_, obs_dim_, feature_dim_);
+
+  // Online fractions τ̂ [B, N] (Appendix F.2).
+  const torch::Tensor e = online_->Embed(t.obs);  // [B, H]
+  torch::Tensor tau_hat;                          // [B, N]
+  ProposedFractions proposed;
+  switch (fraction_kind_) {
+    case FractionKind::kFixed:
+      tau_hat = fixed_tau_hat_;
+      break;
+    case FractionKind::kSampled:
+      FillUniform(rng, sampled_tau_);
+      tau_hat = sampled_tau_;
+      break;
+    case FractionKind::kProposed:
+      proposed = proposal_->forward(e);  // reads e detached
+      tau_hat = proposed.tau_hat.detach();
+      break;
+  }
+  // D_τ̂(s, a) of the taken actions [B, N, D]
+  const torch::Tensor pred =
+      TakenActionQuantiles(online_params_, e, tau_hat, t.action);
+
+  // Target φ + γ(1 − term) D_target,τ'(s', a') [B, M, D] (lines 14-15).
+  torch::Tensor target;
+  torch::Tensor target_mass;  // [B, M]
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor next_action = TargetActions(t.next_obs);  // [B]
+    torch::Tensor target_tau;                                      // [B, M]
+    switch (fraction_kind_) {
+      case FractionKind::kFixed:
+        target_tau = fixed_target_tau_;
+        target_mass = uniform_mass_;
+        break;
+      case FractionKind::kSampled:
+        FillUniform(rng, sampled_target_tau_);
+        target_tau = sampled_target_tau_;
+        target_mass = uniform_mass_;
+        break;
+      case FractionKind::kProposed: {
+        // the proposal for s', with its bin masses τ_{j+1} − τ_j
+        const ProposedFractions next =
+            proposal_->forward(online_->Embed(t.next_obs));
+        target_tau = next.tau_hat;          // [B, M]
+        target_mass = next.tau.diff(1, 1);  // [B, M]
+        break;
+      }
+    }
+    const torch::Tensor next_q = TakenActionQuantiles(
+        target_params_, target_->Embed(t.next_obs), target_tau,
+        next_action);  // [B, M, D]
+    const torch::Tensor bootstrap =
+        (gamma_ * (1.0f - t.terminated)).view({b, 1, 1});  // [B, 1, 1]
+    target = torch::addcmul(t.phi.unsqueeze(1), bootstrap, next_q);  // [B, M, D]
+  }
+
+  // The quantile loss of config.loss with importance weights (line 16).
+  const torch::Tensor sample_loss =
+      DsfSampleLoss(loss_kind_, pred, tau_hat, target, target_mass, w_tensor_,
+                    config_.kappa);                                // [B]
+  torch::Tensor loss = WeightedMeanLoss(sample_loss, t.weights);  // []
+
+  // FQF fraction loss on Z = Dᵀw of the taken action, with the quantile
+  // net queried at the interior edges (no gradient into it).
+  optimizer_->zero_grad();
+  if (fraction_kind_ == FractionKind::kProposed) {
+    torch::Tensor z_edges;  // [B, N−1]
+    {
+      torch::NoGradGuard no_grad;
+      z_edges = torch::matmul(
+          TakenActionQuantiles(online_params_, e.detach(),
+                               proposed.tau.narrow(1, 1, n - 1).detach(),
+                               t.action),
+          w_tensor_);
+    }
+    const torch::Tensor z_hat = torch::matmul(pred.detach(), w_tensor_);  // [B, N]
+    const torch::Tensor fraction_loss =
+        FractionLoss(proposed.tau, z_edges, z_hat, proposed.entropy,
+                     config_.proposal.entropy_coef);  // []
+    proposal_optimizer_->zero_grad();
+    (loss + fraction_loss).backward();
+  } else {
+    loss.backward();
+  }
+  if (config_.train.grad_clip > 0.0) {
+    torch::nn::utils::clip_grad_norm_(online_->parameters(),
+                                      config_.train.grad_clip);
+  }
+  optimizer_->step();
+  if (proposal_optimizer_) proposal_optimizer_->step();
+  last_loss_ = loss.item<double>();
+
+  // Priorities from each sample's loss.
+  if (replay_.prioritized()) {
+    const torch::Tensor p = sample_loss.detach().contiguous();  // [B]
+    replay_.UpdatePriorities(
+        std::span<const int64_t>(batch_.indices).subspan(0, b),
+        std::span<const float>(p.data_ptr<float>(), static_cast<size_t>(b)));
+  }
+
+  ++updates_;
+  UpdateTarget(config_.train, updates_, *target_, *online_);
+  current_->MarkChanged();
+}
+
+std::unique_ptr<Policy> DsfdqnLearner::FinishTask() {
+  DSF_CHECK_MSG(in_task_, "FinishTask without BeginTask");
+  in_task_ = false;
+  finished_.push_back(online_);
+  finished_params_.push_back(online_params_);
+  finished_w_.push_back(w_);
+  current_->MarkChanged();
+  return std::move(current_);
+}
+
+// ---------------------------------------------------------------------------
+// State: header, counters, finished networks, the task in progress, replay.
+
+Status DsfdqnLearner::SaveState(std::ostream& out) const {
+  out.write(kMagic, sizeof(kMagic));
+  Put(out, kVersion);
+  // the shape a restoring learner must have
+  const int32_t shape[] = {obs_dim_,
+                           num_actions_,
+                           feature_dim_,
+                           config_.network.hidden,
+                           config_.network.num_cosines,
+                           config_.num_quantiles,
+                           config_.target_quantiles,
+                           config_.eval_quantiles,
+                           static_cast<int32_t>(fraction_kind_),
+                           config_.proposal.hidden};
+  for (int32_t s : shape) Put(out, s);
+  Put(out, tasks_);
+  Put(out, updates_);
+  Put(out, steps_);
+  Put(out, last_loss_);
+  Put(out, static_cast<uint8_t>(in_task_));
+  Put(out, static_cast<uint64_t>(finished_.size()));
+  for (size_t i = 0; i < finished_.size(); ++i) {
+    for (double x : finished_w_[i]) Put(out, x);
+    if (Status s = WriteModule(*finished_[i], out); !s.ok()) return s;
+  }
+  if (in_task_) {
+    for (double x : w_) Put(out, x);
+    for (const Status& s :
+         {WriteModule(*online_, out), WriteModule(*target_, out),
+          WriteOptimizer(*optimizer_, out)}) {
+      if (!s.ok()) return s;
+    }
+    if (fraction_kind_ == FractionKind::kProposed) {
+      if (Status s = WriteModule(*proposal_, out); !s.ok()) return s;
+      if (Status s = WriteOptimizer(*proposal_optimizer_, out); !s.ok()) {
+        return s;
+      }
+    }
+  }
+  if (!out) return Status::IoError("stream failure writing the DSFDQN state");
+  return replay_.Save(out);
+}
+
+Status DsfdqnLearner::RestoreState(std::istream& in) {
+  char magic[sizeof(kMagic)];
+  in.read(magic, sizeof(magic));
+  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+    return Status::InvalidArgument("not a DSFDQN learner state");
+  }
+  uint32_t version = 0;
+  if (!Get(in, &version) || version != kVersion) {
+    return Status::InvalidArgument(
+        "DSFDQN learner state version " + std::to_string(version) +
+        ", this build reads version " + std::to_string(kVersion));
+  }
+  const char* names[] = {"obs_dim",          "num_actions",
+                         "feature_dim",      "network.hidden",
+                         "network.num_cosines", "num_quantiles",
+                         "target_quantiles", "eval_quantiles",
+                         "fractions",        "proposal.hidden"};
+  const int32_t want[] = {obs_dim_,
+                          num_actions_,
+                          feature_dim_,
+                          config_.network.hidden,
+                          config_.network.num_cosines,
+                          config_.num_quantiles,
+                          config_.target_quantiles,
+                          config_.eval_quantiles,
+                          static_cast<int32_t>(fraction_kind_),
+                          config_.proposal.hidden};
+  for (size_t i = 0; i < std::size(want); ++i) {
+    int32_t got = 0;
+    if (!Get(in, &got)) return Status::InvalidArgument("truncated DSFDQN state");
+    if (got != want[i]) {
+      return Status::InvalidArgument(
+          std::string("DSFDQN state has ") + names[i] + " = " +
+          std::to_string(got) + ", this learner " + std::to_string(want[i]) +
+          ": restore into a learner made from the same config and "
+          "environment");
+    }
+  }
+  int64_t tasks = 0, updates = 0, steps = 0;
+  double last_loss = 0.0;
+  uint8_t in_task = 0;
+  uint64_t finished = 0;
+  if (!Get(in, &tasks) || !Get(in, &updates) || !Get(in, &steps) ||
+      !Get(in, &last_loss) || !Get(in, &in_task) || !Get(in, &finished) ||
+      finished > (1u << 20)) {
+    return Status::InvalidArgument("truncated or corrupt DSFDQN state");
+  }
+  auto read_w = [&](std::vector<double>* w) {
+    w->assign(feature_dim_, 0.0);
+    for (double& x : *w) {
+      if (!Get(in, &x)) return false;
+    }
+    return true;
+  };
+  // finished networks
+  std::vector<DsfNetwork> nets;
+  std::vector<std::vector<double>> ws;
+  for (uint64_t i = 0; i < finished; ++i) {
+    std::vector<double> w;
+    if (!read_w(&w)) return Status::InvalidArgument("truncated DSFDQN state");
+    DsfNetwork net(obs_dim_, num_actions_, feature_dim_, config_.network);
+    if (Status s = ReadModule(in, *net); !s.ok()) {
+      return s.WithContext("finished network " + std::to_string(i));
+    }
+    nets.push_back(net);
+    ws.push_back(std::move(w));
+  }
+  // the task in progress
+  if (in_task != 0) {
+    if (!read_w(&w_)) return Status::InvalidArgument("truncated DSFDQN state");
+    w_tensor_ = torch::tensor(w_, torch::kFloat64).to(torch::kFloat32);
+    MakeNetworks();
+    if (Status s = ReadModule(in, *online_); !s.ok()) return s;
+    if (Status s = ReadModule(in, *target_); !s.ok()) return s;
+    if (Status s = ReadOptimizer(in, *optimizer_); !s.ok()) return s;
+    if (fraction_kind_ == FractionKind::kProposed) {
+      if (Status s = ReadModule(in, *proposal_); !s.ok()) return s;
+      if (Status s = ReadOptimizer(in, *proposal_optimizer_); !s.ok()) {
+        return s;
+      }
+    }
+    CacheParams();
+  } else {
+    current_.reset();
+  }
+  if (Status s = replay_.Restore(in); !s.ok()) {
+    return s.WithContext("DSFDQN replay buffer");
+  }
+  tasks_ = tasks;
+  updates_ = updates;
+  steps_ = steps;
+  last_loss_ = last_loss;
+  in_task_ = in_task != 0;
+  finished_ = std::move(nets);
+  finished_w_ = std::move(ws);
+  finished_params_.clear();
+  for (DsfNetwork& net : finished_) finished_params_.push_back(ParamsOf(*net));
+  return Status::Ok();
+}
+
+}  // namespace dsf

@@ -1,0 +1,185 @@
+// DSFDQN: deep distributional successor features (Section 4 and Algorithm 1
+// of the paper, DESIGN.md §5.2), in libtorch.
+//
+// A DsfNetwork D_τ(s, a) ∈ R^D is trained by the quantile Huber loss of
+// nn/dsf_loss.h (marginal, projected or both) against the distributional
+// Bellman target φ + γ(1 − terminated) D_target,τ'(s', a') with
+// a' = argmax_b φ[D(s', b)ᵀw] under the risk operator. Training fractions
+// are fixed (QR-DQN midpoints), sampled (IQN, U(0,1) per sample per update,
+// drawn from the Rng given to Observe so runs are reproducible and resumable)
+// or proposed (FQF: a FractionProposalNet with its own Adam, trained by the
+// fraction loss). Acting and evaluation use K fixed midpoints (DsfNetPolicy).
+//
+// The free functions below are the update's kernels on one network's
+// parameters; they are public for tests and the update benchmark.
+#ifndef DSF_AGENTS_DSFDQN_H_
+#define DSF_AGENTS_DSFDQN_H_
+
+#include <cstdint>
+#include <istream>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <span>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "dsf/agents/deep_policy.h"
+#include "dsf/agents/learner.h"
+#include "dsf/agents/learners.h"
+#include "dsf/agents/replay_buffer.h"
+#include "dsf/core/status.h"
+#include "dsf/nn/dsf_loss.h"
+#include "dsf/nn/networks.h"
+#include "dsf/risk/bin_weight_cache.h"
+
+namespace dsf {
+
+// The parameter tensors of a DsfNetwork by role (views of the module's own
+// tensors: they follow optimizer steps, target copies and loads).
+struct DsfNetParams {
+  torch::Tensor embedding_w, embedding_b;  // τ-embedding [H, n_cos], [H]
+  torch::Tensor hidden_w, hidden_b;        // [H, H], [H]
+  torch::Tensor head_w, head_b;            // [A·D, H], [A·D]
+  int num_actions = 0;
+  int feature_dim = 0;
+};
+DsfNetParams ParamsOf(DsfNetworkImpl& net);
+
+// The post-embedding features h = ReLU(hidden(e ⊙ ReLU(emb(cos(π i τ))))),
+// the input of the head. REQUIRES: embedding [B, H], tau [B, N].
+// Returns [B, N, H].
+torch::Tensor HiddenFeatures(const DsfNetParams& p,
+                             const torch::Tensor& embedding,
+                             const torch::Tensor& tau);
+
+// D_τ(s, a_b) of one action per sample, with the head's rows gathered
+// before the product (B·N·H·D multiply-adds instead of B·N·H·A·D).
+// Equals net.Quantiles(embedding, tau)[b, :, action_b, :].
+// REQUIRES: embedding [B, H], tau [B, N] float, action [B] int64.
+// Returns [B, N, D].
+torch::Tensor TakenActionQuantiles(const DsfNetParams& p,
+                                   const torch::Tensor& embedding,
+                                   const torch::Tensor& tau,
+                                   const torch::Tensor& action);
+
+// φ[D(s, a)ᵀw] [B, A] of quantiles q [B, K, A, D] at the cache's K fixed
+// fractions: each feature's K quantiles sorted along τ (monotone
+// rearrangement), scalarized with w [D], then the operator's bin weights, or,
+// for mean-variance (not linear), E − β·std evaluated exactly.
+torch::Tensor RiskValues(const torch::Tensor& q, const torch::Tensor& w,
+                         const BinWeightCache& risk);
+
+// RiskValues(quantiles of net at eval_tau) [B, A] for embedding [B, H] and
+// eval_tau [B, K] (the cache's fractions). When every bin weight is equal
+// (neutral at midpoints, where sorting does not change the value) the head
+// is scalarized with w first and applied to the mean of h over K:
+// B·H·A multiply-adds instead of B·K·H·A·D, and the same value.
+torch::Tensor ActionRiskValues(const DsfNetParams& p,
+                               const torch::Tensor& embedding,
+                               const torch::Tensor& eval_tau,
+                               const torch::Tensor& w,
+                               const BinWeightCache& risk);
+
+// User-facing checks of a DSFDQN config beyond field ranges: the proposal
+// net proposes proposal.num_fractions = N fractions, and the target
+// fractions of "proposed" are the proposal of s', so M must equal N too.
+Status ValidateDsfdqnConfig(const DsfdqnConfig& config);
+
+class DsfdqnLearner final : public Learner {
+ public:
+  // REQUIRES: ValidateDsfdqnConfig(config).ok(); spec has obs_dim,
+  // num_actions, feature_dim >= 1. risk must outlive the learner.
+  DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
+                const RiskOperator& risk);
+
+  // Fresh online and target networks (and proposal net) seeded from
+  // (train.seed, task index), fresh optimizers; the replay buffer is kept.
+  void BeginTask(std::span<const double> w) override;
+  const Policy& Current() const override;
+  // Stores the transition; once the buffer holds learning_starts
+  // transitions, runs updates_per_step updates.
+  void Observe(const Transition& t, Rng& rng) override;
+  // The policy shares the online network, which is frozen from now on and
+  // kept for target_action = "gpi".
+  std::unique_ptr<Policy> FinishTask() override;
+
+  // Task index, counters, w, networks, both optimizers, the proposal net,
+  // finished networks and the replay buffer (format version 1).
+  Status SaveState(std::ostream& out) const override;
+  Status RestoreState(std::istream& in) override;
+
+  // One update of Algorithm 1, lines 13-16, on a minibatch drawn with rng.
+  // REQUIRES: inside a task; the replay buffer is not empty.
+  void Update(Rng& rng);
+
+  // a' = argmax_b max_P φ[D_P(s', b)ᵀw] [B] int64 for next_obs [B, O]: P is
+  // the online network alone ("own") or the finished networks plus it
+  // ("gpi"). REQUIRES: inside a task.
+  torch::Tensor TargetActions(const torch::Tensor& next_obs);
+
+  // REQUIRES (all but replay, updates, tasks): inside a task.
+  DsfNetwork& online() { return online_; }
+  DsfNetwork& target() { return target_; }
+  // Null unless fractions == "proposed".
+  FractionProposalNet& proposal() { return proposal_; }
+  const ReplayBuffer& replay() const { return replay_; }
+  int64_t updates() const { return updates_; }  // in this task
+  int64_t tasks() const { return tasks_; }      // BeginTask calls so far
+  // The minibatch quantile loss of the last update.
+  double last_loss() const { return last_loss_; }
+
+ private:
+  void MakeNetworks();
+  void CacheParams();
+  // Fills t [rows, cols] with U(0,1) draws of rng.
+  static void FillUniform(Rng& rng, torch::Tensor& t);
+
+  DsfdqnConfig config_;
+  const RiskOperator& risk_;
+  int obs_dim_;
+  int num_actions_;
+  int feature_dim_;
+  double gamma_;
+  FractionKind fraction_kind_;
+  DsfLossKind loss_kind_;
+  BinWeightCache eval_risk_;  // the operator at K fixed midpoints
+
+  ReplayBuffer replay_;
+  ReplayBuffer::Batch batch_;
+
+  // Fractions, allocated once.
+  torch::Tensor fixed_tau_hat_;     // [B, N] midpoints (2k+1)/2N
+  torch::Tensor fixed_target_tau_;  // [B, M] midpoints (2j+1)/2M
+  torch::Tensor uniform_mass_;      // [B, M] 1/M each
+  torch::Tensor sampled_tau_;       // [B, N] refilled each update
+  torch::Tensor sampled_target_tau_;  // [B, M]
+  torch::Tensor eval_tau_;          // [B, K] midpoints (2k+1)/2K
+
+  // The task.
+  bool in_task_ = false;
+  int64_t tasks_ = 0;
+  int64_t updates_ = 0;
+  int64_t steps_ = 0;  // transitions observed over the learner's life
+  double last_loss_ = 0.0;
+  std::vector<double> w_;   // [D]
+  torch::Tensor w_tensor_;  // [D] float
+  DsfNetwork online_{nullptr};
+  DsfNetwork target_{nullptr};
+  DsfNetParams online_params_;
+  DsfNetParams target_params_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  FractionProposalNet proposal_{nullptr};
+  std::unique_ptr<torch::optim::Adam> proposal_optimizer_;
+  std::unique_ptr<DsfNetPolicy> current_;
+
+  // Finished networks and their tasks, for target_action = "gpi".
+  std::vector<DsfNetwork> finished_;
+  std::vector<DsfNetParams> finished_params_;
+  std::vector<std::vector<double>> finished_w_;
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_DSFDQN_H_
