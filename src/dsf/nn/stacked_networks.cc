@@ -1,7 +1,9 @@
 #include "dsf/nn/stacked_networks.h"
 
+#include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
 
+#include <algorithm>
 #include <utility>
 
 #include "dsf/core/check.h"
@@ -46,6 +48,37 @@ void CopyLinear(int p, const torch::Tensor& weight, const torch::Tensor& bias,
                 torch::Tensor& stacked_w, torch::Tensor& stacked_b) {
   stacked_w[p].copy_(weight.t());  // [in, out]
   stacked_b[p][0].copy_(bias);     // [out]
+}
+
+// out [P, R, n] = bias [P, 1, n] + x [P, R, m] · w [P, m, n], one sgemm per
+// (slot, row block) spread over libtorch's intra-op threads. ATen's baddbmm
+// runs the P matmuls one after another on the calling thread, and OpenBLAS
+// keeps its own pool at 1 thread (nn/threads.h), so this is what uses the
+// other cores. With fewer slots than threads the rows are split too.
+// Results equal baddbmm's: each output row is the same dot products.
+void BatchedAffine(torch::Tensor& out, const torch::Tensor& bias,
+                   const torch::Tensor& x, const torch::Tensor& w) {
+  const int64_t p = w.size(0);
+  const int64_t rows = x.size(1);
+  const int64_t threads = at::get_num_threads();
+  // below ~1 MFLOP in all a parallel region costs more than it saves
+  const double flops = 2.0 * p * rows * x.size(2) * w.size(2);
+  if (threads == 1 || flops < 1e6) {
+    torch::baddbmm_out(out, bias, x, w);  // [P, R, n]
+    return;
+  }
+  const int64_t chunks =
+      p >= threads ? 1 : std::min<int64_t>(rows, (threads + p - 1) / p);
+  at::parallel_for(0, p * chunks, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t t = begin; t < end; ++t) {
+      const int64_t i = t / chunks;
+      const int64_t c = t % chunks;
+      const int64_t r0 = rows * c / chunks;
+      const int64_t r1 = rows * (c + 1) / chunks;
+      torch::Tensor o = out[i].narrow(0, r0, r1 - r0);  // [r, n]
+      torch::addmm_out(o, bias[i], x[i].narrow(0, r0, r1 - r0), w[i]);
+    }
+  });
 }
 
 const torch::Tensor& Param(const torch::nn::Module& m, const char* name) {
@@ -118,7 +151,7 @@ torch::Tensor StackedSfNetworks::Forward(const torch::Tensor& obs) {
   for (size_t l = 0; l < layers; ++l) {
     // y = x Wᵀ + b for all P at once, ReLU between layers
     Reserve(act_[l], {p, b, weight_[l].size(2)});
-    torch::baddbmm_out(act_[l], bias_[l], x, weight_[l]);  // [P, B, out]
+    BatchedAffine(act_[l], bias_[l], x, weight_[l]);  // [P, B, out]
     if (l + 1 < layers) torch::relu_(act_[l]);              // [P, B, H]
     x = act_[l];
   }
@@ -179,7 +212,7 @@ torch::Tensor StackedDsfNetworks::Embed(const torch::Tensor& obs) {
   // e = ReLU(torso(obs)), the observations shared by every slot
   const torch::Tensor x = obs.unsqueeze(0).expand({p, b, obs_dim_});  // [P, B, O]
   Reserve(e_, {p, b, hidden_});
-  torch::baddbmm_out(e_, torso_b_, x, torso_w_);  // [P, B, H]
+  BatchedAffine(e_, torso_b_, x, torso_w_);  // [P, B, H]
   torch::relu_(e_);                               // [P, B, H]
   return e_;
 }
@@ -196,7 +229,7 @@ torch::Tensor StackedDsfNetworks::TauEmbedding(const torch::Tensor& tau) {
                                 .expand({p, t * k, num_cosines_});  // [P, T·K, n]
   // c = ReLU(Linear(cos)) per slot
   Reserve(c_, {p, t * k, hidden_});
-  torch::baddbmm_out(c_, embed_b_, cos, embed_w_);  // [P, T·K, H]
+  BatchedAffine(c_, embed_b_, cos, embed_w_);  // [P, T·K, H]
   torch::relu_(c_);                                 // [P, T·K, H]
   return c_.view({p, t, k, hidden_});               // [P, T, K, H]
 }
@@ -220,12 +253,12 @@ torch::Tensor StackedDsfNetworks::Quantiles(const torch::Tensor& e,
   torch::mul_out(x_, e.view({p, b, 1, hidden_}), c);  // [P, B, K, H]
   // h = ReLU(hidden(x))
   Reserve(h_, {p, b * k, hidden_});
-  torch::baddbmm_out(h_, hidden_b_, x_.view({p, b * k, hidden_}),
-                     hidden_w_);  // [P, B·K, H]
+  BatchedAffine(h_, hidden_b_, x_.view({p, b * k, hidden_}),
+                hidden_w_);  // [P, B·K, H]
   torch::relu_(h_);               // [P, B·K, H]
   // D_τ = head(h)
   Reserve(out_, {p, b * k, ad});
-  torch::baddbmm_out(out_, head_b_, h_, head_w_);  // [P, B·K, A·D]
+  BatchedAffine(out_, head_b_, h_, head_w_);  // [P, B·K, A·D]
   return out_.view({p, b, k, num_actions_, feature_dim_});  // [P, B, K, A, D]
 }
 

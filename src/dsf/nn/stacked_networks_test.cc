@@ -172,5 +172,36 @@ TEST_F(StackedNetworksTest, BatchSizeMayChangeBetweenCalls) {
   EXPECT_LT(MaxAbsDiff(psi[1], nets[1]->forward(obs)), 1e-5f);
 }
 
+// With two intra-op threads and enough work (H = 128, B = 40: > 1 MFLOP a
+// layer) the slot matmuls run in parallel, split by slot for P = 3 and by
+// rows for P = 1; the answer is the same.
+TEST_F(StackedNetworksTest, ParallelSlotsAndRowBlocksGiveTheSameAnswer) {
+  SetTorchThreads(2, 1);
+  for (int p : {1, 3}) {
+    SfNetworkConfig sf_config;
+    sf_config.hidden = 128;
+    std::vector<SfNetwork> sf = SfNets(p, sf_config);
+    StackedSfNetworks sf_stack(p, sf[0]);
+    DsfNetworkConfig dsf_config;
+    dsf_config.hidden = 128;
+    std::vector<DsfNetwork> dsf = DsfNets(p, dsf_config);
+    StackedDsfNetworks dsf_stack(p, dsf[0]);
+    for (int i = 0; i < p; ++i) {
+      sf_stack.Set(i, sf[i]);
+      dsf_stack.Set(i, dsf[i]);
+    }
+    const torch::Tensor obs = torch::randn({40, kObs});
+    const torch::Tensor tau = torch::rand({40, kK});
+    const torch::Tensor psi = sf_stack.Forward(obs).clone();
+    const torch::Tensor q = dsf_stack.Forward(obs, tau).clone();
+    torch::NoGradGuard no_grad;
+    for (int i = 0; i < p; ++i) {
+      EXPECT_LT(MaxAbsDiff(psi[i], sf[i]->forward(obs)), 1e-5f) << p;
+      EXPECT_LT(MaxAbsDiff(q[i], dsf[i]->forward(obs, tau)), 1e-5f) << p;
+    }
+  }
+  SetTorchThreads(1, 1);
+}
+
 }  // namespace
 }  // namespace dsf
