@@ -400,6 +400,14 @@ void DsfdqnLearner::Update(Rng& rng) {
   current_->MarkChanged();
 }
 
+void DsfdqnLearner::set_learning_rate(double lr) {
+  DSF_CHECK_MSG(in_task_, "set_learning_rate outside a task");
+  DSF_CHECK_GT(lr, 0.0);
+  for (torch::optim::OptimizerParamGroup& group : optimizer_->param_groups()) {
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+  }
+}
+
 std::unique_ptr<Policy> DsfdqnLearner::FinishTask() {
   DSF_CHECK_MSG(in_task_, "FinishTask without BeginTask");
   in_task_ = false;

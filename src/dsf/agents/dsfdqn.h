@@ -127,6 +127,10 @@ class DsfdqnLearner final : public Learner {
   const ReplayBuffer& replay() const { return replay_; }
   int64_t updates() const { return updates_; }  // in this task
   int64_t tasks() const { return tasks_; }      // BeginTask calls so far
+  // Sets the Adam step size of the quantile network for the rest of the
+  // task (an annealing schedule of the caller). REQUIRES: inside a task;
+  // lr > 0.
+  void set_learning_rate(double lr);
   // The minibatch quantile loss of the last update.
   double last_loss() const { return last_loss_; }
 
