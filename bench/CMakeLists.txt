@@ -13,3 +13,9 @@ add_executable(dgpi_bench dgpi_bench.cc)
 target_include_directories(dgpi_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(dgpi_bench PRIVATE dsf_algorithms benchmark::benchmark
                       benchmark::benchmark_main)
+
+# One DSFDQN update per fraction kind at the Reacher defaults.
+add_executable(dsf_update_bench dsf_update_bench.cc)
+target_include_directories(dsf_update_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(dsf_update_bench PRIVATE dsf_agents dsf_nn
+                      benchmark::benchmark benchmark::benchmark_main)
