@@ -243,16 +243,23 @@ TEST_F(PlotCli, PlotOfTwoAlgorithmsTimesTwoSeedsWritesAPngOfTheExpectedSize) {
             "sweep/runs");
     }
   }
-  for (const char* kind : {"return", "bias"}) {
+  // the four runs found and grouped: one line per algorithm, two seeds
+  // each; for bias the label names the learner too
+  const std::pair<const char*, const char*> kinds[] = {
+      {"return", "deep_sea_treasure: sfols (2 seeds), wcpi (2 seeds)"},
+      {"bias",
+       "deep_sea_treasure: sfols · tabular_sf (2 seeds), wcpi · tabular_sf "
+       "(2 seeds)"}};
+  for (const auto& [kind, groups] : kinds) {
     const std::string png = dir_ + "/" + kind + ".png";
     const Outcome o = Dsf("plot '" + dir_ + "/sweep' --out '" + png +
                           "' --kind " + kind + " --title 'tiny sweep'");
     ASSERT_EQ(o.code, 0) << o.out << o.err;
-    // the four runs found and grouped by algorithm, two seeds each
-    EXPECT_NE(o.out.find("4 runs"), std::string::npos) << o.out;
-    EXPECT_NE(o.out.find("sfols"), std::string::npos) << o.out;
-    EXPECT_NE(o.out.find("wcpi"), std::string::npos) << o.out;
-    EXPECT_NE(o.out.find("(2 seeds)"), std::string::npos) << o.out;
+    EXPECT_NE(
+        o.out.find("(960x660 px, kind " + std::string(kind) + ", 4 runs)"),
+        std::string::npos)
+        << o.out;
+    EXPECT_NE(o.out.find(groups), std::string::npos) << o.out;
     auto bytes = ReadFile(png);
     ASSERT_TRUE(bytes.ok()) << png;
     // one subplot of 6.4 x 4.4 inches at 150 dpi (tools/dsf_plot.py)
