@@ -234,8 +234,10 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
     return Status::InvalidArgument(
         path + ": sweep name '" + plan.name +
         "' is not a usable directory name; use letters, digits, '.', '_' "
-        "and '-' (e.g. name = \"" +
-        SanitizeName(plan.name + "x") + "\")");
+        "and '-', e.g. name = \"" +
+        (SanitizeName(plan.name).empty() ? std::string("my_sweep")
+                                         : SanitizeName(plan.name)) +
+        "\"");
   }
   if (sweep_out.empty()) {
     return Status::InvalidArgument(

@@ -130,9 +130,11 @@ struct SweepOutcome {
 };
 
 // Runs what the plan still needs (the header's "Running"); the sweep dir
-// and configs/ are written first. Errors: a run directory from another
-// config (InspectSweepRun), a file that cannot be written, a child that
-// cannot be started. Failed runs are not errors: see SweepOutcome::failed.
+// and configs/ are written first. Errors, before any run starts and on
+// every MPI rank alike: a run directory from another config
+// (InspectSweepRun), a file that cannot be written; after the runs, on
+// rank 0: summary.csv cannot be read or written. Failed runs, a child that
+// cannot start included, are not errors: see SweepOutcome::failed.
 StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
                                 const SweepOptions& options = {});
 

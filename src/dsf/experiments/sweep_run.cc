@@ -319,33 +319,45 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
                        outcome.rank, outcome.ranks);
 
   // This rank's share, each run's state, and its resolved config on disk.
-  std::error_code ec;
-  fs::create_directories(plan.dir + "/configs", ec);
-  if (ec) {
-    return Status::IoError("cannot create sweep directory '" + plan.dir +
-                           "': " + ec.message());
-  }
+  // Every rank inspects every run, so that a run directory of another
+  // config stops all ranks alike; the ranks agree before anything runs
+  // (an error on one rank alone would leave the others at a collective).
   std::vector<const SweepRun*> queue;
   std::map<const SweepRun*, SweepRunState> state;
-  for (const SweepRun& run : plan.runs) {
-    if (run.index % outcome.ranks != outcome.rank) continue;
-    ++outcome.total;
-    DSF_ASSIGN_OR_RETURN(state[&run], InspectSweepRun(run));
-    if (state[&run] == SweepRunState::kFinished) {
-      ++outcome.skipped;
-    } else {
-      queue.push_back(&run);
+  const auto prepare = [&]() -> Status {
+    std::error_code ec;
+    fs::create_directories(plan.dir + "/configs", ec);
+    if (ec) {
+      return Status::IoError("cannot create sweep directory '" + plan.dir +
+                             "': " + ec.message());
     }
-  }
-  for (const SweepRun* run_ptr : queue) {
-    const SweepRun& run = *run_ptr;
-    RunConfig written = run.config;
-    DSF_RETURN_IF_ERROR(WriteFileAtomic(
-        ConfigPath(plan, run),
-        WriteToml(FieldsOf(written), "Run " + run.name + " of sweep " +
-                                         plan.source +
-                                         ", written by `dsf "
-                                         "sweep`.")));
+    for (const SweepRun& run : plan.runs) {
+      DSF_ASSIGN_OR_RETURN(const SweepRunState s, InspectSweepRun(run));
+      if (run.index % outcome.ranks != outcome.rank) continue;
+      ++outcome.total;
+      state[&run] = s;
+      if (s == SweepRunState::kFinished) {
+        ++outcome.skipped;
+      } else {
+        queue.push_back(&run);
+      }
+    }
+    for (const SweepRun* run : queue) {
+      RunConfig written = run->config;
+      DSF_RETURN_IF_ERROR(WriteFileAtomic(
+          ConfigPath(plan, *run),
+          WriteToml(FieldsOf(written), "Run " + run->name + " of sweep " +
+                                           plan.source +
+                                           ", written by `dsf sweep`.")));
+    }
+    return Status::Ok();
+  };
+  const Status prepared = prepare();
+  if (mpi.SumAtBarrier(prepared.ok() ? 0 : 1) > 0) {
+    if (!prepared.ok()) return prepared;
+    return Status::FailedPrecondition(
+        "another MPI rank could not prepare the sweep (its error is "
+        "printed too); nothing was run");
   }
   console.Line("sweep " + plan.name + ": " + std::to_string(outcome.total) +
                " runs" + (outcome.ranks > 1 ? " on this rank" : "") + " in " +
@@ -372,6 +384,7 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
            static_cast<int>(running.size()) < options.jobs) {
       const SweepRun& run = *queue[next++];
       const std::string dir = RunDir(run);
+      std::error_code ec;
       fs::create_directories(dir, ec);
       std::vector<std::string> argv = {binary, "train"};
       if (state[&run] == SweepRunState::kResumable) {
@@ -384,9 +397,15 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
       if (kill_run != nullptr && run.name == kill_run) {
         extra.push_back("DSF_TEST_KILL_IN_ITERATION=1");
       }
-      DSF_ASSIGN_OR_RETURN(const pid_t pid,
-                           Spawn(argv, extra, dir + "/console.log"));
-      running.push_back({pid, &run, Clock::now()});
+      // a child that cannot start is a failed run, not the sweep's end
+      const StatusOr<pid_t> pid = Spawn(argv, extra, dir + "/console.log");
+      if (!pid.ok()) {
+        outcome.failed.push_back(run.name);
+        console.Line("FAILED " + run.name + ": cannot start `" + binary +
+                     " train`: " + pid.status().message());
+        continue;
+      }
+      running.push_back({*pid, &run, Clock::now()});
       console.Progress(std::string(state[&run] == SweepRunState::kResumable
                                        ? "resume "
                                        : "start  ") +
