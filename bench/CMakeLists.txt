@@ -19,3 +19,9 @@ add_executable(dsf_update_bench dsf_update_bench.cc)
 target_include_directories(dsf_update_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(dsf_update_bench PRIVATE dsf_agents dsf_nn
                       benchmark::benchmark benchmark::benchmark_main)
+
+# SFDQN: one update at the Reacher defaults, and SFDQN + GPI on FourRoom.
+add_executable(sfdqn_bench sfdqn_bench.cc)
+target_include_directories(sfdqn_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(sfdqn_bench PRIVATE dsf_algorithms dsf_envs dsf_nn
+                      benchmark::benchmark benchmark::benchmark_main)
