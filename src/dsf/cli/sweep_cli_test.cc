@@ -159,7 +159,19 @@ class SweepBinary : public ::testing::Test {
     EXPECT_EQ(CountOf(csv, "\n"), rows + 1);
   }
 
-  // The one-process sweep of the example, one run at a time.
+  // `dsf train` of the sweep's base with a tiny budget into the sweep
+  // directory under `out`: a run directory of another config than the
+  // sweep's (kRuns[0], or another with `sets`).
+  Outcome TrainSmallRun(const std::string& out, const std::string& sets = "") {
+    const char* source = std::getenv("DSF_SOURCE_DIR");
+    return Run("", "train '" + std::string(source ? source : ".") +
+                       "/configs/dst_sfols.toml' --set train.steps=10 --set "
+                       "ols.max_iterations=1 --set eval.test_tasks=1 " +
+                       sets + " --out '" + dir_ + "/" + out +
+                       "/dst_tabular' --progress none");
+  }
+
+  // The one-process sweep of the example, two runs at a time.
   std::string Reference() {
     const Outcome o = Sweep("reference", "--jobs 2");
     EXPECT_EQ(o.code, 0) << o.out << o.err;
@@ -296,6 +308,23 @@ TEST_F(SweepBinary, AKilledMpiSweepFinishesOnlyTheMissingRuns) {
 #endif
 }
 
+TEST_F(SweepBinary, AStaleRunDirectoryStopsEveryMpiRankBeforeAnyRun) {
+#ifndef DSF_MPIEXEC
+  GTEST_SKIP() << "this build has no MPI (install libopenmpi-dev and "
+                  "openmpi-bin, as tools/setup.sh does, and reconfigure)";
+#else
+  // kRuns[1] (rank 1's) made by another config: rank 0 must not wait for
+  // rank 1 at the end, nor run its own share
+  ASSERT_EQ(TrainSmallRun("a", "--set seed=1").code, 0);
+  const Outcome o = MpiSweep("a");
+  EXPECT_NE(o.code, 0) << o.out;
+  EXPECT_EQ(CountOf(o.err, "holds a run of a different config"), 2) << o.err;
+  for (const std::string& run : {kRuns[0], kRuns[2], kRuns[3]}) {
+    EXPECT_FALSE(fs::exists(RunDir("a", run))) << run;
+  }
+#endif
+}
+
 TEST_F(SweepBinary, ListPrintsTheRunsWithoutRunningThem) {
   const Outcome o = Sweep("a", "--list");
   ASSERT_EQ(o.code, 0) << o.err;
@@ -331,12 +360,7 @@ TEST_F(SweepBinary, UserErrorsExitWithTwoAndSayWhatIsWrong) {
 
   // a run directory of the same name left by another config: `dsf train`
   // of the sweep's base with a smaller budget
-  const char* source = std::getenv("DSF_SOURCE_DIR");
-  const Outcome trained =
-      Run("", "train '" + std::string(source ? source : ".") +
-                  "/configs/dst_sfols.toml' --set train.steps=10 --set "
-                  "ols.max_iterations=1 --set eval.test_tasks=1 --out '" +
-                  dir_ + "/a/dst_tabular' --progress none");
+  const Outcome trained = TrainSmallRun("a");
   ASSERT_EQ(trained.code, 0) << trained.err;
   ASSERT_TRUE(fs::exists(RunDir("a", kRuns[0]) + "/config.toml"));
   expect_user_error(Sweep("a"), {"holds a run of a different config",
