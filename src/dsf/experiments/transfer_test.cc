@@ -155,6 +155,33 @@ TEST_F(SavedRunTest, TransferRejectsBadWeightsAndRisks) {
             std::string::npos);
 }
 
+TEST_F(SavedRunTest, TransferActsUnderTheRunsRiskOrTheOneGiven) {
+  // A DSF library (tabular DSF, 8 quantiles): without --risk it acts under
+  // the run's operator; under CVaR(0.25) every φ[D_i(s0, a)ᵀw] is at most
+  // the mean (CVaR ≤ E), so the predicted value v̂(s0), a max of them, is
+  // at most the neutral one.
+  const std::string dir =
+      Train("dst_rdsfols.toml", {"train.steps=20000", "ols.max_iterations=2",
+                                 "eval.test_tasks=2", "risk=wang(0.75)"});
+  auto run = LoadSavedRun(dir);
+  ASSERT_TRUE(run.ok()) << run.status().message();
+  ASSERT_GT(run->library.at(0).NumQuantiles(), 0);
+  TransferOptions options;
+  options.w = {0.3, 0.7};
+  auto own = Transfer(*run, options);
+  ASSERT_TRUE(own.ok()) << own.status().message();
+  EXPECT_EQ(own->risk, "wang(0.75)");
+  options.risk = "neutral";
+  auto neutral = Transfer(*run, options);
+  options.risk = "cvar(0.25)";
+  auto cvar = Transfer(*run, options);
+  ASSERT_TRUE(neutral.ok() && cvar.ok());
+  EXPECT_EQ(cvar->risk, "cvar(0.25)");
+  EXPECT_LE(cvar->eval.predicted, neutral->eval.predicted + 1e-9);
+  EXPECT_NEAR(cvar->eval.bias, cvar->eval.predicted - cvar->eval.scalar_return,
+              1e-12);
+}
+
 TEST_F(SavedRunTest, EvaluationReproducesTheLastIterationOfEvalCsv) {
   // A learning learner (tabular SF, policy files read back) on 8 test
   // tasks, 3 iterations: the saved library's evaluation must write the
