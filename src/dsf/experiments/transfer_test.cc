@@ -156,30 +156,37 @@ TEST_F(SavedRunTest, TransferRejectsBadWeightsAndRisks) {
 }
 
 TEST_F(SavedRunTest, TransferActsUnderTheRunsRiskOrTheOneGiven) {
-  // A DSF library (tabular DSF, 8 quantiles): without --risk it acts under
-  // the run's operator; under CVaR(0.25) every φ[D_i(s0, a)ᵀw] is at most
-  // the mean (CVaR ≤ E), so the predicted value v̂(s0), a max of them, is
-  // at most the neutral one.
+  // A DSF library (tabular DSF) on a random MDP, whose stochastic
+  // transitions and features give the return distributions spread.
+  // Without --risk it acts under the run's operator. Wang(0.75) and
+  // CVaR(0.25) distort towards the lower tail, so each φ[D_i(s0, a)ᵀw] is
+  // below the mean and so is the predicted value v̂(s0), a max of them
+  // (measured: neutral 2.03, wang 1.62, cvar 1.22 with these settings).
   const std::string dir =
-      Train("dst_rdsfols.toml", {"train.steps=20000", "ols.max_iterations=2",
-                                 "eval.test_tasks=2", "risk=wang(0.75)"});
+      Train("dst_rdsfols.toml",
+            {"env=random_mdp", "train.steps=20000", "ols.max_iterations=2",
+             "eval.test_tasks=2", "risk=wang(0.75)",
+             "learner.tabular_dsf.lr=0.05", "learner.tabular_dsf.kappa=1"});
   auto run = LoadSavedRun(dir);
   ASSERT_TRUE(run.ok()) << run.status().message();
   ASSERT_GT(run->library.at(0).NumQuantiles(), 0);
   TransferOptions options;
   options.w = {0.3, 0.7};
+  options.episodes = 20;
   auto own = Transfer(*run, options);
-  ASSERT_TRUE(own.ok()) << own.status().message();
-  EXPECT_EQ(own->risk, "wang(0.75)");
   options.risk = "neutral";
   auto neutral = Transfer(*run, options);
   options.risk = "cvar(0.25)";
   auto cvar = Transfer(*run, options);
-  ASSERT_TRUE(neutral.ok() && cvar.ok());
+  ASSERT_TRUE(own.ok() && neutral.ok() && cvar.ok());
+  EXPECT_EQ(own->risk, "wang(0.75)");
+  EXPECT_EQ(neutral->risk, "neutral");
   EXPECT_EQ(cvar->risk, "cvar(0.25)");
-  EXPECT_LE(cvar->eval.predicted, neutral->eval.predicted + 1e-9);
+  EXPECT_LT(own->eval.predicted, neutral->eval.predicted - 0.1);
+  EXPECT_LT(cvar->eval.predicted, neutral->eval.predicted - 0.1);
   EXPECT_NEAR(cvar->eval.bias, cvar->eval.predicted - cvar->eval.scalar_return,
               1e-12);
+  EXPECT_EQ(cvar->eval.episodes, 20);
 }
 
 TEST_F(SavedRunTest, EvaluationReproducesTheLastIterationOfEvalCsv) {
