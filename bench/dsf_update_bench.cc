@@ -5,8 +5,21 @@
 // first; each iteration samples a minibatch and runs the whole update
 // (target action, target, loss, backward, Adam, target update, and for
 // "proposed" the fraction loss and the proposal net's step).
+//
+// Threads: TorchThreadsConfig defaults, or DSF_INTRA_OP / DSF_OPENBLAS from
+// the environment (as dgpi_bench). Times and rates are wall-clock.
+//
+// Memory: glibc gives freed blocks above its mmap threshold (adaptive, 128
+// KiB up to 32 MiB) back to the kernel, and libtorch frees every
+// intermediate tensor of an update ([B, N, H] is 8 MiB), so each update
+// page-faults them in again. The benchmark keeps freed memory in the heap
+// (mallopt below) unless DSF_MALLOC_DEFAULT=1. Measured on the loaded 2-core
+// dev machine (fixed, one intra-op thread, CPU time per update, alternating
+// runs): 108-138 ms with glibc's defaults, 98-103 ms with the heap kept.
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -57,7 +70,20 @@ double UpdateFlops(bool proposed) {
 }
 
 void BM_DsfUpdate(benchmark::State& state, const std::string& fractions) {
-  SetTorchThreads(TorchThreadsConfig{});
+  static const bool heap_kept = [] {
+    const char* v = std::getenv("DSF_MALLOC_DEFAULT");
+    if (v != nullptr && std::string(v) == "1") return false;
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest threshold
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    return true;
+  }();
+  state.counters["heap_kept"] = heap_kept;
+  TorchThreadsConfig threads;
+  if (const char* v = std::getenv("DSF_INTRA_OP")) threads.intra_op = std::atoi(v);
+  if (const char* v = std::getenv("DSF_OPENBLAS")) threads.openblas = std::atoi(v);
+  SetTorchThreads(threads);
+  state.counters["intra_op"] = threads.intra_op;
+  state.counters["openblas"] = threads.openblas;
   const auto risk = std::move(MakeRiskOperator("neutral").value());
   EnvSpec spec;
   spec.name = "reacher";
@@ -102,12 +128,15 @@ void BM_DsfUpdate(benchmark::State& state, const std::string& fractions) {
 
 BENCHMARK_CAPTURE(BM_DsfUpdate, fixed, std::string("fixed"))
     ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
     ->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_DsfUpdate, sampled, std::string("sampled"))
     ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
     ->MinTime(3.0);
 BENCHMARK_CAPTURE(BM_DsfUpdate, proposed, std::string("proposed"))
     ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
     ->MinTime(3.0);
 
 }  // namespace
