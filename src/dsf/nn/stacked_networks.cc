@@ -81,6 +81,27 @@ void BatchedAffine(torch::Tensor& out, const torch::Tensor& bias,
   });
 }
 
+// One stacked layer, out = [ReLU](bias + x · w). When one slot's output is
+// below ATen's parallel grain (B = 1 acting), it runs slot by slot: each op
+// then stays on the calling thread exactly as P separate forwards would,
+// whereas one op over the whole stack crosses the grain and pays a parallel
+// region per op (measured here on a loaded 2-core machine, P = 16, B = 1:
+// 30 ms with 2 intra-op threads against 2.5 ms slot by slot).
+void StackedLayer(torch::Tensor& out, const torch::Tensor& bias,
+                  const torch::Tensor& x, const torch::Tensor& w, bool relu) {
+  const int64_t p = w.size(0);
+  if (out.size(1) * out.size(2) <= at::internal::GRAIN_SIZE) {
+    for (int64_t i = 0; i < p; ++i) {
+      torch::Tensor o = out[i];                    // [R, n]
+      torch::addmm_out(o, bias[i], x[i], w[i]);    // [R, n]
+      if (relu) torch::relu_(o);                   // [R, n]
+    }
+    return;
+  }
+  BatchedAffine(out, bias, x, w);  // [P, R, n]
+  if (relu) torch::relu_(out);     // [P, R, n]
+}
+
 const torch::Tensor& Param(const torch::nn::Module& m, const char* name) {
   const torch::Tensor* p = m.named_parameters().find(name);
   DSF_CHECK_MSG(p != nullptr, "network has no parameter " << name);
@@ -151,8 +172,8 @@ torch::Tensor StackedSfNetworks::Forward(const torch::Tensor& obs) {
   for (size_t l = 0; l < layers; ++l) {
     // y = x Wᵀ + b for all P at once, ReLU between layers
     Reserve(act_[l], {p, b, weight_[l].size(2)});
-    BatchedAffine(act_[l], bias_[l], x, weight_[l]);  // [P, B, out]
-    if (l + 1 < layers) torch::relu_(act_[l]);              // [P, B, H]
+    StackedLayer(act_[l], bias_[l], x, weight_[l],
+                 /*relu=*/l + 1 < layers);  // [P, B, out]
     x = act_[l];
   }
   return act_.back().view({p, b, num_actions_, feature_dim_});  // [P, B, A, D]
@@ -212,8 +233,7 @@ torch::Tensor StackedDsfNetworks::Embed(const torch::Tensor& obs) {
   // e = ReLU(torso(obs)), the observations shared by every slot
   const torch::Tensor x = obs.unsqueeze(0).expand({p, b, obs_dim_});  // [P, B, O]
   Reserve(e_, {p, b, hidden_});
-  BatchedAffine(e_, torso_b_, x, torso_w_);  // [P, B, H]
-  torch::relu_(e_);                               // [P, B, H]
+  StackedLayer(e_, torso_b_, x, torso_w_, /*relu=*/true);  // [P, B, H]
   return e_;
 }
 
@@ -229,8 +249,7 @@ torch::Tensor StackedDsfNetworks::TauEmbedding(const torch::Tensor& tau) {
                                 .expand({p, t * k, num_cosines_});  // [P, T·K, n]
   // c = ReLU(Linear(cos)) per slot
   Reserve(c_, {p, t * k, hidden_});
-  BatchedAffine(c_, embed_b_, cos, embed_w_);  // [P, T·K, H]
-  torch::relu_(c_);                                 // [P, T·K, H]
+  StackedLayer(c_, embed_b_, cos, embed_w_, /*relu=*/true);  // [P, T·K, H]
   return c_.view({p, t, k, hidden_});               // [P, T, K, H]
 }
 
@@ -250,15 +269,22 @@ torch::Tensor StackedDsfNetworks::Quantiles(const torch::Tensor& e,
   c10::InferenceMode guard;
   // Hadamard product of the state and τ embeddings
   Reserve(x_, {p, b, k, hidden_});
-  torch::mul_out(x_, e.view({p, b, 1, hidden_}), c);  // [P, B, K, H]
+  if (b * k * hidden_ <= at::internal::GRAIN_SIZE) {
+    // slot by slot below the grain, as StackedLayer
+    for (int64_t i = 0; i < p; ++i) {
+      torch::Tensor xi = x_[i];
+      torch::mul_out(xi, e[i].view({b, 1, hidden_}), c[i]);  // [B, K, H]
+    }
+  } else {
+    torch::mul_out(x_, e.view({p, b, 1, hidden_}), c);  // [P, B, K, H]
+  }
   // h = ReLU(hidden(x))
   Reserve(h_, {p, b * k, hidden_});
-  BatchedAffine(h_, hidden_b_, x_.view({p, b * k, hidden_}),
-                hidden_w_);  // [P, B·K, H]
-  torch::relu_(h_);               // [P, B·K, H]
+  StackedLayer(h_, hidden_b_, x_.view({p, b * k, hidden_}), hidden_w_,
+               /*relu=*/true);  // [P, B·K, H]
   // D_τ = head(h)
   Reserve(out_, {p, b * k, ad});
-  BatchedAffine(out_, head_b_, h_, head_w_);  // [P, B·K, A·D]
+  StackedLayer(out_, head_b_, h_, head_w_, /*relu=*/false);  // [P, B·K, A·D]
   return out_.view({p, b, k, num_actions_, feature_dim_});  // [P, B, K, A, D]
 }
 

@@ -172,9 +172,10 @@ TEST_F(StackedNetworksTest, BatchSizeMayChangeBetweenCalls) {
   EXPECT_LT(MaxAbsDiff(psi[1], nets[1]->forward(obs)), 1e-5f);
 }
 
-// With two intra-op threads and enough work (H = 128, B = 40: > 1 MFLOP a
-// layer) the slot matmuls run in parallel, split by slot for P = 3 and by
-// rows for P = 1; the answer is the same.
+// With two intra-op threads and one slot's layer output above ATen's grain
+// of 32768 elements (SF: B 260 × H 128; DSF: B 40 × K 7 × H 128) the slot
+// matmuls run in parallel, split by slot for P = 3 and by rows for P = 1;
+// the answer is the same.
 TEST_F(StackedNetworksTest, ParallelSlotsAndRowBlocksGiveTheSameAnswer) {
   SetTorchThreads(2, 1);
   for (int p : {1, 3}) {
@@ -190,13 +191,14 @@ TEST_F(StackedNetworksTest, ParallelSlotsAndRowBlocksGiveTheSameAnswer) {
       sf_stack.Set(i, sf[i]);
       dsf_stack.Set(i, dsf[i]);
     }
+    const torch::Tensor sf_obs = torch::randn({260, kObs});
     const torch::Tensor obs = torch::randn({40, kObs});
     const torch::Tensor tau = torch::rand({40, kK});
-    const torch::Tensor psi = sf_stack.Forward(obs).clone();
+    const torch::Tensor psi = sf_stack.Forward(sf_obs).clone();
     const torch::Tensor q = dsf_stack.Forward(obs, tau).clone();
     torch::NoGradGuard no_grad;
     for (int i = 0; i < p; ++i) {
-      EXPECT_LT(MaxAbsDiff(psi[i], sf[i]->forward(obs)), 1e-5f) << p;
+      EXPECT_LT(MaxAbsDiff(psi[i], sf[i]->forward(sf_obs)), 1e-5f) << p;
       EXPECT_LT(MaxAbsDiff(q[i], dsf[i]->forward(obs, tau)), 1e-5f) << p;
     }
   }
