@@ -1,9 +1,8 @@
 #include "dsf/nn/stacked_networks.h"
 
-#include <ATen/Parallel.h>
+#include <ATen/Parallel.h>  // at::internal::GRAIN_SIZE
 #include <c10/core/InferenceMode.h>
 
-#include <algorithm>
 #include <utility>
 
 #include "dsf/core/check.h"
@@ -50,37 +49,6 @@ void CopyLinear(int p, const torch::Tensor& weight, const torch::Tensor& bias,
   stacked_b[p][0].copy_(bias);     // [out]
 }
 
-// out [P, R, n] = bias [P, 1, n] + x [P, R, m] · w [P, m, n], one sgemm per
-// (slot, row block) spread over libtorch's intra-op threads. ATen's baddbmm
-// runs the P matmuls one after another on the calling thread, and OpenBLAS
-// keeps its own pool at 1 thread (nn/threads.h), so this is what uses the
-// other cores. With fewer slots than threads the rows are split too.
-// Results equal baddbmm's: each output row is the same dot products.
-void BatchedAffine(torch::Tensor& out, const torch::Tensor& bias,
-                   const torch::Tensor& x, const torch::Tensor& w) {
-  const int64_t p = w.size(0);
-  const int64_t rows = x.size(1);
-  const int64_t threads = at::get_num_threads();
-  // below ~1 MFLOP in all a parallel region costs more than it saves
-  const double flops = 2.0 * p * rows * x.size(2) * w.size(2);
-  if (threads == 1 || flops < 1e6) {
-    torch::baddbmm_out(out, bias, x, w);  // [P, R, n]
-    return;
-  }
-  const int64_t chunks =
-      p >= threads ? 1 : std::min<int64_t>(rows, (threads + p - 1) / p);
-  at::parallel_for(0, p * chunks, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t t = begin; t < end; ++t) {
-      const int64_t i = t / chunks;
-      const int64_t c = t % chunks;
-      const int64_t r0 = rows * c / chunks;
-      const int64_t r1 = rows * (c + 1) / chunks;
-      torch::Tensor o = out[i].narrow(0, r0, r1 - r0);  // [r, n]
-      torch::addmm_out(o, bias[i], x[i].narrow(0, r0, r1 - r0), w[i]);
-    }
-  });
-}
-
 // One stacked layer, out = [ReLU](bias + x · w). When one slot's output is
 // below ATen's parallel grain (B = 1 acting), it runs slot by slot: each op
 // then stays on the calling thread exactly as P separate forwards would,
@@ -98,8 +66,11 @@ void StackedLayer(torch::Tensor& out, const torch::Tensor& bias,
     }
     return;
   }
-  BatchedAffine(out, bias, x, w);  // [P, R, n]
-  if (relu) torch::relu_(out);     // [P, R, n]
+  // One baddbmm above it. Spreading the P sgemms over the intra-op threads
+  // with at::parallel_for was tried and measured 2-5x slower here (P = 16,
+  // B = 256, 2 threads: SF 46 -> 212 ms, DSF 340 -> 650 ms).
+  torch::baddbmm_out(out, bias, x, w);  // [P, R, n]
+  if (relu) torch::relu_(out);          // [P, R, n]
 }
 
 const torch::Tensor& Param(const torch::nn::Module& m, const char* name) {

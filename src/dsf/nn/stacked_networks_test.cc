@@ -173,10 +173,10 @@ TEST_F(StackedNetworksTest, BatchSizeMayChangeBetweenCalls) {
 }
 
 // With two intra-op threads and one slot's layer output above ATen's grain
-// of 32768 elements (SF: B 260 × H 128; DSF: B 40 × K 7 × H 128) the slot
-// matmuls run in parallel, split by slot for P = 3 and by rows for P = 1;
-// the answer is the same.
-TEST_F(StackedNetworksTest, ParallelSlotsAndRowBlocksGiveTheSameAnswer) {
+// of 32768 elements (SF: B 260 × H 128; DSF: B 40 × K 7 × H 128) each layer
+// is one whole-stack op (the other tests run slot by slot); the answer is
+// the same.
+TEST_F(StackedNetworksTest, WholeStackLayersWithTwoThreadsGiveTheSameAnswer) {
   SetTorchThreads(2, 1);
   for (int p : {1, 3}) {
     SfNetworkConfig sf_config;
