@@ -94,8 +94,12 @@ function(dsf_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  # One libtorch/OpenMP and one OpenBLAS thread per test: ctest -j2 runs two
+  # tests at once on 2 cores, and libtorch's default (a thread per core in
+  # each pool) would oversubscribe them 4x (DESIGN.md §10, nn/threads.h).
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+                       PROPERTIES ENVIRONMENT
+                       "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR}\\;OMP_NUM_THREADS=1\\;OPENBLAS_NUM_THREADS=1")
 endfunction()
 
 add_subdirectory(src/dsf)

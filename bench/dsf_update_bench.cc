@@ -12,12 +12,11 @@
 // Memory: glibc gives freed blocks above its mmap threshold (adaptive, 128
 // KiB up to 32 MiB) back to the kernel, and libtorch frees every
 // intermediate tensor of an update ([B, N, H] is 8 MiB), so each update
-// page-faults them in again. The benchmark keeps freed memory in the heap
-// (mallopt below) unless DSF_MALLOC_DEFAULT=1. Measured on the loaded 2-core
+// page-faults them in again. The learner keeps freed memory in the heap
+// (KeepTensorBuffersInHeap, nn/threads.h). Measured on the loaded 2-core
 // dev machine (fixed, one intra-op thread, CPU time per update, alternating
 // runs): 108-138 ms with glibc's defaults, 98-103 ms with the heap kept.
 #include <benchmark/benchmark.h>
-#include <malloc.h>
 
 #include <cstdlib>
 #include <memory>
@@ -70,14 +69,6 @@ double UpdateFlops(bool proposed) {
 }
 
 void BM_DsfUpdate(benchmark::State& state, const std::string& fractions) {
-  static const bool heap_kept = [] {
-    const char* v = std::getenv("DSF_MALLOC_DEFAULT");
-    if (v != nullptr && std::string(v) == "1") return false;
-    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest threshold
-    mallopt(M_TRIM_THRESHOLD, 1 << 30);
-    return true;
-  }();
-  state.counters["heap_kept"] = heap_kept;
   TorchThreadsConfig threads;
   if (const char* v = std::getenv("DSF_INTRA_OP")) threads.intra_op = std::atoi(v);
   if (const char* v = std::getenv("DSF_OPENBLAS")) threads.openblas = std::atoi(v);

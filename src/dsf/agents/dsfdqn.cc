@@ -9,6 +9,7 @@
 
 #include "dsf/agents/deep_common.h"
 #include "dsf/core/check.h"
+#include "dsf/nn/threads.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
@@ -68,14 +69,21 @@ torch::Tensor HiddenFeatures(const DsfNetParams& p,
   DSF_CHECK_EQ(tau.dim(), 2);
   DSF_CHECK_EQ(tau.size(0), embedding.size(0));
   DSF_CHECK_EQ(embedding.size(1), p.hidden_w.size(0));
+  // Rows flattened to [B·N, ·] for the matmuls: libtorch 1.13's linear on
+  // 3-d inputs measured 5-15x slower than addmm on the same rows.
+  const int64_t b = tau.size(0), n = tau.size(1);
+  const int64_t h_dim = p.hidden_w.size(0);
   // c = ReLU(emb(cos(π i τ)))
   const torch::Tensor cos =
-      CosineEmbedding(tau, static_cast<int>(p.embedding_w.size(1)));  // [B, N, C]
-  const torch::Tensor c =
-      torch::relu(torch::linear(cos, p.embedding_w, p.embedding_b));  // [B, N, H]
+      CosineEmbedding(tau, static_cast<int>(p.embedding_w.size(1)))
+          .reshape({b * n, -1});  // [B·N, C]
+  const torch::Tensor c = torch::relu(
+      torch::addmm(p.embedding_b, cos, p.embedding_w.t()));  // [B·N, H]
   // h = ReLU(hidden(e ⊙ c))
-  const torch::Tensor x = embedding.unsqueeze(1) * c;  // [B, N, H]
-  return torch::relu(torch::linear(x, p.hidden_w, p.hidden_b));  // [B, N, H]
+  const torch::Tensor x =
+      (embedding.unsqueeze(1) * c.view({b, n, h_dim})).view({b * n, h_dim});
+  return torch::relu(torch::addmm(p.hidden_b, x, p.hidden_w.t()))
+      .view({b, n, h_dim});  // [B, N, H]
 }
 
 torch::Tensor TakenActionQuantiles(const DsfNetParams& p,
@@ -196,6 +204,7 @@ DsfdqnLearner::DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
       eval_risk_(risk, FixedFractions(config.eval_quantiles).tau,
                  FixedFractions(config.eval_quantiles).tau_hat),
       replay_(config.train.replay, spec.obs_dim, spec.feature_dim) {
+  KeepTensorBuffersInHeap();
   const Status valid = ValidateDsfdqnConfig(config);
   DSF_CHECK_MSG(valid.ok(), valid.message());
   DSF_CHECK_GE(obs_dim_, 1);

@@ -241,8 +241,12 @@ constexpr double kMaxTableEntries = 1073741824.0;
 }  // namespace
 
 void LearnerConfig::Fields(FieldVisitor& v) {
+  std::vector<std::string> kinds = KindNames();
+  kinds.push_back(kAutoLearnerKind);
   v.Field("kind", kind,
-          {.help = "learner kind (see `dsf learners`)", .choices = KindNames()});
+          {.help = "learner kind (see `dsf learners`); auto: sfdqn for sfols "
+                   "and wcpi, dsfdqn for rdsfols and dgpi_wcpi",
+           .choices = kinds});
   v.BeginSection("exact", "exact learner (value iteration on the model)");
   exact.Fields(v);
   v.EndSection();
@@ -274,6 +278,12 @@ StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
   const LearnerEntry* entry = nullptr;
   for (const LearnerEntry& e : Registry()) {
     if (e.info.kind == config.kind) entry = &e;
+  }
+  if (config.kind == kAutoLearnerKind) {
+    return Status::InvalidArgument(
+        "learner.kind = \"auto\" names no learner by itself: a run resolves "
+        "it from its algorithm (sfdqn for sfols and wcpi, dsfdqn for rdsfols "
+        "and dgpi_wcpi); name a kind here: " + KindList());
   }
   if (entry == nullptr) {
     return Status::NotFound("unknown learner kind \"" + config.kind +

@@ -97,8 +97,12 @@ struct DsfdqnConfig {
   void Fields(FieldVisitor& v);
 };
 
+// learner.kind = "auto": the run picks the learner of its algorithm's
+// definition (DESIGN.md §7); MakeLearner itself refuses it.
+inline constexpr const char* kAutoLearnerKind = "auto";
+
 struct LearnerConfig {
-  // "exact" | "tabular_sf" | "tabular_dsf" | "sfdqn" | "dsfdqn"
+  // "exact" | "tabular_sf" | "tabular_dsf" | "sfdqn" | "dsfdqn" | "auto"
   std::string kind = "tabular_sf";
   ExactConfig exact;
   TabularSfConfig tabular_sf;

@@ -74,20 +74,39 @@ TEST(LearnerConfig, ListsEveryFieldWithHelpAndRanges) {
   LearnerConfig config;
   Recorder recorder;
   config.Fields(recorder);
+  // A sample from every section (the deep sections hold ~45 more keys).
   const std::vector<std::string> expected = {
-      "kind",           "exact.tol",
-      "tabular_sf.lr",  "tabular_sf.lr_power",
-      "tabular_sf.init", "tabular_dsf.num_quantiles",
-      "tabular_dsf.lr", "tabular_dsf.lr_power",
-      "tabular_dsf.kappa", "tabular_dsf.loss",
-      "tabular_dsf.init"};
-  EXPECT_EQ(recorder.fields.size(), expected.size());
+      "kind",
+      "exact.tol",
+      "tabular_sf.lr",
+      "tabular_sf.lr_power",
+      "tabular_sf.init",
+      "tabular_dsf.num_quantiles",
+      "tabular_dsf.lr",
+      "tabular_dsf.lr_power",
+      "tabular_dsf.kappa",
+      "tabular_dsf.loss",
+      "tabular_dsf.init",
+      "sfdqn.network.hidden",
+      "sfdqn.lr",
+      "sfdqn.target_every",
+      "sfdqn.replay.capacity",
+      "sfdqn.huber",
+      "dsfdqn.network.num_cosines",
+      "dsfdqn.fractions",
+      "dsfdqn.eval_quantiles",
+      "dsfdqn.proposal.lr",
+      "dsfdqn.replay.prioritized"};
   for (const std::string& key : expected) {
     ASSERT_TRUE(recorder.fields.count(key)) << key;
-    EXPECT_FALSE(recorder.fields[key].help.empty()) << key;
+  }
+  // Every field, listed or not, has a help line.
+  for (const auto& [key, info] : recorder.fields) {
+    EXPECT_FALSE(info.help.empty()) << key;
   }
   EXPECT_EQ(recorder.fields["kind"].choices,
-            (std::vector<std::string>{"exact", "tabular_sf", "tabular_dsf"}));
+            (std::vector<std::string>{"exact", "tabular_sf", "tabular_dsf",
+                                      "sfdqn", "dsfdqn", "auto"}));
   EXPECT_EQ(recorder.fields["tabular_dsf.loss"].choices,
             (std::vector<std::string>{"marginal", "projected", "both"}));
   EXPECT_EQ(*recorder.fields["tabular_sf.lr"].min, 0.0);
@@ -97,10 +116,14 @@ TEST(LearnerConfig, ListsEveryFieldWithHelpAndRanges) {
 
 TEST(ListLearners, NamesEachKindOnceAndFlagsTheDistributionalOne) {
   const std::vector<LearnerInfo> kinds = ListLearners();
-  ASSERT_EQ(kinds.size(), 3u);
+  ASSERT_EQ(kinds.size(), 5u);
   EXPECT_EQ(kinds[0].kind, "exact");
   EXPECT_FALSE(kinds[1].distributional);
   EXPECT_TRUE(kinds[2].distributional);
+  EXPECT_EQ(kinds[3].kind, "sfdqn");
+  EXPECT_FALSE(kinds[3].distributional);
+  EXPECT_EQ(kinds[4].kind, "dsfdqn");
+  EXPECT_TRUE(kinds[4].distributional);
   for (const auto& k : kinds) EXPECT_FALSE(k.help.empty());
 }
 
@@ -113,6 +136,17 @@ TEST(MakeLearner, MakesEveryKindOnATabularEnvironment) {
     ASSERT_TRUE(learner.ok()) << kind << ": " << learner.status().message();
     EXPECT_EQ((*learner)->LearnsFromExperience(), kind != "exact");
   }
+}
+
+TEST(MakeLearner, AutoKindIsResolvedByTheRunNotHere) {
+  auto env = MakeDeepSeaTreasure();
+  LearnerConfig config;
+  config.kind = "auto";
+  auto learner = MakeLearner(config, env->Spec(), env->Model(), Neutral());
+  ASSERT_FALSE(learner.ok());
+  EXPECT_NE(learner.status().message().find("resolves it from its algorithm"),
+            std::string::npos)
+      << learner.status().message();
 }
 
 TEST(MakeLearner, UnknownKindListsTheKinds) {

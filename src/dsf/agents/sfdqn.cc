@@ -1,9 +1,6 @@
 #include "dsf/agents/sfdqn.h"
 
 #include <ATen/CPUGeneratorImpl.h>
-#ifdef __GLIBC__
-#include <malloc.h>
-#endif
 
 #include <cstring>
 #include <mutex>
@@ -11,6 +8,7 @@
 #include <utility>
 
 #include "dsf/core/check.h"
+#include "dsf/nn/threads.h"
 
 namespace dsf {
 namespace {
@@ -33,23 +31,6 @@ class PreserveTorchRng {
   at::Generator generator_;
   at::Tensor state_;
 };
-
-// glibc serves blocks above its mmap threshold (128 KiB at start, then
-// adapted) with mmap and returns them on free, and trims the heap top
-// above 2x that: a [256, 256] float activation (256 KiB) then costs fresh
-// pages, page faults and zeroing on every update. Measured on FourRoom
-// (SFDQN + GPI, Reacher defaults, 1 thread, loaded 2-core machine): 7.3 ms
-// CPU per step before, 2.7 ms after. Process-wide and idempotent.
-void KeepTensorBuffersInHeap() {
-#ifdef __GLIBC__
-  static const bool done = [] {
-    mallopt(M_MMAP_THRESHOLD, 64 << 20);
-    mallopt(M_TRIM_THRESHOLD, 512 << 20);
-    return true;
-  }();
-  (void)done;
-#endif
-}
 
 void CheckFloat(const torch::Tensor& t, int64_t dims, const char* name) {
   DSF_CHECK_MSG(

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <sstream>
 
+#include "dsf/core/check.h"
 #include "dsf/core/weights.h"
 #include "dsf/experiments/config_io.h"
 
@@ -147,6 +148,13 @@ Status ValidateRunConfig(const RunConfig& config) {
     return Status::InvalidArgument(
         "risk must not be empty; use \"neutral\" for the mean");
   }
+  if (single && config.learner.kind == kAutoLearnerKind) {
+    return Status::InvalidArgument(
+        "learner.kind = \"auto\" picks the learner of an outer-loop "
+        "algorithm (sfdqn for sfols and wcpi, dsfdqn for rdsfols and "
+        "dgpi_wcpi); algorithm = \"single\" has none: name the kind, e.g. "
+        "learner.kind = \"dsfdqn\"");
+  }
   if ((config.algorithm == "sfols" || config.algorithm == "wcpi") &&
       config.risk != "neutral") {
     const std::string dist =
@@ -184,6 +192,14 @@ Status ValidateRunConfig(const RunConfig& config) {
         "out_dir must not be empty; use \".\" for the current folder");
   }
   return Status::Ok();
+}
+
+std::string ResolvedLearnerKind(const std::string& algorithm,
+                                const std::string& kind) {
+  if (kind != kAutoLearnerKind) return kind;
+  DSF_CHECK_MSG(algorithm != kAlgorithmSingle,
+                "learner.kind = auto needs an outer-loop algorithm");
+  return algorithm == "sfols" || algorithm == "wcpi" ? "sfdqn" : "dsfdqn";
 }
 
 Status ValidateTask(const RunConfig& config, const EnvSpec& spec) {

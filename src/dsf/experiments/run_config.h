@@ -57,6 +57,13 @@ bool IsOlsAlgorithm(std::string_view algorithm);
 std::string ResolvedValueSource(const std::string& algorithm,
                                 const std::string& value_source);
 
+// The learner kind that learner.kind = "auto" stands for (DESIGN.md §7):
+// "sfdqn" for sfols and wcpi (SF + GPI), "dsfdqn" for rdsfols and dgpi_wcpi
+// (DSF + DGPI); any other kind is returned unchanged. REQUIRES: with
+// "auto", an outer-loop algorithm (ValidateRunConfig checks it).
+std::string ResolvedLearnerKind(const std::string& algorithm,
+                                const std::string& kind);
+
 // γ = kEnvGamma keeps the environment's own discount.
 inline constexpr double kEnvGamma = -1.0;
 

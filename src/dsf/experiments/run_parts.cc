@@ -59,6 +59,8 @@ StatusOr<Components> MakeComponents(const RunConfig& config) {
   }
   const EnvSpec& spec = c.env->Spec();
   c.resolved.gamma = spec.gamma;
+  c.resolved.learner.kind =
+      ResolvedLearnerKind(config.algorithm, config.learner.kind);
   if (config.algorithm != kAlgorithmSingle) {
     c.resolved.value_source =
         ResolvedValueSource(config.algorithm, config.value_source);
@@ -70,10 +72,11 @@ StatusOr<Components> MakeComponents(const RunConfig& config) {
   }
   c.risk = std::move(risk).value();
   SetTorchThreads(config.threads);
-  auto learner = MakeLearner(config.learner, spec, c.env->Model(), *c.risk);
+  auto learner =
+      MakeLearner(c.resolved.learner, spec, c.env->Model(), *c.risk);
   if (!learner.ok()) {
     return learner.status().WithContext("learner.kind = \"" +
-                                        config.learner.kind + "\"");
+                                        c.resolved.learner.kind + "\"");
   }
   c.learner = std::move(learner).value();
   return c;

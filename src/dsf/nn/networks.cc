@@ -146,15 +146,21 @@ torch::Tensor DsfNetworkImpl::Quantiles(const torch::Tensor& embedding,
   const int64_t b = tau.size(0);
   const int64_t n = tau.size(1);
   // τ-embedding, ReLU(Linear(cos(π i τ)))
-  const torch::Tensor cos =
-      CosineEmbedding(tau, config_.num_cosines);  // [B, N, 64]
+  // (rows flattened to [B·N, ·]: libtorch 1.13's Linear on 3-d inputs
+  // measured 5-15x slower than on the same rows in 2-d)
+  const int64_t h = config_.hidden;
+  const torch::Tensor cos = CosineEmbedding(tau, config_.num_cosines)
+                                .reshape({b * n, config_.num_cosines});
+  // [B·N, 64]
   const torch::Tensor c =
-      torch::relu(tau_embedding_->forward(cos));  // [B, N, H]
+      torch::relu(tau_embedding_->forward(cos));  // [B·N, H]
   // Hadamard product with the state embedding, then the hidden layer
-  const torch::Tensor x = embedding.unsqueeze(1) * c;        // [B, N, H]
-  const torch::Tensor h = torch::relu(hidden_->forward(x));  // [B, N, H]
+  const torch::Tensor x =
+      (embedding.unsqueeze(1) * c.view({b, n, h})).view({b * n, h});
+  // [B·N, H]
+  const torch::Tensor hid = torch::relu(hidden_->forward(x));  // [B·N, H]
   // D_τ(s, a) for every τ
-  const torch::Tensor out = head_->forward(h);          // [B, N, A·D]
+  const torch::Tensor out = head_->forward(hid);        // [B·N, A·D]
   return out.view({b, n, num_actions_, feature_dim_});  // [B, N, A, D]
 }
 

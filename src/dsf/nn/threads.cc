@@ -2,6 +2,10 @@
 
 #include <ATen/Parallel.h>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include "dsf/core/check.h"
 
 // OpenBLAS's public setter (cblas.h of libopenblas-dev), declared here so
@@ -13,12 +17,12 @@ namespace dsf {
 void TorchThreadsConfig::Fields(FieldVisitor& v) {
   v.Field("intra_op", intra_op,
           {.help = "libtorch intra-op threads; with openblas > 1 the two "
-                   "pools multiply (2 with openblas 1 is fastest on 2 cores)",
+                   "pools multiply (1 with openblas 2 is fastest on 2 cores)",
            .min = 1,
            .max = 256});
   v.Field("openblas", openblas,
           {.help = "OpenBLAS threads, a pool separate from libtorch's; keep 1 "
-                   "when intra_op > 1",
+                   "when intra_op > 1, and when runs share the cores",
            .min = 1,
            .max = 256});
 }
@@ -32,6 +36,17 @@ void SetTorchThreads(int intra_op, int openblas) {
 
 void SetTorchThreads(const TorchThreadsConfig& config) {
   SetTorchThreads(config.intra_op, config.openblas);
+}
+
+void KeepTensorBuffersInHeap() {
+#ifdef __GLIBC__
+  static const bool done = [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest (HEAP_MAX/2)
+    mallopt(M_TRIM_THRESHOLD, 512 << 20);
+    return true;
+  }();
+  (void)done;
+#endif
 }
 
 }  // namespace dsf
