@@ -444,5 +444,56 @@ TEST_F(DsfBinary, ExactRunResumesBySolvingItsPoliciesAgain) {
   EXPECT_EQ(*ReadFile(resumed + "/eval.csv"), *ReadFile(whole + "/eval.csv"));
 }
 
+TEST_F(DsfBinary, DeepRunsResumeFromTheLearnerStateToTheSameResults) {
+  // The deep learners keep state across tasks (the shared replay buffer,
+  // the task counter that seeds each new network): the checkpoint carries
+  // it as checkpoint/learner_<k>.bin, and a run killed in iteration 2
+  // resumes to the same files as an uninterrupted run, bit for bit.
+  const char* source = std::getenv("DSF_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  for (const std::string kind : {"sfdqn", "dsfdqn"}) {
+    SCOPED_TRACE(kind);
+    const std::string l = " --set learner." + kind + ".";
+    const std::string run =
+        "train '" + std::string(source) + "/configs/dst_sfols.toml'" +
+        " --set algorithm=" + (kind == "sfdqn" ? "sfols" : "rdsfols") +
+        " --set learner.kind=" + kind + l + "network.hidden=16" + l +
+        "batch_size=16" + l + "learning_starts=32" + l +
+        "replay.capacity=2000" + l + "target_every=50" +
+        (kind == "dsfdqn" ? l + "num_quantiles=4" + l + "target_quantiles=4" +
+                                l + "eval_quantiles=4"
+                          : std::string()) +
+        " --set train.steps=200 --set ols.max_iterations=4"
+        " --set eval.test_tasks=4 --set eval.episodes=1 --set name=r"
+        " --progress none ";
+    const std::string whole_dir = dir_ + "/whole_" + kind;
+    const std::string resumed_dir = dir_ + "/resumed_" + kind;
+    const Outcome first = Dsf(run + "--out '" + whole_dir + "'");
+    ASSERT_EQ(first.code, 0) << first.err;
+    // (OLS empties its queue after iteration 2 here)
+    const Outcome killed = Dsf(run + "--out '" + resumed_dir + "'",
+                               "DSF_TEST_KILL_IN_ITERATION=2");
+    EXPECT_TRUE(killed.code == 128 + 9 || killed.code == -1) << killed.err;
+    const std::string resumed = resumed_dir + "/r";
+    EXPECT_TRUE(
+        std::filesystem::exists(resumed + "/checkpoint/learner_1.bin"));
+    const Outcome again =
+        Dsf("train --resume '" + resumed + "' --progress none");
+    ASSERT_EQ(again.code, 0) << again.err;
+    EXPECT_NE(again.out.find("resumed after iteration 1"), std::string::npos)
+        << again.out;
+    // the state of iteration 2 replaced that of iteration 1
+    EXPECT_TRUE(
+        std::filesystem::exists(resumed + "/checkpoint/learner_2.bin"));
+    EXPECT_FALSE(
+        std::filesystem::exists(resumed + "/checkpoint/learner_1.bin"));
+    const std::string whole = whole_dir + "/r";
+    EXPECT_EQ(*ReadFile(resumed + "/ccs.json"),
+              *ReadFile(whole + "/ccs.json"));
+    EXPECT_EQ(*ReadFile(resumed + "/eval.csv"),
+              *ReadFile(whole + "/eval.csv"));
+  }
+}
+
 }  // namespace
 }  // namespace dsf

@@ -452,6 +452,12 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   // The library, the loop and the φ range as they were.
   DSF_ASSIGN_OR_RETURN(run->library,
                        RestoreLibrary(run_dir, checkpoint, *run->c.learner));
+  // the learner's own state (deep learners: replay buffer, task counter)
+  if (!checkpoint.learner_file.empty()) {
+    DSF_RETURN_IF_ERROR(ReadLearnerFile(
+        CheckpointDir(run_dir) + "/" + checkpoint.learner_file,
+        *run->c.learner));
+  }
   if (checkpoint.phi_seen) {
     run->train_env->Include(checkpoint.phi_min, checkpoint.phi_max);
   }
