@@ -28,6 +28,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -35,6 +36,7 @@
 #include <iostream>
 #include <new>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -208,10 +210,79 @@ int Rollout(const RolloutOptions& options, const std::string& out_path) {
   return kExitOk;
 }
 
+int PlotCmd(const std::vector<std::string>& dirs, const std::string& out,
+            const std::string& kind, const std::string& title);
+
+// One CSV line split into fields ("..." quoting, as summary.csv writes).
+std::vector<std::string> CsvFields(const std::string& line) {
+  std::vector<std::string> fields(1);
+  bool quoted = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (c == '"') {
+      if (quoted && i + 1 < line.size() && line[i + 1] == '"') {
+        fields.back() += '"';
+        ++i;
+      } else {
+        quoted = !quoted;
+      }
+    } else if (c == ',' && !quoted) {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
+// The results table of a finished sweep: its grid values, then iteration,
+// expected return, SMP value and mean bias of every run × iteration.
+Status PrintSweepTable(const std::string& summary_csv,
+                       const std::vector<SweepGridKey>& grid) {
+  DSF_ASSIGN_OR_RETURN(const std::string text, ReadFile(summary_csv));
+  std::istringstream lines(text);
+  std::string line;
+  if (!std::getline(lines, line)) return Status::Ok();
+  const std::vector<std::string> header = CsvFields(line);
+  std::vector<std::string> wanted;
+  for (const SweepGridKey& k : grid) wanted.push_back(k.key);
+  for (const char* k :
+       {"iteration", "expected_return", "smp_value", "bias_mean"}) {
+    wanted.push_back(k);
+  }
+  std::vector<int> column;
+  for (const std::string& key : wanted) {
+    const auto it = std::find(header.begin(), header.end(), key);
+    if (it == header.end()) {
+      return Status::Internal(summary_csv + " has no column '" + key + "'");
+    }
+    column.push_back(static_cast<int>(it - header.begin()));
+  }
+  std::vector<std::vector<std::string>> rows = {wanted};
+  rows[0][rows[0].size() - 3] = "expected return";
+  rows[0][rows[0].size() - 2] = "SMP value";
+  rows[0][rows[0].size() - 1] = "mean bias";
+  while (std::getline(lines, line)) {
+    const std::vector<std::string> f = CsvFields(line);
+    std::vector<std::string> row;
+    for (const int c : column) {
+      row.push_back(c < static_cast<int>(f.size()) ? f[c] : "");
+    }
+    for (size_t c = row.size() - 3; c < row.size(); ++c) {
+      if (!row[c].empty()) row[c] = Number(std::stod(row[c]));
+    }
+    rows.push_back(std::move(row));
+  }
+  std::cout << "\n" << Table(rows);
+  return Status::Ok();
+}
+
 // `dsf sweep`: the plan (validated whole before anything runs), then the
-// runs not yet finished; exit 1 when any run failed on any rank.
+// runs not yet finished; exit 1 when any run failed on any rank. Rank 0
+// then prints the results table and, with --plot, draws the figure.
 int Sweep(const std::string& path, const std::string& out_dir, int jobs,
-          const std::string& progress, bool list) {
+          const std::string& progress, bool list, const std::string& plot,
+          const std::string& plot_kind) {
   auto plan = LoadSweep(path, out_dir);
   if (!plan.ok()) return Fail(plan.status());
   if (list) {
@@ -231,6 +302,15 @@ int Sweep(const std::string& path, const std::string& out_dir, int jobs,
               << " run(s) of the sweep failed (reported above); run the "
                  "same command again to retry only the unfinished runs\n";
     return kExitInternal;
+  }
+  if (outcome->summary_csv.empty()) return kExitOk;  // not rank 0
+  const Status table = PrintSweepTable(outcome->summary_csv, plan->grid);
+  if (!table.ok()) return Fail(table);
+  std::cout << "\n  summary    " << outcome->summary_csv << "\n";
+  if (!plot.empty()) {
+    const int drawn = PlotCmd({plan->dir}, plot, plot_kind, "");
+    if (drawn != kExitOk) return drawn;
+    std::cout << "  figure     " << plot << "\n";
   }
   return kExitOk;
 }
@@ -545,6 +625,15 @@ int Main(int argc, char** argv) {
                    "auto, tty or plain: a line per run start and finish; "
                    "none: only failures and the final line")
       ->check(CLI::IsMember({"auto", "tty", "plain", "none"}));
+  std::string sweep_plot, sweep_plot_kind = "return";
+  sweep->add_option("--plot", sweep_plot,
+                    "After the sweep, draw its figure (as `dsf plot`) into "
+                    "this PNG file")
+      ->type_name("FILE.png");
+  sweep->add_option("--plot-kind", sweep_plot_kind,
+                    "Figure of --plot: return, bias, risk or fractions")
+      ->check(CLI::IsMember({"return", "bias", "risk", "fractions"}))
+      ->capture_default_str();
   sweep->add_flag("--list", sweep_list,
                   "Print the run names of the expanded grid and exit");
 
@@ -630,7 +719,8 @@ int Main(int argc, char** argv) {
   if (config->parsed()) return ShowConfig(config_path, sets, out_dir);
   if (rollout->parsed()) return Rollout(rollout_options, rollout_out);
   if (sweep->parsed()) {
-    return Sweep(sweep_path, sweep_out, sweep_jobs, sweep_progress, sweep_list);
+    return Sweep(sweep_path, sweep_out, sweep_jobs, sweep_progress, sweep_list,
+                 sweep_plot, sweep_plot_kind);
   }
   if (transfer->parsed()) {
     std::optional<int64_t> seed;
