@@ -6,8 +6,10 @@
 #include <cstdint>
 #include <functional>
 #include <istream>
+#include <mutex>
 #include <ostream>
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
 
 #include "dsf/agents/learners.h"
@@ -39,6 +41,27 @@ void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& online,
 // Polyak every update, or a hard copy when updates % target_every == 0.
 void UpdateTarget(const DeepTrainConfig& config, int64_t updates,
                   torch::nn::Module& target, const torch::nn::Module& online);
+
+// Puts libtorch's global CPU generator back as it was when it goes out of
+// scope: building a network to read or restore into draws initial weights,
+// and reading must not move the stream later code depends on.
+class PreserveTorchRng {
+ public:
+  PreserveTorchRng() : generator_(at::detail::getDefaultCPUGenerator()) {
+    std::lock_guard<std::mutex> lock(generator_.mutex());
+    state_ = generator_.get_state();
+  }
+  ~PreserveTorchRng() {
+    std::lock_guard<std::mutex> lock(generator_.mutex());
+    generator_.set_state(state_);
+  }
+  PreserveTorchRng(const PreserveTorchRng&) = delete;
+  PreserveTorchRng& operator=(const PreserveTorchRng&) = delete;
+
+ private:
+  at::Generator generator_;
+  at::Tensor state_;
+};
 
 // Seeds libtorch's global CPU generator (used by module initialisation)
 // from (seed, task index), so each task's fresh network is reproducible.

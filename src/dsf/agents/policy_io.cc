@@ -211,25 +211,6 @@ Status Truncated(const std::string& what) {
 }
 
 
-// Libtorch's global CPU generator is put back as it was when this goes out
-// of scope: building a network to read into draws initial weights, and
-// reading a policy must not move the stream later code depends on.
-class PreserveTorchRng {
- public:
-  PreserveTorchRng() : generator_(at::detail::getDefaultCPUGenerator()) {
-    std::lock_guard<std::mutex> lock(generator_.mutex());
-    state_ = generator_.get_state();
-  }
-  ~PreserveTorchRng() {
-    std::lock_guard<std::mutex> lock(generator_.mutex());
-    generator_.set_state(state_);
-  }
-
- private:
-  at::Generator generator_;
-  at::Tensor state_;
-};
-
 Status WriteNetwork(uint32_t kind, std::span<const uint64_t> dims,
                     std::span<const double> w, const torch::nn::Module& module,
                     std::ostream& out) {

@@ -7,30 +7,12 @@
 #include <string>
 #include <utility>
 
+#include "dsf/agents/deep_common.h"
 #include "dsf/core/check.h"
 #include "dsf/nn/threads.h"
 
 namespace dsf {
 namespace {
-
-// Libtorch's global CPU generator is put back as it was when this goes out
-// of scope: building a network to restore into draws initial weights, and a
-// restore must not move the stream later code depends on.
-class PreserveTorchRng {
- public:
-  PreserveTorchRng() : generator_(at::detail::getDefaultCPUGenerator()) {
-    std::lock_guard<std::mutex> lock(generator_.mutex());
-    state_ = generator_.get_state();
-  }
-  ~PreserveTorchRng() {
-    std::lock_guard<std::mutex> lock(generator_.mutex());
-    generator_.set_state(state_);
-  }
-
- private:
-  at::Generator generator_;
-  at::Tensor state_;
-};
 
 void CheckFloat(const torch::Tensor& t, int64_t dims, const char* name) {
   DSF_CHECK_MSG(

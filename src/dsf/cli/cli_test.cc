@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/cli/binary_test.h"
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outputs.h"
 #include "dsf/experiments/run_config.h"
@@ -21,37 +22,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Outcome {
-  int code = -1;  // exit status; -1 when killed by a signal (a crash)
-  std::string out;
-  std::string err;
-};
-
-class DsfBinary : public ::testing::Test {
+class DsfBinary : public BinaryTest {
  protected:
-  void SetUp() override {
-    dir_ = (fs::temp_directory_path() /
-            ("dsf_cli_test_" + std::to_string(::getpid()) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name()))
-               .string();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   // Runs `dsf args` (args already shell-quoted where needed), with `env`
   // assignments ("NAME=value ...") in front.
   Outcome Dsf(const std::string& args, const std::string& env = "") {
-    const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
-    const std::string command = env + (env.empty() ? "" : " ") + "'" +
-                                DSF_BINARY + "' " + args + " >'" + out +
-                                "' 2>'" + err + "'";
-    const int status = std::system(command.c_str());
-    Outcome o;
-    o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    o.out = ReadFile(out).ok() ? *ReadFile(out) : "";
-    o.err = ReadFile(err).ok() ? *ReadFile(err) : "";
-    return o;
+    return RunDsf(env, args);
   }
 
   // Writes a config file into the test folder and returns its quoted path.
@@ -81,7 +57,6 @@ class DsfBinary : public ::testing::Test {
 
   std::string Out() const { return "--out '" + dir_ + "/runs'"; }
 
-  std::string dir_;
 };
 
 TEST_F(DsfBinary, MissingConfigFileIsAUserError) {

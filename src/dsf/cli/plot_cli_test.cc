@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/cli/binary_test.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/experiments/outputs.h"
 
@@ -26,41 +27,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Outcome {
-  int code = -1;  // exit status; -1 when killed by a signal
-  std::string out;
-  std::string err;
-};
-
 std::string SourceDir() {
   const char* dir = std::getenv("DSF_SOURCE_DIR");
   return dir != nullptr ? dir : ".";
 }
 
-class PlotCli : public ::testing::Test {
+class PlotCli : public BinaryTest {
  protected:
-  void SetUp() override {
-    dir_ = (fs::temp_directory_path() /
-            ("dsf_plot_cli_test_" + std::to_string(::getpid()) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name()))
-               .string();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   // Runs `env dsf args` (args shell-quoted by the caller).
   Outcome Dsf(const std::string& args, const std::string& env = "") {
-    const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
-    const std::string command = env + (env.empty() ? "" : " ") + "'" +
-                                DSF_BINARY + "' " + args + " >'" + out +
-                                "' 2>'" + err + "'";
-    const int status = std::system(command.c_str());
-    Outcome o;
-    o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    o.out = ReadFile(out).ok() ? *ReadFile(out) : "";
-    o.err = ReadFile(err).ok() ? *ReadFile(err) : "";
-    return o;
+    return RunDsf(env, args);
   }
 
   // Trains configs/<name> with overrides into dir_/<folder>; returns the
@@ -89,8 +65,6 @@ class PlotCli : public ::testing::Test {
           << "missing '" << part << "' in: " << o.err;
     }
   }
-
-  std::string dir_;
 };
 
 // The number after the label of a report row ("  return   3.1936   ...").

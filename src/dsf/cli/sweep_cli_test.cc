@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/cli/binary_test.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {
@@ -29,12 +30,6 @@ const std::vector<std::string> kRuns = {
     "deep_sea_treasure__sfols__tabular_sf_neutral__seed1",
     "deep_sea_treasure__wcpi__tabular_sf_neutral__seed0",
     "deep_sea_treasure__wcpi__tabular_sf_neutral__seed1"};
-
-struct Outcome {
-  int code = -1;  // exit status; -1 when killed by a signal
-  std::string out;
-  std::string err;
-};
 
 bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
@@ -64,33 +59,19 @@ std::string WithoutWallTime(const std::string& csv) {
   return out;
 }
 
-class SweepBinary : public ::testing::Test {
+class SweepBinary : public BinaryTest {
  protected:
   void SetUp() override {
-    dir_ = (fs::temp_directory_path() /
-            ("dsf_sweep_cli_test_" + std::to_string(::getpid()) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name()))
-               .string();
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    BinaryTest::SetUp();
     const char* source = std::getenv("DSF_SOURCE_DIR");
     sweep_ =
         std::string(source ? source : ".") + "/configs/sweeps/dst_tabular.toml";
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   // Runs `prefix dsf args` (prefix: environment assignments or a
   // launcher), stdout and stderr captured.
   Outcome Run(const std::string& prefix, const std::string& args) {
-    const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
-    const std::string command = prefix + " '" + DSF_BINARY + "' " + args +
-                                " >'" + out + "' 2>'" + err + "'";
-    const int status = std::system(command.c_str());
-    Outcome o;
-    o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    o.out = Text(out);
-    o.err = Text(err);
-    return o;
+    return RunDsf(prefix, args);
   }
   // `dsf sweep` of the example into `out` (a folder under the test's).
   Outcome Sweep(const std::string& out, const std::string& extra = "",
@@ -178,7 +159,7 @@ class SweepBinary : public ::testing::Test {
     return Csv("reference");
   }
 
-  std::string dir_, sweep_;
+  std::string sweep_;
 };
 
 TEST_F(SweepBinary, FourRunSweepCompletesAndARerunStartsNothing) {

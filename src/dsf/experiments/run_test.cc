@@ -171,6 +171,11 @@ TEST(ShippedConfigs, EveryConfigFileLoadsAndResolves) {
   int count = 0;
   for (const auto& entry : fs::directory_iterator(fs::path(source) / "configs")) {
     if (entry.path().extension() != ".toml") continue;
+    // sweep files (the main job) are checked by dsf_cli_test
+    if (ReadFile(entry.path().string())->find("\n[grid]") !=
+        std::string::npos) {
+      continue;
+    }
     ++count;
     auto config = LoadRunConfig(entry.path().string(), {});
     ASSERT_TRUE(config.ok()) << config.status().message();
