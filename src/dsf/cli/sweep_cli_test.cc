@@ -59,6 +59,18 @@ std::string WithoutWallTime(const std::string& csv) {
   return out;
 }
 
+#ifndef DSF_MPIEXEC
+// A build without MPI skips the MPI tests only where MPI is absent: with
+// mpirun installed (tools/setup.sh installs OpenMPI, as CI does) the build
+// should have found it, so the test fails instead of passing silently.
+void NoMpiInThisBuild() {
+  if (std::system("command -v mpirun >/dev/null 2>&1") == 0) {
+    ADD_FAILURE() << "mpirun is installed but this build has no MPI: install "
+                     "libopenmpi-dev (tools/setup.sh does) and reconfigure";
+  }
+}
+#endif
+
 class SweepBinary : public BinaryTest {
  protected:
   void SetUp() override {
@@ -243,8 +255,8 @@ TEST_F(SweepBinary, AKilledSweepFinishesOnlyTheMissingRuns) {
 
 TEST_F(SweepBinary, MpiRanksShareTheRunsAndMatchTheOneProcessSweep) {
 #ifndef DSF_MPIEXEC
-  GTEST_SKIP() << "this build has no MPI (install libopenmpi-dev and "
-                  "openmpi-bin, as tools/setup.sh does, and reconfigure)";
+  NoMpiInThisBuild();
+  GTEST_SKIP() << "this build has no MPI and no mpirun is installed";
 #else
   const Outcome o = MpiSweep("mpi");
   ASSERT_EQ(o.code, 0) << o.out << o.err;
@@ -266,8 +278,8 @@ TEST_F(SweepBinary, MpiRanksShareTheRunsAndMatchTheOneProcessSweep) {
 
 TEST_F(SweepBinary, AKilledMpiSweepFinishesOnlyTheMissingRuns) {
 #ifndef DSF_MPIEXEC
-  GTEST_SKIP() << "this build has no MPI (install libopenmpi-dev and "
-                  "openmpi-bin, as tools/setup.sh does, and reconfigure)";
+  NoMpiInThisBuild();
+  GTEST_SKIP() << "this build has no MPI and no mpirun is installed";
 #else
   // killed (each rank kills itself after its first finished run), then run
   // again: the runs finished before are not started again
@@ -291,8 +303,8 @@ TEST_F(SweepBinary, AKilledMpiSweepFinishesOnlyTheMissingRuns) {
 
 TEST_F(SweepBinary, AStaleRunDirectoryStopsEveryMpiRankBeforeAnyRun) {
 #ifndef DSF_MPIEXEC
-  GTEST_SKIP() << "this build has no MPI (install libopenmpi-dev and "
-                  "openmpi-bin, as tools/setup.sh does, and reconfigure)";
+  NoMpiInThisBuild();
+  GTEST_SKIP() << "this build has no MPI and no mpirun is installed";
 #else
   // kRuns[1] (rank 1's) made by another config: rank 0 must not wait for
   // rank 1 at the end, nor run its own share
