@@ -18,3 +18,7 @@ dsf_test(dsf_sfdqn_test
 dsf_test(dsf_dsfdqn_test
   SOURCES dsfdqn_test.cc
   DEPS dsf_agents dsf_envs)
+# DSFDQN acting fractions (IQN acts at fresh samples; libtorch).
+dsf_test(dsf_dsfdqn_acting_test
+  SOURCES dsfdqn_acting_test.cc
+  DEPS dsf_agents)

@@ -48,10 +48,24 @@ DsfNetPolicy::DsfNetPolicy(DsfNetwork network, std::vector<double> task,
   DSF_CHECK_GE(eval_quantiles, 1);
   DSF_CHECK_EQ(static_cast<int>(task_.size()), network_->feature_dim());
   eval_tau_ = torch::empty({1, eval_quantiles}, torch::kFloat32);
+  WriteEvalTau();
+}
+
+void DsfNetPolicy::WriteEvalTau() {
   float* t = eval_tau_.data_ptr<float>();
-  for (int k = 0; k < eval_quantiles; ++k) {
+  for (int k = 0; k < eval_.size(); ++k) {
     t[k] = static_cast<float>(eval_.tau_hat[k]);
   }
+}
+
+void DsfNetPolicy::ResampleFractions(Rng& rng) {
+  // K sorted U(0,1) draws, edges k/K (IQN acting, DESIGN.md §5.2)
+  Fractions sampled = SampledFractions(eval_.size(), rng);
+  std::ranges::copy(sampled.tau_hat, eval_.tau_hat.begin());
+  std::ranges::copy(sampled.tau, eval_.tau.begin());
+  WriteEvalTau();
+  at_midpoints_ = false;
+  MarkChanged();
 }
 
 void DsfNetPolicy::Quantiles(const Observation& s,

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "dsf/agents/policy.h"
+#include "dsf/core/rng.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/nn/networks.h"
 
@@ -54,6 +55,12 @@ class SfNetPolicy final : public Policy {
 // DSFDQN policy: D_τ(s, ·) = network(s, τ) [A, D], evaluated at the K fixed
 // midpoints τ̂_k = (2k+1)/2K (DESIGN.md §7: evaluation is deterministic,
 // whatever fractions the learner trained with).
+//
+// The one exception is the IQN learner's acting view (DsfdqnLearner::
+// ActingPolicy): a second policy on the online network whose fractions are
+// redrawn by ResampleFractions before every greedy training action
+// (DESIGN.md §5.2: fresh samples "each update and each action"). Library
+// members and Current() are never resampled.
 class DsfNetPolicy final : public Policy {
  public:
   // REQUIRES: eval_quantiles >= 1.
@@ -72,17 +79,32 @@ class DsfNetPolicy final : public Policy {
   void Quantiles(const Observation& s, std::span<double> out) const override;
   const Fractions& EvalFractions() const override { return eval_; }
 
+  // Replaces the evaluation fractions by K fresh sorted τ̂ ~ U(0,1) with
+  // edges k/K (SampledFractions(K, rng)), so that risk operators apply
+  // their bin weights to the sorted samples. eval_tau() is rewritten in
+  // place (no reallocation) and version() changes. From the first call on,
+  // at_midpoints() is false and the batched library evaluator refuses the
+  // policy (it evaluates every slot at shared midpoints).
+  void ResampleFractions(Rng& rng);
+  // True until the first ResampleFractions.
+  bool at_midpoints() const { return at_midpoints_; }
+
   const DsfNetwork& network() const { return network_; }
-  // The K midpoints as a [1, K] float tensor.
+  // The K evaluation fractions τ̂ as a [1, K] float tensor: the midpoints,
+  // or the last samples after ResampleFractions.
   const torch::Tensor& eval_tau() const { return eval_tau_; }
   uint64_t version() const { return version_; }
   void MarkChanged() { ++version_; }
 
  private:
+  // eval_tau_ = eval_.tau_hat in float.
+  void WriteEvalTau();
+
   DsfNetwork network_;
   std::vector<double> task_;
   Fractions eval_;
   torch::Tensor eval_tau_;  // [1, K]
+  bool at_midpoints_ = true;
   uint64_t version_ = 0;
 };
 

@@ -240,6 +240,11 @@ void DsfdqnLearner::CacheParams() {
   target_params_ = ParamsOf(*target_);
   current_ = std::make_unique<DsfNetPolicy>(online_, w_,
                                             config_.eval_quantiles);
+  acting_.reset();
+  if (fraction_kind_ == FractionKind::kSampled) {
+    acting_ = std::make_unique<DsfNetPolicy>(online_, w_,
+                                             config_.eval_quantiles);
+  }
 }
 
 void DsfdqnLearner::BeginTask(std::span<const double> w) {
@@ -257,6 +262,14 @@ void DsfdqnLearner::BeginTask(std::span<const double> w) {
 const Policy& DsfdqnLearner::Current() const {
   DSF_CHECK_MSG(in_task_, "no task in progress: call BeginTask");
   return *current_;
+}
+
+const Policy& DsfdqnLearner::ActingPolicy(Rng& rng) {
+  DSF_CHECK_MSG(in_task_, "no task in progress: call BeginTask");
+  if (acting_ == nullptr) return *current_;
+  // fresh τ for this action (IQN); the midpoint policy is left as it is
+  acting_->ResampleFractions(rng);
+  return *acting_;
 }
 
 void DsfdqnLearner::Observe(const Transition& t, Rng& rng) {
@@ -407,6 +420,7 @@ void DsfdqnLearner::Update(Rng& rng) {
   ++updates_;
   UpdateTarget(config_.train, updates_, *target_, *online_);
   current_->MarkChanged();
+  if (acting_ != nullptr) acting_->MarkChanged();
 }
 
 void DsfdqnLearner::set_learning_rate(double lr) {
@@ -424,6 +438,7 @@ std::unique_ptr<Policy> DsfdqnLearner::FinishTask() {
   finished_params_.push_back(online_params_);
   finished_w_.push_back(w_);
   current_->MarkChanged();
+  acting_.reset();
   return std::move(current_);
 }
 
@@ -557,6 +572,7 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
     CacheParams();
   } else {
     current_.reset();
+    acting_.reset();
   }
   if (Status s = replay_.Restore(in); !s.ok()) {
     return s.WithContext("DSFDQN replay buffer");

@@ -8,7 +8,9 @@
 // are fixed (QR-DQN midpoints), sampled (IQN, U(0,1) per sample per update,
 // drawn from the Rng given to Observe so runs are reproducible and resumable)
 // or proposed (FQF: a FractionProposalNet with its own Adam, trained by the
-// fraction loss). Acting and evaluation use K fixed midpoints (DsfNetPolicy).
+// fraction loss). Evaluation uses K fixed midpoints (DsfNetPolicy, Current()).
+// Acting during training (ActingPolicy) uses K fresh samples per greedy
+// action for IQN and the midpoints for the other two kinds.
 //
 // The free functions below are the update's kernels on one network's
 // parameters; they are public for tests and the update benchmark.
@@ -98,6 +100,14 @@ class DsfdqnLearner final : public Learner {
   // (train.seed, task index), fresh optimizers; the replay buffer is kept.
   void BeginTask(std::span<const double> w) override;
   const Policy& Current() const override;
+  // fractions == "sampled": a view of the online network (shared, so every
+  // update shows) at K = eval_quantiles fresh sorted τ ~ U(0,1), edges k/K,
+  // drawn from rng on each call (IQN acts with fresh samples, DESIGN.md
+  // §5.2, §7). "fixed" and "proposed": Current(), drawing nothing. FQF would
+  // act at the proposal net's fractions for the state acted in, but
+  // Policy::EvalFractions() does not depend on the state, so a proposed
+  // policy acts, as it is evaluated, at the midpoints.
+  const Policy& ActingPolicy(Rng& rng) override;
   // Stores the transition; once the buffer holds learning_starts
   // transitions, runs updates_per_step updates.
   void Observe(const Transition& t, Rng& rng) override;
@@ -177,6 +187,9 @@ class DsfdqnLearner final : public Learner {
   FractionProposalNet proposal_{nullptr};
   std::unique_ptr<torch::optim::Adam> proposal_optimizer_;
   std::unique_ptr<DsfNetPolicy> current_;
+  // "sampled" only: the acting view of online_ (the same network as
+  // current_, its own fractions); null otherwise and outside a task.
+  std::unique_ptr<DsfNetPolicy> acting_;
 
   // Finished networks and their tasks, for target_action = "gpi".
   std::vector<DsfNetwork> finished_;

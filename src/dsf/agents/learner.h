@@ -4,8 +4,9 @@
 //
 // Life cycle per task: BeginTask(w); Observe(...) for each transition of the
 // training loop; FinishTask() hands over the learned policy. Between
-// BeginTask and FinishTask, Current() is the policy as learned so far (the
-// training loop acts with GPI over the library plus Current()).
+// BeginTask and FinishTask, Current() is the policy as learned so far and
+// ActingPolicy(rng) the form of it that the training loop acts with, by GPI
+// over the library plus that policy.
 #ifndef DSF_AGENTS_LEARNER_H_
 #define DSF_AGENTS_LEARNER_H_
 
@@ -42,8 +43,20 @@ class Learner {
   // Starts a new policy for task w [D] (w on the simplex).
   virtual void BeginTask(std::span<const double> w) = 0;
 
-  // The policy being learned. REQUIRES: between BeginTask and FinishTask.
+  // The policy being learned, as it is evaluated (deterministic: DSF
+  // policies at their K fixed midpoints). REQUIRES: between BeginTask and
+  // FinishTask.
   virtual const Policy& Current() const = 0;
+
+  // The policy being learned as it takes the next greedy training action
+  // (Algorithm 1, line 6: the GPI set is the library plus this policy).
+  // The default is Current(). DSFDQN with sampled fractions (IQN) returns a
+  // view of the same network at K fresh fractions drawn from rng on every
+  // call (DESIGN.md §5.2, §7); nothing else draws from rng here. Only
+  // training actions use it: evaluation, value vectors and the bias report
+  // use Current(). The reference stays valid until the next ActingPolicy,
+  // Observe or FinishTask call. REQUIRES: between BeginTask and FinishTask.
+  virtual const Policy& ActingPolicy(Rng& rng) { return Current(); }
 
   // One learning step from one transition.
   virtual void Observe(const Transition& t, Rng& rng) = 0;
