@@ -279,6 +279,7 @@ void DsfdqnLearner::Observe(const Transition& t, Rng& rng) {
   replay_.Add(t.obs.x, t.action, t.phi, t.next_obs.x, t.terminated);
   ++steps_;
   if (replay_.size() < config_.train.learning_starts) return;
+  if (replay_.next_slot() % config_.train.update_every != 0) return;
   for (int u = 0; u < config_.train.updates_per_step; ++u) Update(rng);
 }
 

@@ -78,9 +78,17 @@ void DeepTrainConfig::Fields(FieldVisitor& v) {
           {.help = "transitions in the replay buffer before the first update",
            .min = 1.0});
   v.Field("updates_per_step", updates_per_step,
-          {.help = "gradient updates per environment step (SFOLS: 1)",
+          {.help = "gradient updates per update round, one round every "
+                   "update_every environment steps (SFOLS: 1)",
            .min = 0.0,
            .max = 64.0});
+  v.Field("update_every", update_every,
+          {.help = "environment steps between update rounds (SFOLS: 1; "
+                   "DQN on Atari: 4); counted by the replay buffer's ring "
+                   "position, so make the capacity a multiple of it for an "
+                   "exact period after the buffer wraps",
+           .min = 1.0,
+           .max = 1000000.0});
   v.Field("target_update", target_update,
           {.help = "hard: copy the online network every target_every "
                    "updates; polyak: θ' ← (1−polyak)θ' + polyak·θ each update",

@@ -61,7 +61,10 @@ struct DeepTrainConfig {
   double lr = 1e-3;              // Adam step size of the ψ / quantile network
   int batch_size = 256;          // transitions per update
   int64_t learning_starts = 256;  // no update before this many transitions
-  int updates_per_step = 1;      // gradient updates per environment step
+  int updates_per_step = 1;      // gradient updates per update round
+  // an update round after every update_every-th stored transition (counted
+  // by the replay ring position, so a resumed run keeps the same schedule)
+  int update_every = 1;
   std::string target_update = "hard";  // "hard" copy | "polyak" averaging
   int64_t target_every = 500;    // hard: updates between copies
   double polyak = 0.005;         // polyak: θ' ← (1 − polyak) θ' + polyak θ

@@ -183,6 +183,7 @@ void SfdqnLearner::Observe(const Transition& t, Rng& rng) {
       "action " << t.action << " outside [0, " << num_actions_ << ")");
   replay_.Add(t.obs.x, t.action, t.phi, t.next_obs.x, t.terminated);
   if (replay_.size() < config_.train.learning_starts) return;
+  if (replay_.next_slot() % config_.train.update_every != 0) return;
   for (int k = 0; k < config_.train.updates_per_step; ++k) Update(rng);
 }
 

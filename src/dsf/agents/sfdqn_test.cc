@@ -214,6 +214,31 @@ TEST(SfdqnLearner, OneTerminalUpdateMatchesTheFormula) {
   CheckOneUpdate(/*terminated=*/true);
 }
 
+// update_every = 4, updates_per_step = 2, learning_starts = 3: rounds run
+// after transitions 4, 8, 12, ... (ring positions 0 mod 4), two updates each,
+// so 13 transitions give 3 rounds, 6 updates; the ring is 64 slots, so
+// positions are transition counts here.
+TEST(SfdqnLearner, UpdateEveryRunsOneRoundPerThatManyTransitions) {
+  const EnvSpec spec = SmallSpec(2, 3, 2, 0.9);
+  SfdqnConfig config = TinyConfig();
+  config.train.learning_starts = 3;
+  config.train.update_every = 4;
+  config.train.updates_per_step = 2;
+  SfdqnLearner learner(config, spec);
+  const std::vector<double> w = {0.3, 0.7};
+  learner.BeginTask(w);
+  Rng rng(3);
+  const Observation s = Obs({0.5f, -0.5f}), s2 = Obs({0.1f, 0.2f});
+  const std::vector<double> phi = {1.0, 0.0};
+  std::vector<int64_t> updates;
+  for (int t = 1; t <= 13; ++t) {
+    learner.Observe({s, t % 3, phi, s2, false}, rng);
+    updates.push_back(learner.updates());
+  }
+  const std::vector<int64_t> want = {0, 0, 0, 2, 2, 2, 2, 4, 4, 4, 4, 6, 6};
+  EXPECT_EQ(updates, want);
+}
+
 TEST(SfdqnLearner, CurrentSharesTheOnlineNetworkAndFinishHandsItOver) {
   SfdqnLearner learner(TinyConfig(), SmallSpec(2, 3, 2, 0.9));
   learner.BeginTask(std::vector<double>{0.5, 0.5});
