@@ -14,3 +14,8 @@ dsf_test(dsf_batched_gpi_test
 dsf_test(dsf_hot_path_allocation_test
   SOURCES hot_path_allocation_test.cc
   DEPS dsf_algorithms dsf_envs)
+# Acting during training: IQN at fresh fractions, the rest as before
+# (libtorch).
+dsf_test(dsf_train_task_acting_test
+  SOURCES train_task_acting_test.cc
+  DEPS dsf_algorithms dsf_envs)

@@ -106,6 +106,9 @@ bool BatchedGpiEvaluator::Sync(std::span<const Policy* const> policies) {
   if (kind == PolicyKind::kOther) return false;
   for (const Policy* p : policies) {
     if (p->Kind() != kind) return false;
+    // every DSF slot is evaluated at one shared set of K midpoints, so a
+    // policy at resampled fractions (the IQN acting view) stays out
+    if (kind == PolicyKind::kDsfNet && !AsDsf(*p).at_midpoints()) return false;
   }
   const int num_policies = static_cast<int>(policies.size());
 

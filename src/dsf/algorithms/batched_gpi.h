@@ -56,7 +56,7 @@ class BatchedGpiEvaluator {
 
   // Whether `policies` can be evaluated here: non-empty and either all
   // kSfNet of one architecture, or all kDsfNet of one architecture and one
-  // K. When true, the cached parameters are brought up to date (only the
+  // K, each at its midpoints (DsfNetPolicy::at_midpoints()). When true, the cached parameters are brought up to date (only the
   // changed slots are copied). A change of P or of kind rebuilds the stack.
   // REQUIRES: a policy that was cached and destroyed is not replaced by
   // another at the same address with the same version() while this

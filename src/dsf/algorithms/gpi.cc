@@ -4,6 +4,7 @@
 #include <cmath>
 #include <utility>
 
+#include "dsf/agents/deep_policy.h"
 #include "dsf/algorithms/batched_gpi.h"
 #include "dsf/core/check.h"
 
@@ -79,7 +80,17 @@ void GpiEvaluator::ActionValues(const Policy& policy, const Observation& s,
   const size_t block = static_cast<size_t>(n) * d;
   quantiles_.resize(num_actions * block);  // [A*N*D]
   policy.Quantiles(s, quantiles_);
-  const BinWeightCache& weights = WeightsFor(risk, policy.EvalFractions());
+  const Fractions& fractions = policy.EvalFractions();
+  // fractions drawn for this call: the operator at them, uncached
+  if (policy.Kind() == PolicyKind::kDsfNet &&
+      !static_cast<const DsfNetPolicy&>(policy).at_midpoints()) {
+    for (int a = 0; a < num_actions; ++a) {
+      const std::span<const double> q(quantiles_.data() + a * block, block);
+      out[a] = RiskValue(risk, q, w, fractions.tau, fractions.tau_hat);
+    }
+    return;
+  }
+  const BinWeightCache& weights = WeightsFor(risk, fractions);
   for (int a = 0; a < num_actions; ++a) {
     const std::span<const double> q(quantiles_.data() + a * block, block);
     out[a] = weights.RiskValue(q, w);
@@ -99,27 +110,55 @@ const BinWeightCache& GpiEvaluator::WeightsFor(const RiskOperator& risk,
   return weights_.back();
 }
 
+int64_t GpiEvaluator::batched_refreshes() const {
+  return batched_ == nullptr ? 0 : batched_->refreshes();
+}
+
+void GpiEvaluator::LibraryValues(std::span<const Policy* const> library,
+                                 const Observation& s,
+                                 std::span<const double> w,
+                                 const RiskOperator& risk,
+                                 std::span<double> values) {
+  DSF_CHECK(!library.empty());
+  DSF_CHECK_EQ(values.size(), library.size() * num_actions_);
+  // network policies of one kind: one batched forward
+  if (library[0]->Kind() != PolicyKind::kOther) {
+    DSF_CHECK_EQ(library[0]->NumActions(), num_actions_);
+    DSF_CHECK_EQ(library[0]->FeatureDim(), feature_dim_);
+    if (batched_ == nullptr) batched_ = std::make_unique<BatchedGpiEvaluator>();
+    if (batched_->Sync(library)) {
+      batched_->ActionValues(library, s, w, risk, values);
+      return;
+    }
+  }
+  for (size_t i = 0; i < library.size(); ++i) {
+    ActionValues(*library[i], s, w, risk,
+                 values.subspan(i * num_actions_, num_actions_));
+  }
+}
+
+GpiChoice GpiEvaluator::Choose(std::span<const Policy* const> library,
+                               const Policy& extra, const Observation& s,
+                               std::span<const double> w,
+                               const RiskOperator& risk) {
+  // values [(P+1)*A]: the library's rows, then extra's
+  const size_t p = library.size();
+  values_.resize((p + 1) * num_actions_);
+  const std::span<double> values(values_);
+  if (p > 0) LibraryValues(library, s, w, risk, values.first(p * num_actions_));
+  ActionValues(extra, s, w, risk, values.subspan(p * num_actions_));
+  return GpiArgmax(values, static_cast<int>(p) + 1, num_actions_);
+}
+
 GpiChoice GpiEvaluator::Choose(std::span<const Policy* const> policies,
                                const Observation& s,
                                std::span<const double> w,
                                const RiskOperator& risk) {
   DSF_CHECK_MSG(!policies.empty(), "GPI over an empty library");
-  // a library of network policies of one kind: one batched forward
-  if (policies[0]->Kind() != PolicyKind::kOther) {
-    DSF_CHECK_EQ(policies[0]->NumActions(), num_actions_);
-    DSF_CHECK_EQ(policies[0]->FeatureDim(), feature_dim_);
-    if (batched_ == nullptr) batched_ = std::make_unique<BatchedGpiEvaluator>();
-    if (batched_->Sync(policies)) return batched_->Choose(policies, s, w, risk);
-  }
   const int num_policies = static_cast<int>(policies.size());
   values_.resize(static_cast<size_t>(num_policies) * num_actions_);  // [P*A]
-  const std::span<double> values(values_);
-  for (int i = 0; i < num_policies; ++i) {
-    ActionValues(*policies[i], s, w, risk,
-                 values.subspan(static_cast<size_t>(i) * num_actions_,
-                                num_actions_));
-  }
-  return GpiArgmax(values, num_policies, num_actions_);
+  LibraryValues(policies, s, w, risk, values_);
+  return GpiArgmax(values_, num_policies, num_actions_);
 }
 
 }  // namespace dsf

@@ -3,6 +3,7 @@
 #ifndef DSF_ALGORITHMS_GPI_H_
 #define DSF_ALGORITHMS_GPI_H_
 
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <vector>
@@ -50,6 +51,10 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
 // policies, is evaluated in one stacked forward by a BatchedGpiEvaluator
 // held here (same values, see batched_gpi.h); any other library one policy
 // at a time.
+// A DSF network policy at resampled fractions (the IQN acting view,
+// DsfNetPolicy::ResampleFractions) is always evaluated on its own, with
+// bin weights computed for that call: its fractions are new each call, so
+// caching them would add one cache entry per step.
 // REQUIRES: every risk operator passed in outlives the evaluator (cached
 // weights are keyed by its address).
 class GpiEvaluator {
@@ -69,7 +74,28 @@ class GpiEvaluator {
                    const Observation& s, std::span<const double> w,
                    const RiskOperator& risk);
 
+  // (D)GPI over `library` (may be empty) plus `extra`, which is evaluated
+  // apart, at its own fractions; in the choice, extra is policy
+  // library.size() (ties as GpiArgmax). The library takes the batched path
+  // when it can and extra never joins its stack, so a change of extra on
+  // every call (fresh fractions, a parameter update) costs one forward of
+  // batch 1 and copies no stacked parameters: the training loop's acting
+  // policy with IQN fractions (Learner::ActingPolicy) is this extra.
+  GpiChoice Choose(std::span<const Policy* const> library,
+                   const Policy& extra, const Observation& s,
+                   std::span<const double> w, const RiskOperator& risk);
+
+  // Parameter copies the batched path has made so far (its refreshes()),
+  // for tests and logs: a frozen library is copied once.
+  int64_t batched_refreshes() const;
+
  private:
+  // Values of `library` (non-empty) into values [P*A]: batched when it
+  // can be, else one policy at a time.
+  void LibraryValues(std::span<const Policy* const> library,
+                     const Observation& s, std::span<const double> w,
+                     const RiskOperator& risk, std::span<double> values);
+
   int num_actions_;
   int feature_dim_;
   std::vector<double> psi_;        // [A*D]

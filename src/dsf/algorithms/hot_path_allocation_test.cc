@@ -9,6 +9,7 @@
 #include <new>
 #include <vector>
 
+#include "dsf/agents/dsfdqn.h"
 #include "dsf/agents/learners.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/envs/tabular/four_room.h"
@@ -17,6 +18,7 @@
 
 namespace {
 std::atomic<long> allocations{0};
+std::atomic<long> frees{0};  // of non-null pointers
 }  // namespace
 
 // GCC 12 misreads the replaced operator new as a mismatch with free.
@@ -27,8 +29,14 @@ void* operator new(std::size_t size) {
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept {
+  if (p != nullptr) frees.fetch_add(1, std::memory_order_relaxed);
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  if (p != nullptr) frees.fetch_add(1, std::memory_order_relaxed);
+  std::free(p);
+}
 
 namespace dsf {
 namespace {
@@ -96,6 +104,60 @@ TEST(HotPath, TabularDsfStepWithDgpiAllocatesNothing) {
               0)
         << spec;
   }
+}
+
+// IQN acting: every greedy step draws K fresh fractions for the policy
+// being learned and evaluates it beside a batched library of two DSF
+// network members. Forwards allocate (libtorch), but nothing stays alive
+// per step: the blocks still allocated after 2000 more steps are those
+// after the first 1000 (no cache entry or buffer per draw), and the
+// library's stack was copied once (2 slots).
+TEST(HotPath, IqnActingKeepsNoMemoryPerStep) {
+  RandomMdpConfig mdp;
+  mdp.states = 10;
+  auto env = MakeRandomMdp(mdp).value();
+  const EnvSpec& spec = env->Spec();
+  const auto risk = std::move(MakeRiskOperator("cvar(0.25)").value());
+  DsfdqnConfig config;
+  config.network.hidden = 16;
+  config.network.num_cosines = 8;
+  config.eval_quantiles = 8;
+  config.train.replay.capacity = 64;
+  config.train.learning_starts = 1 << 30;  // acting only
+  DsfdqnLearner learner(config, spec, *risk);
+  const std::vector<double> w(spec.feature_dim, 1.0 / spec.feature_dim);
+  std::vector<std::unique_ptr<Policy>> members;
+  for (int i = 0; i < 2; ++i) {
+    learner.BeginTask(w);
+    members.push_back(learner.FinishTask());
+  }
+  const std::vector<const Policy*> library = {members[0].get(),
+                                              members[1].get()};
+  learner.BeginTask(w);
+  GpiEvaluator gpi(spec.num_actions, spec.feature_dim);
+  Rng rng(1);
+  TimeStep current, next;
+  env->Reset(rng, &current);
+  const auto steps = [&](int n) {
+    for (int step = 0; step < n; ++step) {
+      const Policy& acting = learner.ActingPolicy(rng);
+      const int action = gpi.Choose(library, acting, current.obs, w, *risk)
+                             .action;
+      env->Step(action, &next);
+      learner.Observe(
+          {current.obs, action, next.phi, next.obs, next.terminated}, rng);
+      if (next.terminated || next.truncated) {
+        env->Reset(rng, &current);
+      } else {
+        std::swap(current, next);
+      }
+    }
+    return allocations.load() - frees.load();
+  };
+  const long live_after_warmup = steps(1000);
+  const long live_after_more = steps(2000);
+  EXPECT_EQ(live_after_more, live_after_warmup);
+  EXPECT_EQ(gpi.batched_refreshes(), 2);
 }
 
 }  // namespace

@@ -35,7 +35,8 @@ TrainTaskResult TrainTask(Environment& env, Learner& learner,
   if (!learner.LearnsFromExperience()) return result;
 
   // The GPI set: the library, then the policy being learned (line 6).
-  std::vector<const Policy*> policies = library.Members();
+  const std::vector<const Policy*> members = library.Members();
+  std::vector<const Policy*> policies = members;
   policies.push_back(&learner.Current());
   GpiEvaluator gpi(spec.num_actions, spec.feature_dim);
 
@@ -63,8 +64,17 @@ TrainTaskResult TrainTask(Environment& env, Learner& learner,
     if (config.epsilon > 0.0 && rng.Bernoulli(config.epsilon)) {
       action = rng.UniformInt(spec.num_actions);
     } else {
-      policies.back() = &learner.Current();
-      action = gpi.Choose(policies, current.obs, w, risk).action;
+      const Policy& acting = learner.ActingPolicy(rng);
+      if (&acting == &learner.Current()) {
+        // one (D)GPI set, library + Current(): a network library is one
+        // batched call that re-copies only the learner's changed slot
+        policies.back() = &acting;
+        action = gpi.Choose(policies, current.obs, w, risk).action;
+      } else {
+        // IQN: the library at its midpoints (batched, its stack untouched),
+        // the policy being learned apart at its fresh fractions
+        action = gpi.Choose(members, acting, current.obs, w, risk).action;
+      }
     }
 
     // Lines 8-9 and 13-16: act, learn from the transition. A truncated

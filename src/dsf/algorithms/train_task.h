@@ -1,6 +1,10 @@
 // Algorithm 1 (Learn (D)SFs with (D)GPI): the interaction loop that trains a
 // learner's new policy for one task w, acting ε-greedily on the (D)GPI
-// action over the library plus the policy being learned.
+// action over the library plus the policy being learned. Library members
+// are evaluated as always (DSF policies at their K midpoints); the policy
+// being learned acts as Learner::ActingPolicy gives it (DSFDQN with IQN
+// fractions: K fresh samples from the training rng per greedy action,
+// DESIGN.md §7).
 #ifndef DSF_ALGORITHMS_TRAIN_TASK_H_
 #define DSF_ALGORITHMS_TRAIN_TASK_H_
 
@@ -40,7 +44,8 @@ struct TrainTaskResult {
 };
 
 // Runs Algorithm 1 for task w: BeginTask, `steps` transitions fed to
-// Observe, progress every log_every steps. Does not call FinishTask. With a
+// Observe, progress every log_every steps. All randomness (ε, exploratory
+// actions, resets, the learner's draws, acting fractions) comes from rng. Does not call FinishTask. With a
 // learner that does not learn from experience it only calls BeginTask.
 TrainTaskResult TrainTask(Environment& env, Learner& learner,
                           const Library& library, std::span<const double> w,
