@@ -48,6 +48,22 @@ TEST(Registry, NormalizesTheNameToNonDefaultParameters) {
             "random_mdp(terminal=0.1)");
 }
 
+TEST(Registry, DeepSeaTreasureObservationParameters) {
+  auto one_hot = MakeEnvironment("deep_sea_treasure(one_hot=1)");
+  ASSERT_TRUE(one_hot.ok()) << one_hot.status().message();
+  EXPECT_EQ((*one_hot)->Spec().obs_dim, 72);
+  EXPECT_EQ((*one_hot)->Spec().name, "deep_sea_treasure(one_hot=1)");
+  auto bad = MakeEnvironment("deep_sea_treasure(one_hot=2)");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("must be 0 (coordinates) or 1"),
+            std::string::npos)
+      << bad.status().message();
+  auto zero = MakeEnvironment("deep_sea_treasure(scale=0)");
+  ASSERT_FALSE(zero.ok());
+  EXPECT_NE(zero.status().message().find("scale must be"), std::string::npos)
+      << zero.status().message();
+}
+
 TEST(Registry, UnknownNameListsEveryEnvironment) {
   auto env = MakeEnvironment("four_rooms");
   ASSERT_FALSE(env.ok());

@@ -1,5 +1,6 @@
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 
+#include <algorithm>
 #include <utility>
 #include <vector>
 
@@ -109,21 +110,31 @@ std::shared_ptr<const TabularModel> MakeDeepSeaTreasureModel() {
   return model;
 }
 
-std::unique_ptr<Environment> MakeDeepSeaTreasure(std::string name) {
+std::unique_ptr<Environment> MakeDeepSeaTreasure(
+    std::string name, DeepSeaTreasureObservation observation) {
   auto cells = std::make_shared<const Cells>(EnumerateCells());
   std::shared_ptr<const TabularModel> model = MakeDeepSeaTreasureModel();
   EnvSpec spec;
   spec.name = std::move(name);
-  spec.obs_dim = 2;
+  spec.obs_dim = observation.one_hot ? model->num_states : 2;
   spec.num_actions = kNumActions;
   spec.feature_dim = kNumFeatures;
   spec.num_states = model->num_states;
   spec.max_steps = kDeepSeaTreasureMaxSteps;
   spec.gamma = kDeepSeaTreasureGamma;
-  StateEncoder encoder = [cells](int state, std::span<float> x) {
-    x[0] = static_cast<float>(cells->row[state]);
-    x[1] = static_cast<float>(cells->col[state]);
-  };
+  StateEncoder encoder;
+  if (observation.one_hot) {
+    encoder = [](int state, std::span<float> x) {
+      std::fill(x.begin(), x.end(), 0.0f);
+      x[state] = 1.0f;
+    };
+  } else {
+    const float scale = static_cast<float>(observation.scale);
+    encoder = [cells, scale](int state, std::span<float> x) {
+      x[0] = scale * static_cast<float>(cells->row[state]);
+      x[1] = scale * static_cast<float>(cells->col[state]);
+    };
+  }
   return std::make_unique<TabularEnv>(std::move(model), std::move(spec),
                                       std::move(encoder));
 }

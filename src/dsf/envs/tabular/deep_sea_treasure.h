@@ -10,7 +10,8 @@
 // States are the passable cells (water and treasures) in row-major order, so
 // the start is state 0. Treasure cells are absorbing terminal states: a
 // terminal outcome's next state is the treasure reached, so the final
-// observation shows where the submarine ended. Observation: (row, col).
+// observation shows where the submarine ended. Observation: (row, col), or
+// scaled, or the one-hot of the state (DeepSeaTreasureObservation).
 #ifndef DSF_ENVS_TABULAR_DEEP_SEA_TREASURE_H_
 #define DSF_ENVS_TABULAR_DEEP_SEA_TREASURE_H_
 
@@ -60,9 +61,19 @@ int DeepSeaTreasureState(int row, int col);
 // The exact model (72 states, 4 actions, 2 features, start state 0).
 std::shared_ptr<const TabularModel> MakeDeepSeaTreasureModel();
 
+// How a state is shown to a learner that reads observations (the deep ones).
+struct DeepSeaTreasureObservation {
+  // false: the cell's (row, col) times `scale` (obs_dim 2); true: the
+  // one-hot of the state index (obs_dim 72, a tabular learner's view as
+  // floats)
+  bool one_hot = false;
+  double scale = 1.0;  // coordinates only; 0.1 maps the grid onto [0, 1]
+};
+
 // The environment; `name` becomes Spec().name.
 std::unique_ptr<Environment> MakeDeepSeaTreasure(
-    std::string name = "deep_sea_treasure");
+    std::string name = "deep_sea_treasure",
+    DeepSeaTreasureObservation observation = {});
 
 }  // namespace dsf
 

@@ -70,6 +70,28 @@ TEST(DeepSeaTreasure, MovesPayMinusOneAndTreasuresPayOnArrival) {
   EXPECT_FALSE(ts.truncated);
 }
 
+TEST(DeepSeaTreasure, ObservesScaledCoordinatesOrTheOneHotCell) {
+  Rng rng(1);
+  TimeStep ts;
+  auto scaled = MakeDeepSeaTreasure("dst", {.scale = 0.1});
+  EXPECT_EQ(scaled->Spec().obs_dim, 2);
+  scaled->Reset(rng, &ts);
+  scaled->Step(kDstRight, &ts);
+  EXPECT_EQ(ts.obs.x, (std::vector<float>{0.0f, 0.1f}));
+
+  auto one_hot = MakeDeepSeaTreasure("dst", {.one_hot = true});
+  ASSERT_EQ(one_hot->Spec().obs_dim, 72);
+  one_hot->Reset(rng, &ts);
+  std::vector<float> want(72, 0.0f);
+  want[0] = 1.0f;  // the start is state 0
+  EXPECT_EQ(ts.obs.x, want);
+  one_hot->Step(kDstRight, &ts);
+  want[0] = 0.0f;
+  want[DeepSeaTreasureState(0, 1)] = 1.0f;
+  EXPECT_EQ(ts.obs.x, want);
+  EXPECT_EQ(ts.phi, (std::vector<double>{0.0, -1.0}));  // dynamics unchanged
+}
+
 TEST(DeepSeaTreasure, SeaFloorAndEdgesStayPut) {
   const auto model = MakeDeepSeaTreasureModel();
   // (5, 6) is water; (5, 5) to its left is sea floor below the 16.1 treasure
