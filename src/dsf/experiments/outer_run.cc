@@ -17,6 +17,7 @@
 #include "dsf/algorithms/gpi.h"
 #include "dsf/core/check.h"
 #include "dsf/core/weights.h"
+#include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/experiments/checkpoint.h"
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outer_eval.h"
@@ -317,22 +318,46 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   return true;
 }
 
+// Deep Sea Treasure has a known front (DeepSeaTreasureFront): how many of
+// its ten points the CCS holds within 1% and within 2% in both components.
+struct FrontRecovery {
+  int within_1pct = 0;
+  int within_2pct = 0;
+  int points = 0;
+};
+std::optional<FrontRecovery> KnownFrontRecovery(const OuterRun& run) {
+  if (!run.c.env->Spec().name.starts_with("deep_sea_treasure")) {
+    return std::nullopt;
+  }
+  const std::vector<std::vector<double>>& ccs = run.loop->vectors();
+  return FrontRecovery{
+      .within_1pct = DeepSeaTreasureFrontPointsWithin(ccs, run.rc.gamma, 0.01),
+      .within_2pct = DeepSeaTreasureFrontPointsWithin(ccs, run.rc.gamma, 0.02),
+      .points = static_cast<int>(kDeepSeaTreasures.size())};
+}
+
 nlohmann::json SummaryJson(const OuterRun& run) {
   const RunConfig& c = run.rc;
-  return {{"name", run.name},
-          {"run_dir", run.run_dir},
-          {"env", c.env},
-          {"algorithm", c.algorithm},
-          {"learner", c.learner.kind},
-          {"risk", c.risk},
-          {"value_source", c.value_source},
-          {"seed", c.seed},
-          {"gamma", c.gamma},
-          {"iterations", run.done.iteration},
-          {"total_train_steps", run.done.total_steps},
-          {"expected_return", run.result.expected_return},
-          {"ccs_size", run.loop->vectors().size()},
-          {"wall_seconds", run.done.wall_seconds}};
+  nlohmann::json summary = {{"name", run.name},
+                           {"run_dir", run.run_dir},
+                           {"env", c.env},
+                           {"algorithm", c.algorithm},
+                           {"learner", c.learner.kind},
+                           {"risk", c.risk},
+                           {"value_source", c.value_source},
+                           {"seed", c.seed},
+                           {"gamma", c.gamma},
+                           {"iterations", run.done.iteration},
+                           {"total_train_steps", run.done.total_steps},
+                           {"expected_return", run.result.expected_return},
+                           {"ccs_size", run.loop->vectors().size()},
+                           {"wall_seconds", run.done.wall_seconds}};
+  if (const auto front = KnownFrontRecovery(run)) {
+    summary["front_points"] = front->points;
+    summary["front_points_within_1pct"] = front->within_1pct;
+    summary["front_points_within_2pct"] = front->within_2pct;
+  }
+  return summary;
 }
 
 // Runs iterations until the loop is done, then writes the summary.
@@ -355,6 +380,14 @@ StatusOr<RunResult> Continue(OuterRun& run, OuterFiles& files,
                std::to_string(run.tests.size()) + " test tasks, " +
                Printf("%.1f", run.done.wall_seconds) + " s; outputs in " +
                run.run_dir);
+  if (const auto front = KnownFrontRecovery(run)) {
+    console.Line("known front: " + std::to_string(front->within_1pct) + "/" +
+                 std::to_string(front->points) + " points within 1%, " +
+                 std::to_string(front->within_2pct) + "/" +
+                 std::to_string(front->points) +
+                 " within 2% (ccs.json against DeepSeaTreasureFront, γ = " +
+                 Printf("%g", run.rc.gamma) + ")");
+  }
   DSF_RETURN_IF_ERROR(console.status());
   DSF_RETURN_IF_ERROR(WriteFileAtomic(run.run_dir + "/summary.json",
                                       SummaryJson(run).dump(2) + "\n"));

@@ -60,13 +60,8 @@ RunResult RunConfigFile(const std::string& config_name,
 // The ten points of Deep Sea Treasure's discounted front at γ = 0.99:
 // (T·γ^(n−1), −(1 − γ^n)/(1 − γ)) for treasure T reached in n steps.
 std::vector<std::vector<double>> DstFront() {
-  const int steps[] = {1, 3, 5, 7, 8, 9, 13, 14, 17, 19};
   std::vector<std::vector<double>> front;
-  for (int i = 0; i < 10; ++i) {
-    const int n = steps[i];
-    front.push_back({kDeepSeaTreasures[i].value * std::pow(0.99, n - 1),
-                     -(1.0 - std::pow(0.99, n)) / 0.01});
-  }
+  for (const auto& p : DeepSeaTreasureFront(0.99)) front.push_back({p[0], p[1]});
   return front;
 }
 
@@ -117,6 +112,12 @@ TEST(DstSfolsExact, FindsTheWholeFrontAndEmptiesTheQueue) {
     for (const auto& v : vectors) best = std::min(best, MaxNorm(v, point));
     EXPECT_LE(best, 1e-6) << point[0] << ", " << point[1];
   }
+  // the summary counts them against the known front
+  const auto summary =
+      nlohmann::json::parse(*ReadFile(r.run_dir + "/summary.json"));
+  EXPECT_EQ(summary.at("front_points").get<int>(), 10);
+  EXPECT_EQ(summary.at("front_points_within_1pct").get<int>(), 10);
+  EXPECT_EQ(summary.at("front_points_within_2pct").get<int>(), 10);
 
   // the loop stopped on an empty queue, not on max_iterations
   auto checkpoint = ReadCheckpoint(r.run_dir);
@@ -201,19 +202,7 @@ TEST(FourRoomSfolsExact, EveryVectorIsTheExactOptimumOfItsWeight) {
 // How many of the ten front points some vector matches within 1% in every
 // component (the tolerance for learned SFs).
 int FrontPointsWithinOnePercent(const std::vector<std::vector<double>>& ccs) {
-  int found = 0;
-  for (const auto& point : DstFront()) {
-    bool hit = false;
-    for (const auto& v : ccs) {
-      bool close = true;
-      for (int i = 0; i < 2; ++i) {
-        close = close && std::abs(v[i] - point[i]) <= 0.01 * std::abs(point[i]);
-      }
-      hit = hit || close;
-    }
-    found += hit;
-  }
-  return found;
+  return DeepSeaTreasureFrontPointsWithin(ccs, 0.99, 0.01);
 }
 
 TEST(DstSfols, TabularSfRecoversAtLeastNineFrontPoints) {

@@ -1,6 +1,7 @@
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -59,6 +60,33 @@ Cells EnumerateCells() {
 int DeepSeaTreasureState(int row, int col) {
   if (row < 0 || row >= kSize || col < 0 || col >= kSize) return -1;
   return EnumerateCells().index[row * kSize + col];
+}
+
+std::vector<std::array<double, 2>> DeepSeaTreasureFront(double gamma) {
+  std::vector<std::array<double, 2>> front;
+  for (const DeepSeaTreasureCell& t : kDeepSeaTreasures) {
+    const int n = t.row + t.col;
+    const double time =
+        gamma == 1.0 ? -n : -(1.0 - std::pow(gamma, n)) / (1.0 - gamma);
+    front.push_back({t.value * std::pow(gamma, n - 1), time});
+  }
+  return front;
+}
+
+int DeepSeaTreasureFrontPointsWithin(
+    std::span<const std::vector<double>> vectors, double gamma,
+    double rel_tol) {
+  int found = 0;
+  for (const std::array<double, 2>& point : DeepSeaTreasureFront(gamma)) {
+    bool hit = false;
+    for (const std::vector<double>& v : vectors) {
+      if (v.size() != 2) continue;
+      hit = hit || (std::abs(v[0] - point[0]) <= rel_tol * std::abs(point[0]) &&
+                    std::abs(v[1] - point[1]) <= rel_tol * std::abs(point[1]));
+    }
+    found += hit;
+  }
+  return found;
 }
 
 std::shared_ptr<const TabularModel> MakeDeepSeaTreasureModel() {

@@ -17,7 +17,9 @@
 
 #include <array>
 #include <memory>
+#include <span>
 #include <string>
+#include <vector>
 
 #include "dsf/envs/environment.h"
 #include "dsf/envs/tabular/tabular_model.h"
@@ -57,6 +59,19 @@ enum DeepSeaTreasureAction {
 
 // The state index of cell (row, col), or -1 for sea floor or off the grid.
 int DeepSeaTreasureState(int row, int col);
+
+// The Pareto front of discounted vector returns from the start, one point
+// per treasure, nearest first: treasure i reached by a shortest path of
+// n_i = row + col steps gives [value·γ^(n_i − 1), −(1 − γ^n_i)/(1 − γ)]
+// (1 − γ^n over 1 − γ is n at γ = 1). On the convex map every point is
+// optimal for some w (tested against value iteration).
+std::vector<std::array<double, 2>> DeepSeaTreasureFront(double gamma);
+
+// How many front points some vector of `vectors` matches within `rel_tol`
+// relative to the point in both components.
+int DeepSeaTreasureFrontPointsWithin(
+    std::span<const std::vector<double>> vectors, double gamma,
+    double rel_tol);
 
 // The exact model (72 states, 4 actions, 2 features, start state 0).
 std::shared_ptr<const TabularModel> MakeDeepSeaTreasureModel();

@@ -12,12 +12,15 @@ namespace {
 
 constexpr double kGamma = kDeepSeaTreasureGamma;
 
-// The discounted front point of treasure t reached in n = row + col steps:
-// treasure value on the n-th step (t = n − 1), −1 on each of the n steps.
+// The discounted front point of treasure t reached in n = row + col steps
+// (DeepSeaTreasureFront, the function under test).
 std::vector<double> FrontPoint(const DeepSeaTreasureCell& t) {
-  const int n = t.row + t.col;
-  return {t.value * std::pow(kGamma, n - 1),
-          -(1.0 - std::pow(kGamma, n)) / (1.0 - kGamma)};
+  const auto front = DeepSeaTreasureFront(kGamma);
+  for (size_t i = 0; i < kDeepSeaTreasures.size(); ++i) {
+    if (&kDeepSeaTreasures[i] == &t) return {front[i][0], front[i][1]};
+  }
+  ADD_FAILURE() << "not a treasure of kDeepSeaTreasures";
+  return {};
 }
 
 // Right along row 0 to the treasure's column, then down to it.
@@ -204,6 +207,21 @@ TEST(DeepSeaTreasure, EveryFrontPointIsOptimalForSomeWeight) {
     EXPECT_NEAR(psi0[0], points[i][0], 1e-8) << "treasure " << i;
     EXPECT_NEAR(psi0[1], points[i][1], 1e-8) << "treasure " << i;
   }
+}
+
+TEST(DeepSeaTreasure, FrontPointsWithinCountsEachPointOnce) {
+  // the 23.7 point by hand (see above), 1.5% off in the treasure component;
+  // the 0.7 point exactly, twice; a vector of the wrong size is ignored
+  const std::vector<std::vector<double>> vectors = {
+      {19.777976146367074 * 1.015, -17.38313761644132},
+      {0.7, -1.0},
+      {0.7, -1.0},
+      {0.7}};
+  EXPECT_EQ(DeepSeaTreasureFrontPointsWithin(vectors, kGamma, 0.01), 1);
+  EXPECT_EQ(DeepSeaTreasureFrontPointsWithin(vectors, kGamma, 0.02), 2);
+  // γ = 1: the time component is −n
+  EXPECT_DOUBLE_EQ(DeepSeaTreasureFront(1.0).back()[1], -19.0);
+  EXPECT_DOUBLE_EQ(DeepSeaTreasureFront(1.0).back()[0], 23.7);
 }
 
 }  // namespace
