@@ -67,7 +67,7 @@ std::vector<double> NetworkQuantiles(DsfNetwork& net, const Observation& s,
   const torch::Tensor tau =
       torch::tensor(tau_hat, torch::kFloat64)
           .to(torch::kFloat32)
-          .view({1, static_cast<int64_t>(tau_hat.size())});  // [1, K]
+          .view({1, static_cast<int64_t>(tau_hat.size())});    // [1, K]
   const torch::Tensor x = torch::tensor(s.x).view({1, kObs});  // [1, O]
   const torch::Tensor q =
       std::get<0>(net->forward(x, tau)[0].permute({1, 0, 2}).sort(1))
@@ -112,12 +112,10 @@ TEST_F(DsfdqnActingTest, EachCallDrawsNewFractionsAndCurrentStaysAtMidpoints) {
   const Observation s = Obs();
   const Fractions midpoints = FixedFractions(kK);
   Rng rng(5);
-  const std::vector<double> first = learner->ActingPolicy(rng)
-                                        .EvalFractions()
-                                        .tau_hat;
-  const std::vector<double> second = learner->ActingPolicy(rng)
-                                         .EvalFractions()
-                                         .tau_hat;
+  const std::vector<double> first =
+      learner->ActingPolicy(rng).EvalFractions().tau_hat;
+  const std::vector<double> second =
+      learner->ActingPolicy(rng).EvalFractions().tau_hat;
   EXPECT_NE(first, second);
   for (size_t k = 1; k < second.size(); ++k) {
     EXPECT_LE(second[k - 1], second[k]);  // sorted

@@ -81,9 +81,9 @@ class GpiEvaluator {
   // every call (fresh fractions, a parameter update) costs one forward of
   // batch 1 and copies no stacked parameters: the training loop's acting
   // policy with IQN fractions (Learner::ActingPolicy) is this extra.
-  GpiChoice Choose(std::span<const Policy* const> library,
-                   const Policy& extra, const Observation& s,
-                   std::span<const double> w, const RiskOperator& risk);
+  GpiChoice Choose(std::span<const Policy* const> library, const Policy& extra,
+                   const Observation& s, std::span<const double> w,
+                   const RiskOperator& risk);
 
   // Parameter copies the batched path has made so far (its refreshes()),
   // for tests and logs: a frozen library is copied once.

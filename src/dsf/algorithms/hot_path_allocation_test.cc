@@ -141,8 +141,8 @@ TEST(HotPath, IqnActingKeepsNoMemoryPerStep) {
   const auto steps = [&](int n) {
     for (int step = 0; step < n; ++step) {
       const Policy& acting = learner.ActingPolicy(rng);
-      const int action = gpi.Choose(library, acting, current.obs, w, *risk)
-                             .action;
+      const int action =
+          gpi.Choose(library, acting, current.obs, w, *risk).action;
       env->Step(action, &next);
       learner.Observe(
           {current.obs, action, next.phi, next.obs, next.terminated}, rng);

@@ -188,8 +188,8 @@ TEST_F(TrainTaskActingTest, SampledOneQuantileActsAtADrawNotTheMidpoint) {
 TEST_F(TrainTaskActingTest, SampledCvarActsAtTheLowerOfTwoSortedDraws) {
   const double share = ShareOfActionOne("sampled", 2, "cvar(0.5)");
   const double want = (1.0 - kTauStar) * (1.0 - kTauStar);
-  std::printf("K = 2 cvar(0.5): share of action 1 %.4f, expected %.4f\n",
-              share, want);
+  std::printf("K = 2 cvar(0.5): share of action 1 %.4f, expected %.4f\n", share,
+              want);
   EXPECT_NEAR(share, want, 0.03);
   EXPECT_EQ(ShareOfActionOne("fixed", 2, "cvar(0.5)"), 0.0);
 }
@@ -247,9 +247,9 @@ GpiChoice BruteForce(const std::vector<const Policy*>& policies,
     std::vector<double> q(kA * block);
     p->Quantiles(s, q);
     for (int a = 0; a < kA; ++a) {
-      values.push_back(RiskValue(
-          risk, std::span<const double>(q).subspan(a * block, block), w, f.tau,
-          f.tau_hat));
+      values.push_back(
+          RiskValue(risk, std::span<const double>(q).subspan(a * block, block),
+                    w, f.tau, f.tau_hat));
     }
   }
   return GpiArgmax(values, static_cast<int>(policies.size()), kA);
@@ -317,7 +317,8 @@ struct TrainedRun {
   std::vector<torch::Tensor> params;
 };
 
-LearnerConfig DeepConfig(const std::string& kind, const std::string& fractions) {
+LearnerConfig DeepConfig(const std::string& kind,
+                         const std::string& fractions) {
   LearnerConfig config;
   config.kind = kind;
   for (DeepTrainConfig* train : {&config.dsfdqn.train, &config.sfdqn.train}) {
@@ -397,10 +398,10 @@ std::vector<torch::Tensor> OnlineParams(Learner& learner) {
 // A first task (library member), then `steps` of a second one with
 // TrainTask, or with the loop before acting policies when `before`.
 TrainedRun TrainTwoTasks(const LearnerConfig& config, const RiskOperator& risk,
-                  uint64_t seed, bool before, int64_t steps = 150) {
+                         uint64_t seed, bool before, int64_t steps = 150) {
   RecordingEnv env(SmallMdp());
-  auto learner = std::move(
-      MakeLearner(config, env.Spec(), env.Model(), risk).value());
+  auto learner =
+      std::move(MakeLearner(config, env.Spec(), env.Model(), risk).value());
   TrainTaskConfig train;
   train.steps = 100;
   train.epsilon = 0.2;
@@ -414,8 +415,8 @@ TrainedRun TrainTwoTasks(const LearnerConfig& config, const RiskOperator& risk,
   const std::vector<double> w = {0.2, 0.8};
   TrainedRun run;
   if (before) {
-    run.actions = LoopBeforeActingPolicies(env, *learner, library, w, risk,
-                                           train, rng);
+    run.actions =
+        LoopBeforeActingPolicies(env, *learner, library, w, risk, train, rng);
     EXPECT_EQ(run.actions, env.actions);
   } else {
     TrainTask(env, *learner, library, w, risk, train, rng);
