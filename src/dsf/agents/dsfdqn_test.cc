@@ -344,11 +344,12 @@ Accuracy TrainAndMeasure(Mdp& mdp, const DsfdqnConfig& config,
 // Seed 106 with one feature vector per (s, a, s') has the largest optimal
 // action gap of seeds 0..199 for w = (0.3, 0.7) (0.042, ψ range 1.30; the
 // SFDQN test's MDP), and ψ means that differ more between states than with
-// two averaged variants (seed 50's ψ range is 0.80 at about the same return
-// spread), so errors that scale with the spread are smaller against the
-// range. The buffer holds 400k transitions: ψ of the greedy policy solved on
-// the empirical model of those transitions is within 0.9-1.4% of the oracle
-// (seed 50 at 100k: 3.1%), the floor of any learner on them.
+// two averaged variants (seed 50's ψ range is 0.80): at H 64 and 8000
+// updates the max ψ error is 0.084 on seed 50 against 0.057 (fixed) and
+// 0.047 (sampled) on seed 106. The buffer holds 400k transitions: ψ of the
+// greedy policy solved on the empirical model of those transitions is within
+// 0.9-1.4% of the oracle (seed 50 at 100k: 3.1%), the floor of any learner on
+// them.
 //
 // Settings, from measurements (max ψ error, max W1 over the ranges, train
 // seed 0 unless stated; the SmallConfig budget of 1500 updates at H 64 on
@@ -362,20 +363,21 @@ Accuracy TrainAndMeasure(Mdp& mdp, const DsfdqnConfig& config,
 //   - B·N = 512 rows per update, as batch 16 × N = M = K = 32: batch 32 ×
 //     16 gives the same for fixed (0.033-0.034, 0.031-0.042) and worse for
 //     sampled (0.045, 0.048, 0.054 over three seeds) and proposed (0.138,
-//     0.087 after 12000: the network is trained at the proposal's fractions and
-//     evaluated at the midpoints, so fewer fractions interpolate worse);
+//     0.087 after 12000: the network is trained at the proposal's
+//     fractions and evaluated at the midpoints, so fewer fractions
+//     interpolate worse);
 //   - no help: 64 cosines, κ = 0.02 or 0.05, no termination, an entropy
-//     bonus on the proposal (0.05 to 2), proposal lr 1e-4; loss "marginal"
-//     alone gives about the same maxima as "both".
+//     bonus on the proposal (0.01 to 2), proposal lr 3e-4 (0.075) or 3e-3
+//     (0.055); loss "marginal" alone gives about the same maxima as "both".
 // Measured with these settings over train seeds 0, 1, 2 (collection and
 // minibatch stream 5, 6, 7), max ψ error / max W1:
 //   fixed    0.039 / 0.046, 0.037 / 0.046, 0.036 / 0.044
 //   sampled  0.034 / 0.045, 0.049 / 0.059, 0.042 / 0.053
 //   proposed 0.061 / 0.049, 0.043 / 0.044, 0.049 / 0.050
-// (mean ψ error 1.1% for fixed and sampled, 1.7% for proposed). Fixed and
-// sampled meet both limits on every seed; proposed meets the W1 limit but
-// its ψ error exceeds 5% on seed 0, so its ψ tolerance is the measured
-// spread with a margin. An untrained network (outputs ≈ 0) is off by over
+// (mean ψ error 1.1% for fixed and sampled, 1.7% for proposed; about 22 s,
+// 22 s and 31 s of one core). Fixed and sampled meet both limits on every
+// seed; proposed meets the W1 limit but its ψ error exceeds 5% on seed 0,
+// so its ψ tolerance is the measured spread with a margin. An untrained network (outputs ≈ 0) is off by over
 // 100% of the range in ψ, one trained without bootstrapping or on the
 // wrong actions' rows by far more.
 DsfdqnConfig AccuracyConfig(const std::string& fractions) {
