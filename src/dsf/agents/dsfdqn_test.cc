@@ -377,9 +377,9 @@ Accuracy TrainAndMeasure(Mdp& mdp, const DsfdqnConfig& config,
 // (mean ψ error 1.1% for fixed and sampled, 1.7% for proposed; about 22 s,
 // 22 s and 31 s of one core). Fixed and sampled meet both limits on every
 // seed; proposed meets the W1 limit but its ψ error exceeds 5% on seed 0,
-// so its ψ tolerance is the measured spread with a margin. An untrained network (outputs ≈ 0) is off by over
-// 100% of the range in ψ, one trained without bootstrapping or on the
-// wrong actions' rows by far more.
+// so its ψ tolerance is the measured spread with a margin. An untrained network
+// (outputs ≈ 0) is off by over 100% of the range in ψ, one trained without
+// bootstrapping or on the wrong actions' rows by far more.
 DsfdqnConfig AccuracyConfig(const std::string& fractions) {
   DsfdqnConfig config = SmallConfig(fractions);
   config.network.hidden = 128;
