@@ -150,7 +150,9 @@ void DsfdqnConfig::Fields(FieldVisitor& v) {
            .min = 1.0,
            .max = 1024.0});
   v.Field("eval_quantiles", eval_quantiles,
-          {.help = "K, fixed midpoints for acting and evaluation (paper: 32)",
+          {.help = "K, quantiles for acting and evaluation (paper: 32): "
+                   "evaluation at the K fixed midpoints; IQN (sampled) acts "
+                   "during training at K fresh U(0, 1) draws",
            .min = 1.0,
            .max = 1024.0});
   v.Field("kappa", kappa,

@@ -94,7 +94,9 @@ struct DsfdqnConfig {
   std::string loss = "both";          // "both" | "marginal" | "projected"
   int num_quantiles = 32;   // N, online fractions per update
   int target_quantiles = 32;  // M, target fractions per update
-  int eval_quantiles = 32;    // K, fixed midpoints for acting and evaluation
+  // K: evaluation (and acting, except IQN) at the K fixed midpoints; IQN
+  // (sampled) acts during training at K fresh sorted U(0, 1) draws
+  int eval_quantiles = 32;
   double kappa = 1.0;         // Huber threshold κ of the quantile loss
   FractionProposalConfig proposal;  // "proposed" only; N is num_quantiles
   void Fields(FieldVisitor& v);

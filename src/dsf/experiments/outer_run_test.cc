@@ -223,5 +223,29 @@ TEST(DstRdsfols, TabularDsfRecoversAtLeastNineFrontPoints) {
   fs::remove_all(out);
 }
 
+TEST(DstRdsfolsDeep, ShippedConfigRunsEndToEndAtATinyBudget) {
+  // the shipped deep config with 2 iterations of 300 steps: DSFDQN on the
+  // one-hot cells runs through OLS, and the summary counts the front (the
+  // budget recovers nothing to speak of; the shipped one is measured in the
+  // config's comments)
+  const std::string out = TempDir("dst_rdsfols_deep");
+  const RunResult r = RunConfigFile(
+      "dst_rdsfols_deep.toml",
+      {"train.steps=300", "learner.dsfdqn.learning_starts=100",
+       "learner.dsfdqn.replay.capacity=1000",
+       "ols.max_iterations=2", "eval.test_tasks=2"},
+      out);
+  ASSERT_FALSE(r.run_dir.empty());
+  EXPECT_EQ(r.iterations, 2);
+  EXPECT_EQ(r.resolved.learner.kind, "dsfdqn");
+  const auto summary =
+      nlohmann::json::parse(*ReadFile(r.run_dir + "/summary.json"));
+  EXPECT_EQ(summary.at("front_points").get<int>(), 10);
+  const int within = summary.at("front_points_within_2pct").get<int>();
+  EXPECT_GE(within, 0);
+  EXPECT_LE(within, static_cast<int>(r.ccs_vectors.size()));
+  fs::remove_all(out);
+}
+
 }  // namespace
 }  // namespace dsf
