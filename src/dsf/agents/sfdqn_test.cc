@@ -267,8 +267,8 @@ TEST(SfdqnLearner, CurrentSharesTheOnlineNetworkAndFinishHandsItOver) {
 // test: γ = 0.6, uniform random behaviour. Seed 106 (one feature vector per
 // (s, a, s')) has the largest optimal action gap of seeds 0..199 (0.042;
 // the ψ range is 1.30), so the greedy policy settles. The buffer holds all
-// 400k transitions (about 1.3k per (s, a): sampling noise of the data well
-// under the tolerance), then 5000 updates at batch 512 and lr 2e-4.
+// 400k transitions (6.7k per (s, a) on average, at least about 2.2k on
+// this MDP: sampling noise of the data well under the tolerance), then 5000 updates at batch 512 and lr 2e-4.
 // Measured: max error 2.9% of the range (mean 0.7%).
 TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
   SetTorchThreads(1, 1);
