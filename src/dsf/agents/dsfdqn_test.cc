@@ -21,9 +21,7 @@
 namespace dsf {
 namespace {
 
-std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
-  return std::move(MakeRiskOperator(spec).value());
-}
+using testing::Risk;
 
 class DsfdqnTest : public ::testing::Test {
  protected:

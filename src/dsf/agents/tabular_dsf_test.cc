@@ -21,9 +21,7 @@ namespace {
 using testing::TinySpec;
 using testing::State;
 
-std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
-  return std::move(MakeRiskOperator(spec).value());
-}
+using testing::Risk;
 
 TEST(SortQuantileColumns, SortsEachFeatureIndependently) {
   // [N=3, D=2]: column 0 = (3, 1, 2) → (1, 2, 3); column 1 = (0, 5, -1) →

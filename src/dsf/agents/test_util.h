@@ -2,7 +2,12 @@
 #ifndef DSF_AGENTS_TEST_UTIL_H_
 #define DSF_AGENTS_TEST_UTIL_H_
 
+#include <memory>
+#include <string>
+#include <utility>
+
 #include "dsf/envs/environment.h"
+#include "dsf/risk/risk_operator.h"
 
 namespace dsf::testing {
 
@@ -24,6 +29,11 @@ inline Observation State(int s) {
   obs.x = {static_cast<float>(s)};
   obs.state = s;
   return obs;
+}
+
+// The risk operator of a spec the test knows is valid (aborts otherwise).
+inline std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
+  return std::move(MakeRiskOperator(spec).value());
 }
 
 }  // namespace dsf::testing

@@ -9,6 +9,7 @@
 #include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/tabular_sf.h"
+#include "dsf/agents/test_util.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/core/rng.h"
 #include "dsf/core/weights.h"
@@ -31,9 +32,7 @@ constexpr int kB = 6;
 // order 1, so they agree to ~1e-6. The bound is 1e-5.
 constexpr double kTol = 1e-5;
 
-std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
-  return std::move(MakeRiskOperator(spec).value());
-}
+using testing::Risk;
 
 class BatchedGpiTest : public ::testing::Test {
  protected:

@@ -17,9 +17,7 @@
 namespace dsf {
 namespace {
 
-std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
-  return std::move(MakeRiskOperator(spec).value());
-}
+using testing::Risk;
 
 using testing::State;
 

@@ -15,6 +15,7 @@
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/dsfdqn.h"
 #include "dsf/agents/learners.h"
+#include "dsf/agents/test_util.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/algorithms/train_task.h"
 #include "dsf/envs/tabular/random_mdp.h"
@@ -24,9 +25,7 @@
 namespace dsf {
 namespace {
 
-std::unique_ptr<RiskOperator> Risk(const std::string& spec) {
-  return std::move(MakeRiskOperator(spec).value());
-}
+using testing::Risk;
 
 class TrainTaskActingTest : public ::testing::Test {
  protected:
