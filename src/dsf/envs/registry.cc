@@ -78,32 +78,31 @@ const std::vector<EnvEntry>& Table() {
   static const std::vector<EnvEntry> table = [] {
     const RandomMdpConfig mdp;
     std::vector<EnvEntry> t;
-    t.push_back({"deep_sea_treasure",
-                 "11x11 submarine grid, 10 treasures on a convex front, "
-                 "phi = [treasure, -1 per step] (Yang et al. 2019); "
-                 "observation (row, col) * scale, or one_hot=1 for the "
-                 "one-hot of the cell",
-                 {{"one_hot", ParamKind::kInt, 0.0},
-                  {"scale", ParamKind::kDouble, 1.0}},
-                 [](const EnvArgs& args, std::string name)
-                     -> StatusOr<std::unique_ptr<Environment>> {
-                   const int one_hot = args.Int("one_hot");
-                   const double scale = args.Double("scale");
-                   if (one_hot != 0 && one_hot != 1) {
-                     return Status::InvalidArgument(
-                         "deep_sea_treasure: one_hot = " +
-                         std::to_string(one_hot) +
-                         " must be 0 (coordinates) or 1 (one-hot cell)");
-                   }
-                   if (!(scale > 0.0) || !std::isfinite(scale)) {
-                     return Status::InvalidArgument(
-                         "deep_sea_treasure: scale must be a finite number "
-                         "> 0 (0.1 maps the grid onto [0, 1])");
-                   }
-                   return MakeDeepSeaTreasure(
-                       std::move(name),
-                       {.one_hot = one_hot == 1, .scale = scale});
-                 }});
+    t.push_back(
+        {"deep_sea_treasure",
+         "11x11 submarine grid, 10 treasures on a convex front, "
+         "phi = [treasure, -1 per step] (Yang et al. 2019); "
+         "observation (row, col) * scale, or one_hot=1 for the "
+         "one-hot of the cell",
+         {{"one_hot", ParamKind::kInt, 0.0},
+          {"scale", ParamKind::kDouble, 1.0}},
+         [](const EnvArgs& args,
+            std::string name) -> StatusOr<std::unique_ptr<Environment>> {
+           const int one_hot = args.Int("one_hot");
+           const double scale = args.Double("scale");
+           if (one_hot != 0 && one_hot != 1) {
+             return Status::InvalidArgument(
+                 "one_hot = " + std::to_string(one_hot) +
+                 " must be 0 (coordinates) or 1 (one-hot cell)");
+           }
+           if (!(scale > 0.0) || !std::isfinite(scale)) {
+             return Status::InvalidArgument(
+                 "scale must be a finite number "
+                 "> 0 (0.1 maps the grid onto [0, 1])");
+           }
+           return MakeDeepSeaTreasure(
+               std::move(name), {.one_hot = one_hot == 1, .scale = scale});
+         }});
     t.push_back({"four_room",
                  "13x13 four rooms, 12 shapes of 3 types to collect then the "
                  "goal, phi = one-hot of the type (Barreto et al. 2017)",
