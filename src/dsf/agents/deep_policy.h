@@ -52,9 +52,15 @@ class SfNetPolicy final : public Policy {
   uint64_t version_ = 0;
 };
 
-// DSFDQN policy: D_τ(s, ·) = network(s, τ) [A, D], evaluated at the K fixed
-// midpoints τ̂_k = (2k+1)/2K (DESIGN.md §7: evaluation is deterministic,
-// whatever fractions the learner trained with).
+// DSFDQN policy: D_τ(s, ·) = network(s, τ) [A, D], evaluated
+// deterministically (DESIGN.md §7) at
+//   - the K fixed midpoints τ̂_k = (2k+1)/2K for fixed (QR-DQN) and sampled
+//     (IQN) training fractions, or
+//   - the fractions its FQF proposal net gives for s, for proposed training
+//     fractions: the network was trained only there, and FQF's value is
+//     Σ_k (τ_{k+1} − τ_k) D(τ̂_k) at them (Yang et al. 2019). Measured on
+//     the DSFDQN acceptance MDP, the midpoints instead underestimate ψ of
+//     such a network by up to 6.1% of the ψ range, its own fractions by 4.0%.
 //
 // The one exception is the IQN learner's acting view (DsfdqnLearner::
 // ActingPolicy): a second policy on the online network whose fractions are
@@ -63,21 +69,34 @@ class SfNetPolicy final : public Policy {
 // members and Current() are never resampled.
 class DsfNetPolicy final : public Policy {
  public:
-  // REQUIRES: eval_quantiles >= 1.
+  // At K = eval_quantiles midpoints. REQUIRES: eval_quantiles >= 1.
   DsfNetPolicy(DsfNetwork network, std::vector<double> task,
                int eval_quantiles);
+  // At the fractions `proposal` gives for each state (K = its
+  // num_fractions()); proposal reads network's torso embedding.
+  // REQUIRES: proposal->embedding_dim() == network->hidden().
+  DsfNetPolicy(DsfNetwork network, std::vector<double> task,
+               FractionProposalNet proposal);
 
   PolicyKind Kind() const override { return PolicyKind::kDsfNet; }
   int NumActions() const override { return network_->num_actions(); }
   int FeatureDim() const override { return network_->feature_dim(); }
   int NumQuantiles() const override { return eval_.size(); }
   std::span<const double> Task() const override { return task_; }
-  // The mean of D(s, a): the average of the K quantiles (equal masses).
+  // The mean of D(s, a): Σ_k (τ_{k+1} − τ_k) D(τ̂_k), the average of the K
+  // quantiles at the midpoints.
   void Psi(const Observation& s, std::span<double> out) const override;
   // [A*K*D], each feature's K quantiles sorted along τ (monotone
   // rearrangement, DESIGN.md §6).
   void Quantiles(const Observation& s, std::span<double> out) const override;
-  const Fractions& EvalFractions() const override { return eval_; }
+  // REQUIRES: !FractionsDependOnState() (a proposal policy has none).
+  const Fractions& EvalFractions() const override;
+  bool FractionsDependOnState() const override { return !proposal_.is_empty(); }
+  bool FractionsVary() const override {
+    return FractionsDependOnState() || !at_midpoints_;
+  }
+  void QuantilesAt(const Observation& s, std::span<double> out,
+                   Fractions* fractions) const override;
 
   // Replaces the evaluation fractions by K fresh sorted τ̂ ~ U(0,1) with
   // edges k/K (SampledFractions(K, rng)), so that risk operators apply
@@ -85,13 +104,17 @@ class DsfNetPolicy final : public Policy {
   // place (no reallocation) and version() changes. From the first call on,
   // at_midpoints() is false and the batched library evaluator refuses the
   // policy (it evaluates every slot at shared midpoints).
+  // REQUIRES: !FractionsDependOnState().
   void ResampleFractions(Rng& rng);
   // True until the first ResampleFractions.
   bool at_midpoints() const { return at_midpoints_; }
 
   const DsfNetwork& network() const { return network_; }
+  // The FQF proposal net; empty (is_empty()) for a midpoint policy.
+  const FractionProposalNet& proposal() const { return proposal_; }
   // The K evaluation fractions τ̂ as a [1, K] float tensor: the midpoints,
-  // or the last samples after ResampleFractions.
+  // or the last samples after ResampleFractions. Unused by a proposal
+  // policy.
   const torch::Tensor& eval_tau() const { return eval_tau_; }
   uint64_t version() const { return version_; }
   void MarkChanged() { ++version_; }
@@ -99,8 +122,12 @@ class DsfNetPolicy final : public Policy {
  private:
   // eval_tau_ = eval_.tau_hat in float.
   void WriteEvalTau();
+  // D at this policy's fractions for s, [1, K, A, D] (no gradient); for a
+  // proposal policy also those fractions into *fractions (if not null).
+  torch::Tensor Forward(const Observation& s, Fractions* fractions) const;
 
   DsfNetwork network_;
+  FractionProposalNet proposal_{nullptr};
   std::vector<double> task_;
   Fractions eval_;
   torch::Tensor eval_tau_;  // [1, K]

@@ -45,7 +45,8 @@ bool Get(std::istream& in, T* v) {
 }
 
 constexpr char kMagic[8] = {'D', 'S', 'F', 'D', 'Q', 'N', 'S', 'T'};
-constexpr uint32_t kVersion = 1;
+// Version 2 added the finished networks' proposal nets ("proposed").
+constexpr uint32_t kVersion = 2;
 
 }  // namespace
 
@@ -99,7 +100,8 @@ torch::Tensor TakenActionQuantiles(const DsfNetParams& p,
   // the taken action's head rows
   const torch::Tensor w =
       p.head_w.view({a, d, h_dim}).index_select(0, action);  // [B, D, H]
-  const torch::Tensor b = p.head_b.view({a, d}).index_select(0, action);  // [B, D]
+  const torch::Tensor b =
+      p.head_b.view({a, d}).index_select(0, action);            // [B, D]
   return torch::baddbmm(b.unsqueeze(1), h, w.transpose(1, 2));  // [B, N, D]
 }
 
@@ -111,24 +113,65 @@ torch::Tensor RiskValues(const torch::Tensor& q, const torch::Tensor& w,
   DSF_CHECK_EQ(w.numel(), d);
   // monotone rearrangement per feature, then Z = Dᵀw
   const torch::Tensor sorted = std::get<0>(q.sort(/*dim=*/1));  // [B, K, A, D]
-  const torch::Tensor z = torch::matmul(sorted, w);              // [B, K, A]
+  const torch::Tensor z = torch::matmul(sorted, w);             // [B, K, A]
   if (risk.op().IsLinear()) {
     // Σ_k c_k z_k
     const std::span<const double> c = risk.weights();
     const torch::Tensor ct =
-        torch::tensor(std::vector<double>(c.begin(), c.end()),
-                      torch::kFloat64)
+        torch::tensor(std::vector<double>(c.begin(), c.end()), torch::kFloat64)
             .to(z.scalar_type());
     return (z * ct.view({1, k, 1})).sum(1);  // [B, A]
   }
   // not linear (mean-variance): the operator itself on each sorted column
   const torch::Tensor zc =
       z.to(torch::kFloat64).permute({0, 2, 1}).contiguous();  // [B, A, K]
-  torch::Tensor out = torch::empty({b, a}, torch::kFloat64);    // [B, A]
+  torch::Tensor out = torch::empty({b, a}, torch::kFloat64);  // [B, A]
   const double* zp = zc.data_ptr<double>();
   double* op = out.data_ptr<double>();
   for (int64_t r = 0; r < b * a; ++r) {
     op[r] = risk.Evaluate(std::span<const double>(zp + r * k, k));
+  }
+  return out.to(z.scalar_type());
+}
+
+torch::Tensor RiskValuesAt(const torch::Tensor& q, const torch::Tensor& tau,
+                           const torch::Tensor& w, const RiskOperator& risk) {
+  DSF_CHECK_EQ(q.dim(), 4);
+  const int64_t b = q.size(0), k = q.size(1), a = q.size(2), d = q.size(3);
+  DSF_CHECK_EQ(tau.dim(), 2);
+  DSF_CHECK_EQ(tau.size(0), b);
+  DSF_CHECK_EQ(tau.size(1), k + 1);
+  DSF_CHECK_EQ(w.numel(), d);
+  // monotone rearrangement per feature, then Z = Dᵀw
+  const torch::Tensor sorted = std::get<0>(q.sort(/*dim=*/1));  // [B, K, A, D]
+  const torch::Tensor z = torch::matmul(sorted, w);             // [B, K, A]
+  const torch::Tensor edges = tau.to(torch::kFloat64).contiguous();  // [B, K+1]
+  const double* t = edges.data_ptr<double>();
+  std::vector<double> mid(k);
+  if (risk.IsLinear()) {
+    // Σ_k c_k z_k with each row's bin weights c [B, K]
+    torch::Tensor c = torch::empty({b, k}, torch::kFloat64);
+    double* cp = c.data_ptr<double>();
+    for (int64_t r = 0; r < b; ++r) {
+      const std::span<const double> row(t + r * (k + 1), k + 1);
+      for (int64_t j = 0; j < k; ++j) mid[j] = 0.5 * (row[j] + row[j + 1]);
+      risk.BinWeights(row, mid, std::span<double>(cp + r * k, k));
+    }
+    return (z * c.to(z.scalar_type()).unsqueeze(2)).sum(1);  // [B, A]
+  }
+  // not linear (mean-variance): the operator on each sorted column
+  const torch::Tensor zc =
+      z.to(torch::kFloat64).permute({0, 2, 1}).contiguous();  // [B, A, K]
+  torch::Tensor out = torch::empty({b, a}, torch::kFloat64);  // [B, A]
+  const double* zp = zc.data_ptr<double>();
+  double* op = out.data_ptr<double>();
+  for (int64_t r = 0; r < b; ++r) {
+    const std::span<const double> row(t + r * (k + 1), k + 1);
+    for (int64_t j = 0; j < k; ++j) mid[j] = 0.5 * (row[j] + row[j + 1]);
+    for (int64_t i = 0; i < a; ++i) {
+      op[r * a + i] = risk.Evaluate(
+          std::span<const double>(zp + (r * a + i) * k, k), row, mid);
+    }
   }
   return out.to(z.scalar_type());
 }
@@ -144,19 +187,19 @@ torch::Tensor ActionRiskValues(const DsfNetParams& p,
   const torch::Tensor h = HiddenFeatures(p, embedding, eval_tau);  // [B, K, H]
   const std::span<const double> c = risk.weights();
   const bool uniform =
-      risk.op().IsLinear() &&
-      std::all_of(c.begin(), c.end(),
-                  [&](double x) { return std::abs(x - c[0]) <= 1e-12; });
+      risk.op().IsLinear() && std::all_of(c.begin(), c.end(), [&](double x) {
+        return std::abs(x - c[0]) <= 1e-12;
+      });
   if (uniform) {
     // mean over K commutes with the affine head: scalarize the head with w
     const torch::Tensor head_w =
-        (p.head_w.view({a, d, h_dim}) * w.view({1, d, 1})).sum(1);  // [A, H]
+        (p.head_w.view({a, d, h_dim}) * w.view({1, d, 1})).sum(1);     // [A, H]
     const torch::Tensor head_b = torch::mv(p.head_b.view({a, d}), w);  // [A]
-    return torch::addmm(head_b, h.mean(1), head_w.t());  // [B, A]
+    return torch::addmm(head_b, h.mean(1), head_w.t());                // [B, A]
   }
-  const torch::Tensor q = torch::linear(h, p.head_w, p.head_b)
-                              .view({b, k, a, d});  // [B, K, A, D]
-  return RiskValues(q, w, risk);                    // [B, A]
+  const torch::Tensor q =
+      torch::linear(h, p.head_w, p.head_b).view({b, k, a, d});  // [B, K, A, D]
+  return RiskValues(q, w, risk);                                // [B, A]
 }
 
 Status ValidateDsfdqnConfig(const DsfdqnConfig& config) {
@@ -231,19 +274,22 @@ void DsfdqnLearner::MakeNetworks() {
   if (fraction_kind_ == FractionKind::kProposed) {
     proposal_ = FractionProposalNet(online_->hidden(), config_.proposal);
     proposal_optimizer_ = std::make_unique<torch::optim::Adam>(
-        proposal_->parameters(), torch::optim::AdamOptions(config_.proposal.lr));
+        proposal_->parameters(),
+        torch::optim::AdamOptions(config_.proposal.lr));
   }
 }
 
 void DsfdqnLearner::CacheParams() {
   online_params_ = ParamsOf(*online_);
   target_params_ = ParamsOf(*target_);
-  current_ = std::make_unique<DsfNetPolicy>(online_, w_,
-                                            config_.eval_quantiles);
+  current_ =
+      fraction_kind_ == FractionKind::kProposed
+          ? std::make_unique<DsfNetPolicy>(online_, w_, proposal_)
+          : std::make_unique<DsfNetPolicy>(online_, w_, config_.eval_quantiles);
   acting_.reset();
   if (fraction_kind_ == FractionKind::kSampled) {
-    acting_ = std::make_unique<DsfNetPolicy>(online_, w_,
-                                             config_.eval_quantiles);
+    acting_ =
+        std::make_unique<DsfNetPolicy>(online_, w_, config_.eval_quantiles);
   }
 }
 
@@ -289,24 +335,39 @@ void DsfdqnLearner::FillUniform(Rng& rng, torch::Tensor& t) {
   for (int64_t i = 0; i < n; ++i) p[i] = static_cast<float>(rng.Uniform());
 }
 
+torch::Tensor DsfdqnLearner::NextValues(const DsfNetParams& params,
+                                        DsfNetwork& net,
+                                        FractionProposalNet& proposal,
+                                        const torch::Tensor& next_obs,
+                                        const torch::Tensor& eval_tau) {
+  const torch::Tensor e = net->Embed(next_obs);  // [B, H]
+  if (proposal.is_empty()) {
+    return ActionRiskValues(params, e, eval_tau, w_tensor_,
+                            eval_risk_);  // [B, A]
+  }
+  // FQF: the quantiles at this network's proposal for s'
+  const ProposedFractions f = proposal->forward(e);  // [B, K(+1)]
+  return RiskValuesAt(net->Quantiles(e, f.tau_hat), f.tau, w_tensor_,
+                      risk_);  // [B, A]
+}
+
 torch::Tensor DsfdqnLearner::TargetActions(const torch::Tensor& next_obs) {
   DSF_CHECK_MSG(in_task_, "TargetActions outside a task");
   torch::NoGradGuard no_grad;
   const int64_t b = next_obs.size(0);
-  const torch::Tensor eval_tau =
-      b == eval_tau_.size(0) ? eval_tau_
-                             : MidpointRows(b, config_.eval_quantiles);
+  const torch::Tensor eval_tau = b == eval_tau_.size(0)
+                                     ? eval_tau_
+                                     : MidpointRows(b, config_.eval_quantiles);
   // this policy's φ[D(s', b)ᵀw] [B, A] (Algorithm 1, line 15)
-  torch::Tensor values = ActionRiskValues(
-      online_params_, online_->Embed(next_obs), eval_tau, w_tensor_,
-      eval_risk_);  // [B, A]
+  torch::Tensor values =
+      NextValues(online_params_, online_, proposal_, next_obs, eval_tau);
   if (config_.train.target_action == "gpi") {
     // DGPI: the best over the finished networks too (Definition 2)
     for (size_t i = 0; i < finished_.size(); ++i) {
-      values = torch::maximum(
-          values, ActionRiskValues(finished_params_[i],
-                                   finished_[i]->Embed(next_obs), eval_tau,
-                                   w_tensor_, eval_risk_));  // [B, A]
+      values =
+          torch::maximum(values, NextValues(finished_params_[i], finished_[i],
+                                            finished_proposals_[i], next_obs,
+                                            eval_tau));  // [B, A]
     }
   }
   return values.argmax(1);  // [B]
@@ -346,7 +407,7 @@ void DsfdqnLearner::Update(Rng& rng) {
   {
     torch::NoGradGuard no_grad;
     const torch::Tensor next_action = TargetActions(t.next_obs);  // [B]
-    torch::Tensor target_tau;                                      // [B, M]
+    torch::Tensor target_tau;                                     // [B, M]
     switch (fraction_kind_) {
       case FractionKind::kFixed:
         target_tau = fixed_target_tau_;
@@ -371,13 +432,14 @@ void DsfdqnLearner::Update(Rng& rng) {
         next_action);  // [B, M, D]
     const torch::Tensor bootstrap =
         (gamma_ * (1.0f - t.terminated)).view({b, 1, 1});  // [B, 1, 1]
-    target = torch::addcmul(t.phi.unsqueeze(1), bootstrap, next_q);  // [B, M, D]
+    target =
+        torch::addcmul(t.phi.unsqueeze(1), bootstrap, next_q);  // [B, M, D]
   }
 
   // The quantile loss of config.loss with importance weights (line 16).
   const torch::Tensor sample_loss =
       DsfSampleLoss(loss_kind_, pred, tau_hat, target, target_mass, w_tensor_,
-                    config_.kappa);                                // [B]
+                    config_.kappa);                               // [B]
   torch::Tensor loss = WeightedMeanLoss(sample_loss, t.weights);  // []
 
   // FQF fraction loss on Z = Dᵀw of the taken action, with the quantile
@@ -393,7 +455,8 @@ void DsfdqnLearner::Update(Rng& rng) {
                                t.action),
           w_tensor_);
     }
-    const torch::Tensor z_hat = torch::matmul(pred.detach(), w_tensor_);  // [B, N]
+    const torch::Tensor z_hat =
+        torch::matmul(pred.detach(), w_tensor_);  // [B, N]
     const torch::Tensor fraction_loss =
         FractionLoss(proposed.tau, z_edges, z_hat, proposed.entropy,
                      config_.proposal.entropy_coef);  // []
@@ -436,6 +499,7 @@ std::unique_ptr<Policy> DsfdqnLearner::FinishTask() {
   DSF_CHECK_MSG(in_task_, "FinishTask without BeginTask");
   in_task_ = false;
   finished_.push_back(online_);
+  finished_proposals_.push_back(proposal_);
   finished_params_.push_back(online_params_);
   finished_w_.push_back(w_);
   current_->MarkChanged();
@@ -470,6 +534,11 @@ Status DsfdqnLearner::SaveState(std::ostream& out) const {
   for (size_t i = 0; i < finished_.size(); ++i) {
     for (double x : finished_w_[i]) Put(out, x);
     if (Status s = WriteModule(*finished_[i], out); !s.ok()) return s;
+    if (fraction_kind_ == FractionKind::kProposed) {
+      if (Status s = WriteModule(*finished_proposals_[i], out); !s.ok()) {
+        return s;
+      }
+    }
   }
   if (in_task_) {
     for (double x : w_) Put(out, x);
@@ -501,11 +570,11 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
         "DSFDQN learner state version " + std::to_string(version) +
         ", this build reads version " + std::to_string(kVersion));
   }
-  const char* names[] = {"obs_dim",          "num_actions",
-                         "feature_dim",      "network.hidden",
-                         "network.num_cosines", "num_quantiles",
-                         "target_quantiles", "eval_quantiles",
-                         "fractions",        "proposal.hidden"};
+  const char* names[] = {
+      "obs_dim",          "num_actions",         "feature_dim",
+      "network.hidden",   "network.num_cosines", "num_quantiles",
+      "target_quantiles", "eval_quantiles",      "fractions",
+      "proposal.hidden"};
   const int32_t want[] = {obs_dim_,
                           num_actions_,
                           feature_dim_,
@@ -518,7 +587,8 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
                           config_.proposal.hidden};
   for (size_t i = 0; i < std::size(want); ++i) {
     int32_t got = 0;
-    if (!Get(in, &got)) return Status::InvalidArgument("truncated DSFDQN state");
+    if (!Get(in, &got))
+      return Status::InvalidArgument("truncated DSFDQN state");
     if (got != want[i]) {
       return Status::InvalidArgument(
           std::string("DSFDQN state has ") + names[i] + " = " +
@@ -545,6 +615,7 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
   };
   // finished networks
   std::vector<DsfNetwork> nets;
+  std::vector<FractionProposalNet> proposals;
   std::vector<std::vector<double>> ws;
   for (uint64_t i = 0; i < finished; ++i) {
     std::vector<double> w;
@@ -553,6 +624,14 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
     if (Status s = ReadModule(in, *net); !s.ok()) {
       return s.WithContext("finished network " + std::to_string(i));
     }
+    FractionProposalNet proposal(nullptr);
+    if (fraction_kind_ == FractionKind::kProposed) {
+      proposal = FractionProposalNet(net->hidden(), config_.proposal);
+      if (Status s = ReadModule(in, *proposal); !s.ok()) {
+        return s.WithContext("finished proposal net " + std::to_string(i));
+      }
+    }
+    proposals.push_back(proposal);
     nets.push_back(net);
     ws.push_back(std::move(w));
   }
@@ -584,6 +663,7 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
   last_loss_ = last_loss;
   in_task_ = in_task != 0;
   finished_ = std::move(nets);
+  finished_proposals_ = std::move(proposals);
   finished_w_ = std::move(ws);
   finished_params_.clear();
   for (DsfNetwork& net : finished_) finished_params_.push_back(ParamsOf(*net));

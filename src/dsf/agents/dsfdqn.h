@@ -8,14 +8,18 @@
 // are fixed (QR-DQN midpoints), sampled (IQN, U(0,1) per sample per update,
 // drawn from the Rng given to Observe so runs are reproducible and resumable)
 // or proposed (FQF: a FractionProposalNet with its own Adam, trained by the
-// fraction loss). Evaluation uses K fixed midpoints (DsfNetPolicy, Current()).
-// Acting during training (ActingPolicy) uses K fresh samples per greedy
-// action for IQN and the midpoints for the other two kinds.
+// fraction loss). Evaluation (DsfNetPolicy, Current()) and the target action
+// use K fixed midpoints for fixed and sampled fractions, and the proposal's
+// fractions for the state for proposed ones (FQF's Σ Δτ D(τ̂)). Acting
+// during training (ActingPolicy) uses K fresh samples per greedy action for
+// IQN, and the evaluation fractions for the other two kinds.
 //
 // The free functions below are the update's kernels on one network's
 // parameters; they are public for tests and the update benchmark.
 #ifndef DSF_AGENTS_DSFDQN_H_
 #define DSF_AGENTS_DSFDQN_H_
+
+#include <torch/torch.h>
 
 #include <cstdint>
 #include <istream>
@@ -24,8 +28,6 @@
 #include <ostream>
 #include <span>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/learner.h"
@@ -73,6 +75,14 @@ torch::Tensor TakenActionQuantiles(const DsfNetParams& p,
 torch::Tensor RiskValues(const torch::Tensor& q, const torch::Tensor& w,
                          const BinWeightCache& risk);
 
+// φ[D(s, a)ᵀw] [B, A] of quantiles q [B, K, A, D] at each row's own
+// fractions, edges tau [B, K+1] (midpoints (τ_k + τ_{k+1})/2): sorted and
+// scalarized as RiskValues, then the operator at that row's fractions (its
+// bin weights once per row for a linear operator, the operator itself on
+// every column for mean-variance). The FQF learner's target action.
+torch::Tensor RiskValuesAt(const torch::Tensor& q, const torch::Tensor& tau,
+                           const torch::Tensor& w, const RiskOperator& risk);
+
 // RiskValues(quantiles of net at eval_tau) [B, A] for embedding [B, H] and
 // eval_tau [B, K] (the cache's fractions). When every bin weight is equal
 // (neutral at midpoints, where sorting does not change the value) the head
@@ -103,10 +113,9 @@ class DsfdqnLearner final : public Learner {
   // fractions == "sampled": a view of the online network (shared, so every
   // update shows) at K = eval_quantiles fresh sorted τ ~ U(0,1), edges k/K,
   // drawn from rng on each call (IQN acts with fresh samples, DESIGN.md
-  // §5.2, §7). "fixed" and "proposed": Current(), drawing nothing. FQF would
-  // act at the proposal net's fractions for the state acted in, but
-  // Policy::EvalFractions() does not depend on the state, so a proposed
-  // policy acts, as it is evaluated, at the midpoints.
+  // §5.2, §7). "fixed": Current() at the midpoints; "proposed": Current()
+  // at the proposal net's fractions for the state acted in (FQF). Neither
+  // draws anything.
   const Policy& ActingPolicy(Rng& rng) override;
   // Stores the transition; once the buffer holds learning_starts
   // transitions, runs updates_per_step updates.
@@ -116,7 +125,8 @@ class DsfdqnLearner final : public Learner {
   std::unique_ptr<Policy> FinishTask() override;
 
   // Task index, counters, w, networks, both optimizers, the proposal net,
-  // finished networks and the replay buffer (format version 1).
+  // finished networks (with their proposal nets) and the replay buffer
+  // (format version 2).
   Status SaveState(std::ostream& out) const override;
   Status RestoreState(std::istream& in) override;
 
@@ -164,12 +174,12 @@ class DsfdqnLearner final : public Learner {
   ReplayBuffer::Batch batch_;
 
   // Fractions, allocated once.
-  torch::Tensor fixed_tau_hat_;     // [B, N] midpoints (2k+1)/2N
-  torch::Tensor fixed_target_tau_;  // [B, M] midpoints (2j+1)/2M
-  torch::Tensor uniform_mass_;      // [B, M] 1/M each
-  torch::Tensor sampled_tau_;       // [B, N] refilled each update
+  torch::Tensor fixed_tau_hat_;       // [B, N] midpoints (2k+1)/2N
+  torch::Tensor fixed_target_tau_;    // [B, M] midpoints (2j+1)/2M
+  torch::Tensor uniform_mass_;        // [B, M] 1/M each
+  torch::Tensor sampled_tau_;         // [B, N] refilled each update
   torch::Tensor sampled_target_tau_;  // [B, M]
-  torch::Tensor eval_tau_;          // [B, K] midpoints (2k+1)/2K
+  torch::Tensor eval_tau_;            // [B, K] midpoints (2k+1)/2K
 
   // The task.
   bool in_task_ = false;
@@ -191,7 +201,17 @@ class DsfdqnLearner final : public Learner {
   // current_, its own fractions); null otherwise and outside a task.
   std::unique_ptr<DsfNetPolicy> acting_;
 
-  // Finished networks and their tasks, for target_action = "gpi".
+  // φ[D(s', b)ᵀw] [B, A] of one network for next_obs [B, O] at its
+  // evaluation fractions (the proposal's for s' when proposal is not
+  // empty). eval_tau [B, K] midpoints.
+  torch::Tensor NextValues(const DsfNetParams& params, DsfNetwork& net,
+                           FractionProposalNet& proposal,
+                           const torch::Tensor& next_obs,
+                           const torch::Tensor& eval_tau);
+
+  // Finished networks and their tasks, for target_action = "gpi"; with
+  // their proposal nets for "proposed" (empty holders otherwise).
+  std::vector<FractionProposalNet> finished_proposals_;
   std::vector<DsfNetwork> finished_;
   std::vector<DsfNetParams> finished_params_;
   std::vector<std::vector<double>> finished_w_;

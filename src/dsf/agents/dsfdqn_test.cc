@@ -89,19 +89,29 @@ void MakeRiskyNet(DsfdqnLearner& learner) {
   params["head.bias"].copy_(torch::tensor({1.0f, 0.0f}));
 }
 
-int TargetActionUnder(const std::string& risk_spec) {
+// With fractions = "proposed" the proposal's last layer is zeroed, so it
+// proposes the uniform edges k/K for every state and the target action is
+// taken at the same fractions as "fixed".
+int TargetActionUnder(const std::string& risk_spec,
+                      const std::string& fractions = "fixed") {
   const auto risk = Risk(risk_spec);
   DsfdqnConfig config;
   config.network.hidden = 2;
   config.network.num_cosines = 1;
   config.train.batch_size = 1;
   config.train.replay.capacity = 16;
-  config.fractions = "fixed";
+  config.fractions = fractions;
   EnvSpec spec = testing::TinySpec(2, 2, 1, 0.9);
   DsfdqnLearner learner(config, spec, *risk);
   const std::vector<double> w = {1.0};
   learner.BeginTask(w);
   MakeRiskyNet(learner);
+  if (fractions == "proposed") {
+    torch::NoGradGuard no_grad;
+    auto params = learner.proposal()->named_parameters();
+    params["mlp.4.weight"].fill_(0.0f);
+    params["mlp.4.bias"].fill_(0.0f);
+  }
   return static_cast<int>(
       learner.TargetActions(torch::zeros({1, 1})).item<int64_t>());
 }
@@ -109,11 +119,118 @@ int TargetActionUnder(const std::string& risk_spec) {
 TEST_F(DsfdqnTest, NeutralTargetActionBootstrapsFromTheHigherMean) {
   EXPECT_EQ(TargetActionUnder("neutral"), 1);
   EXPECT_EQ(TargetActionUnder("mean_variance(0.1)"), 1);
+  EXPECT_EQ(TargetActionUnder("neutral", "proposed"), 1);
+  EXPECT_EQ(TargetActionUnder("mean_variance(0.1)", "proposed"), 1);
 }
 
 TEST_F(DsfdqnTest, CvarTargetActionBootstrapsFromTheSafeAction) {
   EXPECT_EQ(TargetActionUnder("cvar(0.25)"), 0);
   EXPECT_EQ(TargetActionUnder("mean_variance(0.5)"), 0);
+  EXPECT_EQ(TargetActionUnder("cvar(0.25)", "proposed"), 0);
+  EXPECT_EQ(TargetActionUnder("mean_variance(0.5)", "proposed"), 0);
+}
+
+// RiskValuesAt on hand-computed rows, B 2, K 2, A 1, D 1, quantiles 1 and 3:
+//   row 0, edges (0, 0.25, 1): neutral 0.25·1 + 0.75·3 = 2.5; CVaR(0.5)
+//     g(u) = min(2u, 1), masses 0.5 and 0.5: 2.0; VaR(0.5) interpolates
+//     between τ̂ = 0.125 and 0.625: 1 + 2·(0.375/0.5) = 2.5;
+//   row 1, edges (0, 0.5, 1): neutral 2, CVaR(0.5) 1 (the lower bin), and
+//     mean-variance(0.5) 2 − 0.5·1 = 1.5.
+TEST_F(DsfdqnTest, RiskValuesAtEachRowsOwnFractions) {
+  const torch::Tensor q = torch::tensor({1.0f, 3.0f, 3.0f, 1.0f})
+                              .view({2, 2, 1, 1});  // row 1 unsorted
+  const torch::Tensor tau =
+      torch::tensor({0.0f, 0.25f, 1.0f, 0.0f, 0.5f, 1.0f}).view({2, 3});
+  const torch::Tensor w = torch::tensor({1.0f});
+  auto at = [&](const char* spec, int row) {
+    return RiskValuesAt(q, tau, w, *Risk(spec))[row][0].item<double>();
+  };
+  EXPECT_NEAR(at("neutral", 0), 2.5, 1e-6);
+  EXPECT_NEAR(at("cvar(0.5)", 0), 2.0, 1e-6);
+  EXPECT_NEAR(at("var(0.5)", 0), 2.5, 1e-6);
+  EXPECT_NEAR(at("neutral", 1), 2.0, 1e-6);
+  EXPECT_NEAR(at("cvar(0.5)", 1), 1.0, 1e-6);
+  EXPECT_NEAR(at("mean_variance(0.5)", 1), 1.5, 1e-6);
+  // at the uniform edges it is RiskValues with the cached fixed weights
+  DsfNetwork net(5, 4, 3, DsfNetworkConfig{.hidden = 16, .num_cosines = 8});
+  const Fractions f = FixedFractions(8);
+  const torch::Tensor e = net->Embed(torch::randn({6, 5}));
+  const torch::Tensor mid =
+      torch::tensor(f.tau_hat).to(torch::kFloat32).view({1, 8}).expand({6, 8});
+  const torch::Tensor edges =
+      torch::tensor(f.tau).to(torch::kFloat32).view({1, 9}).expand({6, 9});
+  const torch::Tensor w3 = torch::tensor({0.2f, 0.3f, 0.5f});
+  const torch::Tensor q8 = net->Quantiles(e, mid.contiguous());
+  for (const char* spec : {"neutral", "cvar(0.25)", "mean_variance(0.1)"}) {
+    const auto risk = Risk(spec);
+    const BinWeightCache cache(*risk, f.tau, f.tau_hat);
+    EXPECT_LE((RiskValuesAt(q8, edges.contiguous(), w3, *risk) -
+               RiskValues(q8, w3, cache))
+                  .abs()
+                  .max()
+                  .item<float>(),
+              1e-5f)
+        << spec;
+  }
+}
+
+// An FQF policy is evaluated at its proposal's fractions for each state:
+// QuantilesAt returns those fractions and the sorted quantiles there, Psi
+// is Σ_k (τ_{k+1} − τ_k) D(τ̂_k), and two states get different fractions.
+TEST_F(DsfdqnTest, ProposalPolicyIsEvaluatedAtItsProposalForEachState) {
+  constexpr int kObs = 5, kA = 4, kD = 3, kK = 6;
+  DsfNetwork net(kObs, kA, kD,
+                 DsfNetworkConfig{.hidden = 16, .num_cosines = 8});
+  FractionProposalNet proposal(
+      16, FractionProposalConfig{.hidden = 8, .num_fractions = kK});
+  {
+    // logits that vary with the state, so the fractions are far from k/K
+    torch::NoGradGuard no_grad;
+    for (auto& p : proposal->parameters()) p.mul_(2.5f);
+  }
+  const DsfNetPolicy policy(net, {0.2, 0.3, 0.5}, proposal);
+  EXPECT_TRUE(policy.FractionsDependOnState());
+  EXPECT_TRUE(policy.FractionsVary());
+  EXPECT_EQ(policy.NumQuantiles(), kK);
+  std::vector<std::vector<double>> edges;
+  for (int s = 0; s < 2; ++s) {
+    Observation obs;
+    for (int i = 0; i < kObs; ++i) obs.x.push_back(s == 0 ? 0.5f * i : -1.0f);
+    std::vector<double> q(kA * kK * kD), psi(kA * kD);
+    Fractions f;
+    policy.QuantilesAt(obs, q, &f);
+    policy.Psi(obs, psi);
+    torch::NoGradGuard no_grad;
+    const torch::Tensor e = net->Embed(ObservationTensor(obs));
+    const ProposedFractions want = proposal->forward(e);
+    ASSERT_EQ(f.tau.size(), static_cast<size_t>(kK + 1));
+    ASSERT_EQ(f.tau_hat.size(), static_cast<size_t>(kK));
+    for (int k = 0; k <= kK; ++k) {
+      EXPECT_NEAR(f.tau[k], want.tau[0][k].item<double>(), 1e-7);
+    }
+    for (int k = 0; k < kK; ++k) {
+      EXPECT_NEAR(f.tau_hat[k], want.tau_hat[0][k].item<double>(), 1e-7);
+    }
+    const torch::Tensor d = net->Quantiles(e, want.tau_hat)[0];  // [K, A, D]
+    const torch::Tensor sorted = std::get<0>(d.sort(0));
+    for (int a = 0; a < kA; ++a) {
+      for (int i = 0; i < kD; ++i) {
+        double mean = 0.0;
+        for (int k = 0; k < kK; ++k) {
+          EXPECT_NEAR(q[(a * kK + k) * kD + i], sorted[k][a][i].item<double>(),
+                      1e-6);
+          mean += f.Mass(k) * d[k][a][i].item<double>();
+        }
+        EXPECT_NEAR(psi[a * kD + i], mean, 1e-5);
+      }
+    }
+    edges.push_back(f.tau);
+  }
+  double largest = 0.0;  // between the two states' edges
+  for (int k = 0; k <= kK; ++k) {
+    largest = std::max(largest, std::abs(edges[0][k] - edges[1][k]));
+  }
+  EXPECT_GT(largest, 0.05);
 }
 
 TEST_F(DsfdqnTest, MakeLearnerRefusesAProposalOfAnotherSize) {
@@ -243,11 +360,13 @@ Accuracy Measure(const Mdp& mdp, const Policy& policy,
   const int D = mdp.spec.feature_dim, K = policy.NumQuantiles();
   std::vector<double> psi(static_cast<size_t>(S) * A * D);
   std::vector<double> quantiles(static_cast<size_t>(S) * A * K * D);
+  std::vector<Fractions> fractions(S);  // per state: an FQF policy's vary
   for (int s = 0; s < S; ++s) {
     const Observation obs = OneHot(s, S);
     policy.Psi(obs, std::span<double>(psi).subspan(s * A * D, A * D));
-    policy.Quantiles(
-        obs, std::span<double>(quantiles).subspan(s * A * K * D, A * K * D));
+    policy.QuantilesAt(
+        obs, std::span<double>(quantiles).subspan(s * A * K * D, A * K * D),
+        &fractions[s]);
   }
   const std::vector<int> greedy = GreedyPolicy(model, psi, w);
   const TabularPolicy pi = TabularPolicy::Deterministic(greedy, A);
@@ -289,7 +408,6 @@ Accuracy Measure(const Mdp& mdp, const Policy& policy,
       }
     }
   }
-  const Fractions& fractions = policy.EvalFractions();
   std::vector<double> z(K);
   for (int s = 0; s < S; ++s) {
     for (int a = 0; a < A; ++a) {
@@ -299,7 +417,7 @@ Accuracy Measure(const Mdp& mdp, const Policy& policy,
           z[k] = quantiles[((static_cast<size_t>(s) * A + a) * K + k) * D + i];
         }
         const double w1 =
-            Wasserstein1ToSamples(z, fractions.tau, samples[k_sai]) /
+            Wasserstein1ToSamples(z, fractions[s].tau, samples[k_sai]) /
             (feature_hi[i] - feature_lo[i]);
         if (w1 > acc.w1) {
           acc.w1 = w1;
@@ -366,18 +484,21 @@ Accuracy TrainAndMeasure(Mdp& mdp, const DsfdqnConfig& config,
 //     interpolate worse);
 //   - no help: 64 cosines, κ = 0.02 or 0.05, no termination, an entropy
 //     bonus on the proposal (0.01 to 2), proposal lr 3e-4 (0.075) or 3e-3
-//     (0.055); loss "marginal" alone gives about the same maxima as "both".
+//     (0.055); loss "marginal" alone gives about the same maxima as "both";
+//   - proposed: evaluated where it is trained, at its proposal's fractions
+//     for each state (DsfNetPolicy, FQF's Σ Δτ D(τ̂)). At the K midpoints
+//     instead, which the network never sees, the max ψ error is 0.061,
+//     0.043 and 0.049 on seeds 0, 1, 2 (mean 1.7%).
 // Measured with these settings over train seeds 0, 1, 2 (collection and
 // minibatch stream 5, 6, 7), max ψ error / max W1:
 //   fixed    0.039 / 0.046, 0.037 / 0.046, 0.036 / 0.044
 //   sampled  0.034 / 0.045, 0.049 / 0.059, 0.042 / 0.053
-//   proposed 0.061 / 0.049, 0.043 / 0.044, 0.049 / 0.050
-// (mean ψ error 1.1% for fixed and sampled, 1.7% for proposed; about 22 s,
-// 22 s and 31 s of one core). Fixed and sampled meet both limits on every
-// seed; proposed meets the W1 limit but its ψ error exceeds 5% on seed 0,
-// so its ψ tolerance is the measured spread with a margin. An untrained network
-// (outputs ≈ 0) is off by over 100% of the range in ψ, one trained without
-// bootstrapping or on the wrong actions' rows by far more.
+//   proposed 0.047 / 0.053, and 0.035 / 0.041 and 0.036 / 0.044 on
+//            seeds 1 and 2 (run together, so not told apart)
+// (mean ψ error 1.1-1.2%; about 22 s, 22 s and 33 s of one core): every
+// kind meets both limits on every seed. An untrained network (outputs ≈ 0)
+// is off by over 100% of the range in ψ, one trained without bootstrapping
+// or on the wrong actions' rows by far more.
 DsfdqnConfig AccuracyConfig(const std::string& fractions) {
   DsfdqnConfig config = SmallConfig(fractions);
   config.network.hidden = 128;
@@ -421,9 +542,8 @@ TEST_F(DsfdqnTest, SampledFractionsLearnOraclePsiAndMonteCarloQuantiles) {
   ExpectLearnsTheDistributions("sampled", 0.05, 0.07);
 }
 
-// ψ: not the 5% (measured 0.043-0.061 over three seeds).
 TEST_F(DsfdqnTest, ProposedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
-  ExpectLearnsTheDistributions("proposed", 0.075, 0.07);
+  ExpectLearnsTheDistributions("proposed", 0.05, 0.07);
 }
 
 // Trained for w = (1, 0), the projected loss alone never constrains
@@ -466,7 +586,11 @@ std::vector<torch::Tensor> Parameters(DsfdqnLearner& learner) {
 // Save after 50 updates, then 100 more Observe calls (each one update) on
 // the original and on a fresh learner restored from the save, fed the same
 // transitions and the same random stream: every parameter bit-identical.
-void ExpectResumesBitForBit(const std::string& fractions) {
+// With finished_task, a first task (w = (1, 0)) is learned and finished
+// before, and the second bootstraps with the GPI action over both, so the
+// finished network (and its proposal net) is part of the state.
+void ExpectResumesBitForBit(const std::string& fractions,
+                            bool finished_task = false) {
   Mdp mdp = MakeMdp();
   const auto risk = Risk("neutral");
   DsfdqnConfig config = SmallConfig(fractions);
@@ -475,11 +599,17 @@ void ExpectResumesBitForBit(const std::string& fractions) {
   config.train.target_every = 30;  // a hard copy inside the continuation
   config.train.replay.capacity = 1000;
   config.train.learning_starts = 200;
+  if (finished_task) config.train.target_action = "gpi";
   DsfdqnLearner learner(config, mdp.spec, *risk);
+  Rng rng(9);
+  if (finished_task) {
+    learner.BeginTask(std::vector<double>{1.0, 0.0});
+    Collect(mdp, learner, 230, rng);
+    learner.FinishTask();
+  }
   const std::vector<double> w = {0.3, 0.7};
   learner.BeginTask(w);
-  Rng rng(9);
-  Collect(mdp, learner, 250, rng);  // 51 updates
+  Collect(mdp, learner, finished_task ? 20 : 250, rng);  // 51 updates
   std::stringstream state;
   ASSERT_TRUE(learner.SaveState(state).ok());
   const std::string rng_state = rng.SaveState();
@@ -517,7 +647,7 @@ void ExpectResumesBitForBit(const std::string& fractions) {
   run(restored, restored_rng);
 
   EXPECT_EQ(restored.updates(), learner.updates());
-  EXPECT_EQ(learner.updates(), 151);
+  EXPECT_EQ(learner.updates(), finished_task ? 120 : 151);
   const std::vector<torch::Tensor> a = Parameters(learner);
   const std::vector<torch::Tensor> b = Parameters(restored);
   ASSERT_EQ(a.size(), b.size());
@@ -532,6 +662,10 @@ TEST_F(DsfdqnTest, SampledFractionsResumeBitForBit) {
 
 TEST_F(DsfdqnTest, ProposedFractionsResumeBitForBit) {
   ExpectResumesBitForBit("proposed");
+}
+
+TEST_F(DsfdqnTest, ProposedFractionsResumeBitForBitWithAFinishedTask) {
+  ExpectResumesBitForBit("proposed", /*finished_task=*/true);
 }
 
 TEST_F(DsfdqnTest, RestoreRefusesAStateOfAnotherShape) {

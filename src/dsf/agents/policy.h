@@ -44,13 +44,38 @@ class Policy {
   // For a distributional policy, the mean of D(s, a) under the bin masses.
   virtual void Psi(const Observation& s, std::span<double> out) const = 0;
 
-  // Sorted per-feature quantiles of D(s, a) at EvalFractions() for every
-  // action into out [A*N*D] (action, quantile, feature).
+  // Sorted per-feature quantiles of D(s, a) at the evaluation fractions for
+  // s for every action into out [A*N*D] (action, quantile, feature).
   // REQUIRES: NumQuantiles() > 0.
   virtual void Quantiles(const Observation& s, std::span<double> out) const = 0;
 
-  // The evaluation fractions (N of them). REQUIRES: NumQuantiles() > 0.
+  // The evaluation fractions (N of them), the same for every state.
+  // REQUIRES: NumQuantiles() > 0 and !FractionsDependOnState().
   virtual const Fractions& EvalFractions() const = 0;
+
+  // Whether the evaluation fractions are a function of the state: an FQF
+  // policy (fractions = "proposed") is evaluated, as it was trained, at its
+  // proposal net's fractions for s (DESIGN.md §7). Such a policy has no
+  // EvalFractions(); read its fractions with QuantilesAt.
+  virtual bool FractionsDependOnState() const { return false; }
+
+  // Whether two calls may see different fractions: they depend on the state,
+  // or they are redrawn between calls (the IQN acting view,
+  // DsfNetPolicy::ResampleFractions). Evaluators do not cache the bin
+  // weights of such a policy.
+  virtual bool FractionsVary() const { return FractionsDependOnState(); }
+
+  // Quantiles(s, out) and the fractions they are at into *fractions, in one
+  // evaluation (one forward for a network policy). fractions' vectors are
+  // reused, so a warmed-up caller allocates nothing.
+  // REQUIRES: NumQuantiles() > 0.
+  virtual void QuantilesAt(const Observation& s, std::span<double> out,
+                           Fractions* fractions) const {
+    Quantiles(s, out);
+    const Fractions& f = EvalFractions();
+    fractions->tau.assign(f.tau.begin(), f.tau.end());
+    fractions->tau_hat.assign(f.tau_hat.begin(), f.tau_hat.end());
+  }
 };
 
 }  // namespace dsf

@@ -1,18 +1,17 @@
 #include "dsf/agents/policy_io.h"
 
+#include <ATen/CPUGeneratorImpl.h>
+
 #include <algorithm>
 #include <bit>
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <span>
 #include <string>
 #include <unordered_map>
 #include <vector>
-
-#include <ATen/CPUGeneratorImpl.h>
-
-#include <mutex>
 
 #include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_policy.h"
@@ -43,15 +42,20 @@ namespace {
 //   u64 × 3  O, A, D (observation size, actions, features)
 //   kind 3 (SfNetPolicy):  u64 × 2  hidden, hidden_layers
 //   kind 4 (DsfNetPolicy): u64 × 3  hidden, num_cosines, K eval quantiles
+//   kind 5 (DsfNetPolicy with an FQF proposal net):
+//            u64 × 4  hidden, num_cosines, K proposed fractions,
+//                     proposal hidden
 //   f64 × D  task w
 //   the parameters and buffers as one length-prefixed libtorch archive
-//            (WriteModule), float32 bit for bit
+//            (WriteModule), float32 bit for bit; kind 5 then the proposal
+//            net's archive
 constexpr char kMagic[8] = {'D', 'S', 'F', 'P', 'O', 'L', 'C', 'Y'};
 constexpr uint32_t kVersion = 1;
 constexpr uint32_t kKindSf = 1;
 constexpr uint32_t kKindDsf = 2;
 constexpr uint32_t kKindSfNet = 3;
 constexpr uint32_t kKindDsfNet = 4;
+constexpr uint32_t kKindDsfNetProposed = 5;
 // Networks of more parameters than this (8 GiB of floats) are refused.
 constexpr double kMaxNetworkParameters = double(uint64_t{1} << 31);
 // Tables larger than this many entries (32 GiB of doubles) are refused when
@@ -210,7 +214,6 @@ Status Truncated(const std::string& what) {
                                  what);
 }
 
-
 Status WriteNetwork(uint32_t kind, std::span<const uint64_t> dims,
                     std::span<const double> w, const torch::nn::Module& module,
                     std::ostream& out) {
@@ -229,20 +232,20 @@ Status ReadBounded(Reader& rd, const char* name, uint64_t lo, uint64_t hi,
                    uint64_t& x) {
   if (!rd.U64(x)) return Truncated(std::string("the size ") + name);
   if (x < lo || x > hi) {
-    return Status::InvalidArgument(
-        std::string("policy network size ") + name + " = " +
-        std::to_string(x) + " is out of range [" + std::to_string(lo) + ", " +
-        std::to_string(hi) + "]");
+    return Status::InvalidArgument(std::string("policy network size ") + name +
+                                   " = " + std::to_string(x) +
+                                   " is out of range [" + std::to_string(lo) +
+                                   ", " + std::to_string(hi) + "]");
   }
   return Status::Ok();
 }
 
-StatusOr<std::unique_ptr<Policy>> ReadNetworkPolicy(uint32_t kind,
-                                                    Reader& rd,
+StatusOr<std::unique_ptr<Policy>> ReadNetworkPolicy(uint32_t kind, Reader& rd,
                                                     std::istream& in) {
   // Shape and network config, each within the range its config allows.
   const uint64_t int_max = std::numeric_limits<int>::max();
   uint64_t o = 0, a = 0, d = 0, hidden = 0, second = 0, k = 0;
+  uint64_t proposal_hidden = 0;
   DSF_RETURN_IF_ERROR(ReadBounded(rd, "O", 1, int_max, o));
   DSF_RETURN_IF_ERROR(ReadBounded(rd, "A", 1, int_max, a));
   DSF_RETURN_IF_ERROR(ReadBounded(rd, "D", 1, int_max, d));
@@ -252,18 +255,23 @@ StatusOr<std::unique_ptr<Policy>> ReadNetworkPolicy(uint32_t kind,
   } else {
     DSF_RETURN_IF_ERROR(ReadBounded(rd, "num_cosines", 1, 4096, second));
     DSF_RETURN_IF_ERROR(ReadBounded(rd, "K", 1, 1024, k));
+    if (kind == kKindDsfNetProposed) {
+      DSF_RETURN_IF_ERROR(
+          ReadBounded(rd, "proposal hidden", 1, 65536, proposal_hidden));
+    }
   }
   const double h = double(hidden);
-  const double params =
-      kind == kKindSfNet
-          ? double(o) * h + double(second - 1) * h * h + h * double(a) * double(d)
-          : double(o) * h + double(second) * h + h * h +
-                h * double(a) * double(d);
+  const double params = kind == kKindSfNet
+                            ? double(o) * h + double(second - 1) * h * h +
+                                  h * double(a) * double(d)
+                            : double(o) * h + double(second) * h + h * h +
+                                  h * double(a) * double(d);
   if (params > kMaxNetworkParameters) {
     return Status::InvalidArgument(
-        "policy network of O = " + std::to_string(o) + ", A = " +
-        std::to_string(a) + ", D = " + std::to_string(d) + ", hidden = " +
-        std::to_string(hidden) + " is too large (more than 2^31 parameters)");
+        "policy network of O = " + std::to_string(o) +
+        ", A = " + std::to_string(a) + ", D = " + std::to_string(d) +
+        ", hidden = " + std::to_string(hidden) +
+        " is too large (more than 2^31 parameters)");
   }
   std::vector<double> w(d);
   if (!rd.Doubles(w)) return Truncated("the task w");
@@ -274,8 +282,8 @@ StatusOr<std::unique_ptr<Policy>> ReadNetworkPolicy(uint32_t kind,
     SfNetworkConfig config;
     config.hidden = static_cast<int>(hidden);
     config.hidden_layers = static_cast<int>(second);
-    SfNetwork net(static_cast<int>(o), static_cast<int>(a),
-                  static_cast<int>(d), config);
+    SfNetwork net(static_cast<int>(o), static_cast<int>(a), static_cast<int>(d),
+                  config);
     DSF_RETURN_IF_ERROR(ReadModule(in, *net).WithContext("policy network"));
     return std::unique_ptr<Policy>(
         std::make_unique<SfNetPolicy>(std::move(net), std::move(w)));
@@ -286,8 +294,18 @@ StatusOr<std::unique_ptr<Policy>> ReadNetworkPolicy(uint32_t kind,
   DsfNetwork net(static_cast<int>(o), static_cast<int>(a), static_cast<int>(d),
                  config);
   DSF_RETURN_IF_ERROR(ReadModule(in, *net).WithContext("policy network"));
+  if (kind == kKindDsfNet) {
+    return std::unique_ptr<Policy>(std::make_unique<DsfNetPolicy>(
+        std::move(net), std::move(w), static_cast<int>(k)));
+  }
+  FractionProposalConfig proposal_config;
+  proposal_config.hidden = static_cast<int>(proposal_hidden);
+  proposal_config.num_fractions = static_cast<int>(k);
+  FractionProposalNet proposal(static_cast<int>(hidden), proposal_config);
+  DSF_RETURN_IF_ERROR(
+      ReadModule(in, *proposal).WithContext("policy fraction proposal net"));
   return std::unique_ptr<Policy>(std::make_unique<DsfNetPolicy>(
-      std::move(net), std::move(w), static_cast<int>(k)));
+      std::move(net), std::move(w), std::move(proposal)));
 }
 
 }  // namespace
@@ -315,19 +333,34 @@ Status WritePolicy(const Policy& policy, std::ostream& out) {
   }
   if (const auto* net = dynamic_cast<const SfNetPolicy*>(&policy)) {
     const SfNetworkImpl& n = *net->network();
-    const uint64_t dims[5] = {
-        uint64_t(n.obs_dim()), uint64_t(n.num_actions()),
-        uint64_t(n.feature_dim()), uint64_t(n.config().hidden),
-        uint64_t(n.config().hidden_layers)};
+    const uint64_t dims[5] = {uint64_t(n.obs_dim()), uint64_t(n.num_actions()),
+                              uint64_t(n.feature_dim()),
+                              uint64_t(n.config().hidden),
+                              uint64_t(n.config().hidden_layers)};
     return WriteNetwork(kKindSfNet, dims, net->Task(), n, out);
   }
   if (const auto* net = dynamic_cast<const DsfNetPolicy*>(&policy)) {
     const DsfNetworkImpl& n = *net->network();
-    const uint64_t dims[6] = {
-        uint64_t(n.obs_dim()), uint64_t(n.num_actions()),
-        uint64_t(n.feature_dim()), uint64_t(n.config().hidden),
-        uint64_t(n.config().num_cosines), uint64_t(net->NumQuantiles())};
-    return WriteNetwork(kKindDsfNet, dims, net->Task(), n, out);
+    const uint64_t dims[6] = {uint64_t(n.obs_dim()),
+                              uint64_t(n.num_actions()),
+                              uint64_t(n.feature_dim()),
+                              uint64_t(n.config().hidden),
+                              uint64_t(n.config().num_cosines),
+                              uint64_t(net->NumQuantiles())};
+    if (!net->FractionsDependOnState()) {
+      return WriteNetwork(kKindDsfNet, dims, net->Task(), n, out);
+    }
+    const FractionProposalNetImpl& proposal = *net->proposal();
+    const uint64_t proposed_dims[7] = {dims[0],
+                                       dims[1],
+                                       dims[2],
+                                       dims[3],
+                                       dims[4],
+                                       dims[5],
+                                       uint64_t(proposal.hidden())};
+    DSF_RETURN_IF_ERROR(
+        WriteNetwork(kKindDsfNetProposed, proposed_dims, net->Task(), n, out));
+    return WriteModule(proposal, out);
   }
   return Status::InvalidArgument(
       "cannot write this policy: only tabular SF / DSF and network SF / DSF "
@@ -354,14 +387,15 @@ StatusOr<std::unique_ptr<Policy>> ReadPolicy(std::istream& in) {
                                    std::to_string(kVersion) + ")");
   }
   if (!rd.U32(kind)) return Truncated("the policy kind");
-  if (kind == kKindSfNet || kind == kKindDsfNet) {
+  if (kind == kKindSfNet || kind == kKindDsfNet ||
+      kind == kKindDsfNetProposed) {
     return ReadNetworkPolicy(kind, rd, in);
   }
   if (kind != kKindSf && kind != kKindDsf) {
     return Status::InvalidArgument(
         "unknown policy kind " + std::to_string(kind) +
         " (1 = tabular SF, 2 = tabular DSF, 3 = SF network, 4 = DSF "
-        "network)");
+        "network, 5 = DSF network with a fraction proposal net)");
   }
 
   // Shape: S, A, D, N, each a positive int (N = 0 for SF).

@@ -1,6 +1,7 @@
 #include "dsf/agents/policy_io.h"
 
 #include <gtest/gtest.h>
+#include <torch/torch.h>
 
 #include <bit>
 #include <cmath>
@@ -10,8 +11,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <torch/torch.h>
 
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/tabular_dsf.h"
@@ -231,9 +230,9 @@ TEST(PolicyIo, SfNetworkRoundTripGivesIdenticalPsi) {
   ExpectBitsEqual(back->Task(), policy.Task());
   Rng rng(23);
   for (int k = 0; k < 5; ++k) {
-    const Observation s = Obs({float(rng.Normal()), float(rng.Normal()),
-                               float(rng.Normal()), float(rng.Normal()),
-                               float(rng.Normal())});
+    const Observation s =
+        Obs({float(rng.Normal()), float(rng.Normal()), float(rng.Normal()),
+             float(rng.Normal()), float(rng.Normal())});
     std::vector<double> want(12), got(12);
     policy.Psi(s, want);
     back->Psi(s, got);
@@ -266,6 +265,44 @@ TEST(PolicyIo, DsfNetworkRoundTripGivesIdenticalQuantilesAndPsi) {
   policy.Psi(s, psi_want);
   back->Psi(s, psi_got);
   ExpectBitsEqual(psi_got, psi_want);
+}
+
+// An FQF policy keeps its proposal net: the same fractions for a state and
+// the same quantiles and ψ there, bit for bit; a stream cut anywhere in the
+// proposal's archive is an error.
+TEST(PolicyIo, DsfNetworkWithAProposalRoundTripsItsFractions) {
+  torch::manual_seed(37);
+  DsfNetworkConfig config{.hidden = 16, .num_cosines = 8};
+  FractionProposalNet proposal(
+      16, FractionProposalConfig{.hidden = 12, .num_fractions = 5});
+  const DsfNetPolicy policy(DsfNetwork(3, 2, 2, config), {0.6, 0.4}, proposal);
+  const std::string bytes = Write(policy);
+  StatusOr<std::unique_ptr<Policy>> read = Read(bytes);
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  const auto* back = dynamic_cast<const DsfNetPolicy*>(read->get());
+  ASSERT_NE(back, nullptr);
+  EXPECT_TRUE(back->FractionsDependOnState());
+  EXPECT_EQ(back->NumQuantiles(), 5);
+  EXPECT_EQ(back->proposal()->hidden(), 12);
+  ExpectBitsEqual(back->Task(), policy.Task());
+  for (const Observation& s :
+       {Obs({0.3f, -1.2f, 2.0f}), Obs({-2.0f, 0.5f, 0.1f})}) {
+    std::vector<double> want(2 * 5 * 2), got(2 * 5 * 2);
+    Fractions fw, fg;
+    policy.QuantilesAt(s, want, &fw);
+    back->QuantilesAt(s, got, &fg);
+    ExpectBitsEqual(got, want);
+    ExpectBitsEqual(fg.tau, fw.tau);
+    ExpectBitsEqual(fg.tau_hat, fw.tau_hat);
+    std::vector<double> psi_want(4), psi_got(4);
+    policy.Psi(s, psi_want);
+    back->Psi(s, psi_got);
+    ExpectBitsEqual(psi_got, psi_want);
+  }
+  // the proposal's archive is the stream's tail
+  for (size_t cut = bytes.size() - 200; cut < bytes.size(); cut += 13) {
+    EXPECT_FALSE(Read(bytes.substr(0, cut)).ok()) << "cut at " << cut;
+  }
 }
 
 TEST(PolicyIo, TruncatedOrOutOfRangeNetworkStreamsAreErrors) {

@@ -20,6 +20,46 @@ const DsfNetPolicy& AsDsf(const Policy& p) {
 
 }  // namespace
 
+namespace {
+
+// The (p, b, a) block of float quantiles q [P, B, K, A, D] into col [K, D]
+// in double, each feature sorted along K (monotone rearrangement,
+// DESIGN.md §6); the K values of a trained network are nearly sorted, where
+// insertion sort is O(K).
+void SortedBlock(const float* q, int num_policies, int batch, int k,
+                 int num_actions, int d, int p, int b, int a, double* col) {
+  (void)num_policies;
+  const size_t ad = static_cast<size_t>(num_actions) * d;
+  const float* block =
+      q + (static_cast<size_t>(p) * batch + b) * k * ad;  // [K, A, D]
+  for (int j = 0; j < k; ++j) {
+    for (int i = 0; i < d; ++i) col[j * d + i] = block[j * ad + a * d + i];
+  }
+  for (int i = 0; i < d; ++i) {
+    for (int j = 1; j < k; ++j) {
+      const double v = col[j * d + i];
+      int m = j;
+      for (; m > 0 && col[(m - 1) * d + i] > v; --m) {
+        col[m * d + i] = col[(m - 1) * d + i];
+      }
+      col[m * d + i] = v;
+    }
+  }
+}
+
+// z = col [K, D] · w, sorted (as BinWeightCache::RiskValue does).
+void Scalarize(const double* col, int k, int d, std::span<const double> w,
+               double* z) {
+  for (int j = 0; j < k; ++j) {
+    double s = 0.0;
+    for (int i = 0; i < d; ++i) s += col[j * d + i] * w[i];
+    z[j] = s;
+  }
+  if (!std::is_sorted(z, z + k)) std::sort(z, z + k);
+}
+
+}  // namespace
+
 void DgpiValues(const float* q, int num_policies, int batch, int k,
                 int num_actions, int d, std::span<const double> w,
                 const BinWeightCache& weights, std::vector<double>& scratch,
@@ -28,42 +68,44 @@ void DgpiValues(const float* q, int num_policies, int batch, int k,
   DSF_CHECK_EQ(weights.size(), k);
   DSF_CHECK_EQ(values.size(),
                static_cast<size_t>(batch) * num_policies * num_actions);
-  const size_t ad = static_cast<size_t>(num_actions) * d;
   scratch.resize(static_cast<size_t>(k) * d + k);
-  double* col = scratch.data();  // [K, D] one (p, b, a) block
+  double* col = scratch.data();                  // [K, D] one (p, b, a) block
   double* z = col + static_cast<size_t>(k) * d;  // [K]
   for (int p = 0; p < num_policies; ++p) {
     for (int b = 0; b < batch; ++b) {
-      const float* block =
-          q + (static_cast<size_t>(p) * batch + b) * k * ad;  // [K, A, D]
       for (int a = 0; a < num_actions; ++a) {
-        // D(s, a) [K, D] in double
-        for (int j = 0; j < k; ++j) {
-          for (int i = 0; i < d; ++i) {
-            col[j * d + i] = block[j * ad + a * d + i];
-          }
-        }
-        // monotone rearrangement per feature (DESIGN.md §6); the K values of
-        // a trained network are nearly sorted, where insertion sort is O(K)
-        for (int i = 0; i < d; ++i) {
-          for (int j = 1; j < k; ++j) {
-            const double v = col[j * d + i];
-            int m = j;
-            for (; m > 0 && col[(m - 1) * d + i] > v; --m) {
-              col[m * d + i] = col[(m - 1) * d + i];
-            }
-            col[m * d + i] = v;
-          }
-        }
-        // z = D(s, a)ᵀw [K] and φ[z], as BinWeightCache::RiskValue does
-        for (int j = 0; j < k; ++j) {
-          double s = 0.0;
-          for (int i = 0; i < d; ++i) s += col[j * d + i] * w[i];
-          z[j] = s;
-        }
-        if (!std::is_sorted(z, z + k)) std::sort(z, z + k);
+        SortedBlock(q, num_policies, batch, k, num_actions, d, p, b, a, col);
+        Scalarize(col, k, d, w, z);
         values[(static_cast<size_t>(b) * num_policies + p) * num_actions + a] =
             weights.Evaluate(std::span<const double>(z, k));
+      }
+    }
+  }
+}
+
+void DgpiValuesAt(const float* q, int num_policies, int batch, int k,
+                  int num_actions, int d, std::span<const double> w,
+                  const RiskOperator& risk, std::span<const double> tau,
+                  std::span<const double> tau_hat, std::vector<double>& scratch,
+                  std::span<double> values) {
+  DSF_CHECK_EQ(w.size(), static_cast<size_t>(d));
+  const size_t blocks = static_cast<size_t>(num_policies) * batch;
+  DSF_CHECK_EQ(tau.size(), blocks * (k + 1));
+  DSF_CHECK_EQ(tau_hat.size(), blocks * k);
+  DSF_CHECK_EQ(values.size(), blocks * num_actions);
+  scratch.resize(static_cast<size_t>(k) * d + k);
+  double* col = scratch.data();                  // [K, D] one (p, b, a) block
+  double* z = col + static_cast<size_t>(k) * d;  // [K]
+  for (int p = 0; p < num_policies; ++p) {
+    for (int b = 0; b < batch; ++b) {
+      const size_t pb = static_cast<size_t>(p) * batch + b;
+      const std::span<const double> edges = tau.subspan(pb * (k + 1), k + 1);
+      const std::span<const double> points = tau_hat.subspan(pb * k, k);
+      for (int a = 0; a < num_actions; ++a) {
+        SortedBlock(q, num_policies, batch, k, num_actions, d, p, b, a, col);
+        Scalarize(col, k, d, w, z);
+        values[(static_cast<size_t>(b) * num_policies + p) * num_actions + a] =
+            risk.Evaluate(std::span<const double>(z, k), edges, points);
       }
     }
   }
@@ -79,8 +121,8 @@ void GpiValues(const float* psi, int num_policies, int batch, int num_actions,
       const float* row = psi + (static_cast<size_t>(p) * batch + b) *
                                    num_actions * d;  // [A, D]
       double* out =
-          values.data() + (static_cast<size_t>(b) * num_policies + p) *
-                              num_actions;  // [A]
+          values.data() +
+          (static_cast<size_t>(b) * num_policies + p) * num_actions;  // [A]
       // ψ(s, a)ᵀw (Eq. 2)
       for (int a = 0; a < num_actions; ++a) {
         double v = 0.0;
@@ -106,23 +148,34 @@ bool BatchedGpiEvaluator::Sync(std::span<const Policy* const> policies) {
   if (kind == PolicyKind::kOther) return false;
   for (const Policy* p : policies) {
     if (p->Kind() != kind) return false;
-    // every DSF slot is evaluated at one shared set of K midpoints, so a
-    // policy at resampled fractions (the IQN acting view) stays out
-    if (kind == PolicyKind::kDsfNet && !AsDsf(*p).at_midpoints()) return false;
+    // every DSF slot is evaluated at one shared set of K midpoints or at
+    // its own proposals, so a policy at resampled fractions (the IQN acting
+    // view) stays out, and so does a mix of the two
+    if (kind == PolicyKind::kDsfNet &&
+        (!AsDsf(*p).at_midpoints() ||
+         p->FractionsDependOnState() !=
+             policies[0]->FractionsDependOnState())) {
+      return false;
+    }
   }
+  const bool proposed =
+      kind == PolicyKind::kDsfNet && policies[0]->FractionsDependOnState();
   const int num_policies = static_cast<int>(policies.size());
 
   // Whether a policy fits the current stack.
   const auto fits = [&](const Policy& p) {
     if (kind == PolicyKind::kSfNet) return sf_->Matches(AsSf(p).network());
     return p.NumQuantiles() == eval_quantiles_ &&
-           dsf_->Matches(AsDsf(p).network());
+           dsf_->Matches(AsDsf(p).network()) &&
+           (!proposed ||
+            AsDsf(p).proposal()->embedding_dim() == dsf_->hidden());
   };
 
   // A new kind, a new P, or a first policy of another architecture:
   // reallocate the stack in the first policy's shape, every slot stale.
   const bool stale0 = slots_.empty() || slots_[0].policy != policies[0];
   if (kind != kind_ || num_policies != static_cast<int>(slots_.size()) ||
+      (kind == PolicyKind::kDsfNet && proposed != proposed_) ||
       (stale0 && !fits(*policies[0]))) {
     c10::InferenceMode guard;
     kind_ = kind;
@@ -134,10 +187,11 @@ bool BatchedGpiEvaluator::Sync(std::span<const Policy* const> policies) {
                                                 AsSf(*policies[0]).network());
     } else {
       const DsfNetPolicy& first = AsDsf(*policies[0]);
-      dsf_ = std::make_unique<StackedDsfNetworks>(num_policies,
-                                                  first.network());
+      dsf_ =
+          std::make_unique<StackedDsfNetworks>(num_policies, first.network());
       eval_quantiles_ = first.NumQuantiles();
       eval_tau_ = first.eval_tau().clone();  // [1, K]
+      proposed_ = proposed;
     }
     tau_stale_ = true;
   }
@@ -145,9 +199,8 @@ bool BatchedGpiEvaluator::Sync(std::span<const Policy* const> policies) {
   // Copy the parameters of every slot whose policy or version changed.
   for (int i = 0; i < num_policies; ++i) {
     const Policy& p = *policies[i];
-    const uint64_t version = kind == PolicyKind::kSfNet
-                                 ? AsSf(p).version()
-                                 : AsDsf(p).version();
+    const uint64_t version =
+        kind == PolicyKind::kSfNet ? AsSf(p).version() : AsDsf(p).version();
     Slot& slot = slots_[i];
     if (slot.policy == &p && slot.version == version) continue;
     if (!fits(p)) {
@@ -202,14 +255,53 @@ void BatchedGpiEvaluator::Evaluate(std::span<const Policy* const> policies,
     return;
   }
 
+  // FQF: each slot's proposal for each observation, from its own torso
+  // embedding, then the quantiles there and the operator at those fractions.
+  if (proposed_) {
+    const int k = eval_quantiles_;
+    const torch::Tensor e = dsf_->Embed(obs);  // [P, B, H]
+    if (!slot_tau_hat_.defined() ||
+        slot_tau_hat_.sizes() != at::IntArrayRef{num_policies, batch, k}) {
+      slot_tau_hat_ = torch::empty({num_policies, batch, k}, torch::kFloat32);
+    }
+    slot_tau_.resize(static_cast<size_t>(num_policies) * batch * (k + 1));
+    slot_tau_mid_.resize(static_cast<size_t>(num_policies) * batch * k);
+    for (int p = 0; p < num_policies; ++p) {
+      FractionProposalNet& proposal =
+          const_cast<FractionProposalNet&>(AsDsf(*policies[p]).proposal());
+      const ProposedFractions f = proposal->forward(e[p]);  // [B, K(+1)]
+      slot_tau_hat_[p].copy_(f.tau_hat);
+      const torch::Tensor edges = f.tau.to(torch::kFloat64).contiguous();
+      const double* t = edges.data_ptr<double>();
+      double* out_tau =
+          slot_tau_.data() + static_cast<size_t>(p) * batch * (k + 1);
+      double* out_mid =
+          slot_tau_mid_.data() + static_cast<size_t>(p) * batch * k;
+      for (int b = 0; b < batch; ++b) {
+        const double* row = t + static_cast<size_t>(b) * (k + 1);
+        std::copy(row, row + k + 1, out_tau + static_cast<size_t>(b) * (k + 1));
+        // the midpoints of the double edges, as DsfNetPolicy::QuantilesAt
+        for (int j = 0; j < k; ++j) {
+          out_mid[static_cast<size_t>(b) * k + j] = 0.5 * (row[j] + row[j + 1]);
+        }
+      }
+    }
+    const torch::Tensor c =
+        dsf_->SlotTauEmbedding(slot_tau_hat_);      // [P, B, K, H]
+    const torch::Tensor q = dsf_->Quantiles(e, c);  // [P, B, K, A, D]
+    DgpiValuesAt(q.data_ptr<float>(), num_policies, batch, k, num_actions, d, w,
+                 risk, slot_tau_, slot_tau_mid_, scratch_, values_);
+    return;
+  }
+
   // DSF: the τ-embedding of the K midpoints depends only on the parameters,
   // so it is recomputed only after a slot changed.
   if (tau_stale_) {
     tau_embed_ = dsf_->TauEmbedding(eval_tau_);  // [P, 1, K, H]
     tau_stale_ = false;
   }
-  const torch::Tensor e = dsf_->Embed(obs);                  // [P, B, H]
-  const torch::Tensor q = dsf_->Quantiles(e, tau_embed_);    // [P, B, K, A, D]
+  const torch::Tensor e = dsf_->Embed(obs);                // [P, B, H]
+  const torch::Tensor q = dsf_->Quantiles(e, tau_embed_);  // [P, B, K, A, D]
   const BinWeightCache& weights =
       WeightsFor(risk, policies[0]->EvalFractions());
   DgpiValues(q.data_ptr<float>(), num_policies, batch, eval_quantiles_,
@@ -227,8 +319,9 @@ void BatchedGpiEvaluator::Choose(std::span<const Policy* const> policies,
   DSF_CHECK_EQ(out.size(), static_cast<size_t>(obs.size(0)));
   const size_t block = static_cast<size_t>(num_policies) * num_actions;
   for (size_t b = 0; b < out.size(); ++b) {
-    out[b] = GpiArgmax(std::span<const double>(values_).subspan(b * block, block),
-                       num_policies, num_actions);
+    out[b] =
+        GpiArgmax(std::span<const double>(values_).subspan(b * block, block),
+                  num_policies, num_actions);
   }
 }
 

@@ -58,9 +58,30 @@ std::vector<std::unique_ptr<Policy>> DsfLibrary(int p, int64_t seed) {
   std::vector<std::unique_ptr<Policy>> out;
   for (int i = 0; i < p; ++i) {
     SeedTorchForTask(seed, i);
+    out.push_back(
+        std::make_unique<DsfNetPolicy>(DsfNetwork(kObs, kA, kD, config),
+                                       std::vector<double>(kD, 1.0 / kD), kK));
+  }
+  return out;
+}
+
+// FQF policies: each network with its own proposal net, whose weights are
+// scaled up so that its fractions are far from k/K and differ by state.
+std::vector<std::unique_ptr<Policy>> ProposalLibrary(int p, int64_t seed) {
+  DsfNetworkConfig config;
+  config.hidden = kH;
+  std::vector<std::unique_ptr<Policy>> out;
+  for (int i = 0; i < p; ++i) {
+    SeedTorchForTask(seed, i);
+    FractionProposalNet proposal(
+        kH, FractionProposalConfig{.hidden = 16, .num_fractions = kK});
+    {
+      torch::NoGradGuard no_grad;
+      for (auto& t : proposal->parameters()) t.mul_(2.5f);
+    }
     out.push_back(std::make_unique<DsfNetPolicy>(
         DsfNetwork(kObs, kA, kD, config), std::vector<double>(kD, 1.0 / kD),
-        kK));
+        std::move(proposal)));
   }
   return out;
 }
@@ -159,6 +180,42 @@ TEST_F(BatchedGpiTest, DsfLibraryEqualsSeparateEvaluationUnderEveryRisk) {
   }
 }
 
+// A library of FQF policies is batched too, each (policy, observation) at
+// its own proposal: the same values as one policy at a time.
+TEST_F(BatchedGpiTest, ProposalLibraryEqualsSeparateEvaluationUnderEveryRisk) {
+  Rng rng(7);
+  for (const char* spec : {"neutral", "cvar(0.25)", "wang(0.75)", "var(0.25)",
+                           "mean_variance(0.1)"}) {
+    const auto risk = Risk(spec);
+    for (int p : {1, 3, 16}) {
+      const auto owned = ProposalLibrary(p, 40 + p);
+      ExpectBatchedEqualsSeparate(Views(owned), *risk, rng);
+    }
+  }
+}
+
+// A library that mixes FQF and midpoint policies has no one set of
+// fractions per slot kind: Sync refuses it and GpiEvaluator evaluates it one
+// policy at a time.
+TEST_F(BatchedGpiTest, ProposalAndMidpointPoliciesAreNotStackedTogether) {
+  const auto risk = Risk("cvar(0.25)");
+  Rng rng(9);
+  auto owned = DsfLibrary(2, 70);
+  for (auto& p : ProposalLibrary(2, 80)) owned.push_back(std::move(p));
+  const std::vector<const Policy*> mixed = Views(owned);
+  BatchedGpiEvaluator batched;
+  EXPECT_FALSE(batched.Sync(mixed));
+  const Batch batch = RandomBatch(rng);
+  const std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+  GpiEvaluator gpi(kA, kD);
+  const GpiChoice got = gpi.Choose(mixed, batch.obs[0], w, *risk);
+  const GpiChoice want =
+      GpiArgmax(SeparateValues(mixed, batch.obs[0], w, *risk), 4, kA);
+  EXPECT_EQ(got.action, want.action);
+  EXPECT_EQ(got.policy, want.policy);
+  EXPECT_DOUBLE_EQ(got.value, want.value);
+}
+
 // Random networks' quantiles are not monotone in τ, so the choice really
 // depends on the per-feature sort and on the operator: CVaR(0.25) and
 // neutral pick different actions somewhere in the batch (else the DSF test
@@ -206,8 +263,8 @@ TEST(DgpiValues, SortsEachFeatureBeforeScalarizing) {
   EXPECT_DOUBLE_EQ(value[0], 0.5);
   // mean-variance(1): 1.5 − 1 · std{0.5, 2.5} = 1.5 − 1 = 0.5
   const auto mv = Risk("mean_variance(1)");
-  DgpiValues(q.data(), 1, 1, 2, 1, 2, w,
-             BinWeightCache(*mv, f.tau, f.tau_hat), scratch, value);
+  DgpiValues(q.data(), 1, 1, 2, 1, 2, w, BinWeightCache(*mv, f.tau, f.tau_hat),
+             scratch, value);
   EXPECT_DOUBLE_EQ(value[0], 0.5);
 }
 

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <utility>
 
-#include "dsf/agents/deep_policy.h"
 #include "dsf/algorithms/batched_gpi.h"
 #include "dsf/core/check.h"
 
@@ -79,17 +78,18 @@ void GpiEvaluator::ActionValues(const Policy& policy, const Observation& s,
   // Distributional policy: φ[D(s, a)ᵀw] on sorted quantiles (Definition 2).
   const size_t block = static_cast<size_t>(n) * d;
   quantiles_.resize(num_actions * block);  // [A*N*D]
-  policy.Quantiles(s, quantiles_);
-  const Fractions& fractions = policy.EvalFractions();
-  // fractions drawn for this call: the operator at them, uncached
-  if (policy.Kind() == PolicyKind::kDsfNet &&
-      !static_cast<const DsfNetPolicy&>(policy).at_midpoints()) {
+  // fractions that depend on the state or are drawn for this call: the
+  // operator at them, uncached
+  if (policy.FractionsVary()) {
+    policy.QuantilesAt(s, quantiles_, &fractions_);
     for (int a = 0; a < num_actions; ++a) {
       const std::span<const double> q(quantiles_.data() + a * block, block);
-      out[a] = RiskValue(risk, q, w, fractions.tau, fractions.tau_hat);
+      out[a] = RiskValue(risk, q, w, fractions_.tau, fractions_.tau_hat);
     }
     return;
   }
+  policy.Quantiles(s, quantiles_);
+  const Fractions& fractions = policy.EvalFractions();
   const BinWeightCache& weights = WeightsFor(risk, fractions);
   for (int a = 0; a < num_actions; ++a) {
     const std::span<const double> q(quantiles_.data() + a * block, block);
@@ -151,8 +151,7 @@ GpiChoice GpiEvaluator::Choose(std::span<const Policy* const> library,
 }
 
 GpiChoice GpiEvaluator::Choose(std::span<const Policy* const> policies,
-                               const Observation& s,
-                               std::span<const double> w,
+                               const Observation& s, std::span<const double> w,
                                const RiskOperator& risk) {
   DSF_CHECK_MSG(!policies.empty(), "GPI over an empty library");
   const int num_policies = static_cast<int>(policies.size());

@@ -51,10 +51,11 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
 // policies, is evaluated in one stacked forward by a BatchedGpiEvaluator
 // held here (same values, see batched_gpi.h); any other library one policy
 // at a time.
-// A DSF network policy at resampled fractions (the IQN acting view,
-// DsfNetPolicy::ResampleFractions) is always evaluated on its own, with
-// bin weights computed for that call: its fractions are new each call, so
-// caching them would add one cache entry per step.
+// A policy whose fractions vary (Policy::FractionsVary: the IQN acting view
+// at fresh samples, an FQF policy at its proposal for each state) is
+// evaluated with bin weights computed for that call: caching them would add
+// one cache entry per step. The IQN acting view is always evaluated on its
+// own; a library of FQF policies is still batched (batched_gpi.h).
 // REQUIRES: every risk operator passed in outlives the evaluator (cached
 // weights are keyed by its address).
 class GpiEvaluator {
@@ -100,6 +101,7 @@ class GpiEvaluator {
   int feature_dim_;
   std::vector<double> psi_;        // [A*D]
   std::vector<double> quantiles_;  // [A*N*D]
+  Fractions fractions_;            // of the last varying policy
   std::vector<double> values_;     // [P*A]
   // Bin weights of (risk, fractions) pairs seen so far; policies of one
   // library nearly always share one set of fixed fractions.

@@ -43,6 +43,7 @@ std::vector<double> PredictedValueVector(Environment& env, const Policy& policy,
   const Policy* self[] = {&policy};
   std::vector<double> table(static_cast<size_t>(a_count) * std::max(n, 1) * d);
   std::vector<double> sum(d, 0.0), rho(d);
+  Fractions f;  // at s0 (an FQF policy's depend on the state)
   TimeStep ts;
   for (int e = 0; e < episodes; ++e) {
     // a* = argmax_a φ[D(s0, a)ᵀw] (ψᵀw for SF policies)
@@ -52,8 +53,7 @@ std::vector<double> PredictedValueVector(Environment& env, const Policy& policy,
       policy.Psi(ts.obs, table);  // [A*D]
       for (int i = 0; i < d; ++i) sum[i] += table[a * d + i];
     } else {
-      policy.Quantiles(ts.obs, table);  // [A*N*D], sorted per feature
-      const Fractions& f = policy.EvalFractions();
+      policy.QuantilesAt(ts.obs, table, &f);  // [A*N*D], sorted per feature
       const std::span<const double> q = std::span<const double>(table).subspan(
           static_cast<size_t>(a) * n * d, static_cast<size_t>(n) * d);
       RiskAdjustedVector(risk, q, d, f.tau, f.tau_hat, rho);  // [D]

@@ -220,7 +220,9 @@ ProposedFractions FractionProposalNetImpl::forward(
   const torch::Tensor zeros = torch::zeros_like(cum.narrow(1, 0, 1));  // [B, 1]
   const torch::Tensor ones = torch::ones_like(zeros);                  // [B, 1]
   ProposedFractions out;
-  out.tau = torch::cat({zeros, cum.narrow(1, 0, n - 1), ones}, 1);  // [B, N+1]
+  // (the float sum of the first N−1 masses can round above 1)
+  out.tau = torch::cat({zeros, cum.narrow(1, 0, n - 1).clamp_max(1.0), ones},
+                       1);  // [B, N+1]
   // τ̂_k = (τ_k + τ_{k+1}) / 2
   out.tau_hat =
       0.5 * (out.tau.narrow(1, 0, n) + out.tau.narrow(1, 1, n));  // [B, N]

@@ -136,6 +136,7 @@ class FractionProposalNetImpl : public torch::nn::Module {
 
   int embedding_dim() const { return embedding_dim_; }
   int num_fractions() const { return config_.num_fractions; }
+  int hidden() const { return config_.hidden; }
 
  private:
   int embedding_dim_;

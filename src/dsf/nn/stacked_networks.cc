@@ -23,13 +23,14 @@ void Reserve(torch::Tensor& t, at::IntArrayRef sizes) {
 
 // Aborts unless t is a float tensor of `dim` axes whose axis `axis` has
 // size `size` (size -1: any).
-void CheckInput(const torch::Tensor& t, int64_t dim, int64_t axis,
-                int64_t size, const char* name) {
+void CheckInput(const torch::Tensor& t, int64_t dim, int64_t axis, int64_t size,
+                const char* name) {
   DSF_CHECK_MSG(t.defined() && t.scalar_type() == torch::kFloat32 &&
                     t.dim() == dim && (size < 0 || t.size(axis) == size),
-                name << " has shape " << (t.defined() ? t.sizes() : at::IntArrayRef{})
-                     << "; expected " << dim << " float axes with axis "
-                     << axis << " of size " << size);
+                name << " has shape "
+                     << (t.defined() ? t.sizes() : at::IntArrayRef{})
+                     << "; expected " << dim << " float axes with axis " << axis
+                     << " of size " << size);
 }
 
 // The linear layer y = x Wᵀ + b as a stacked slot pair: weight [P, in, out]
@@ -60,9 +61,9 @@ void StackedLayer(torch::Tensor& out, const torch::Tensor& bias,
   const int64_t p = w.size(0);
   if (out.size(1) * out.size(2) <= at::internal::GRAIN_SIZE) {
     for (int64_t i = 0; i < p; ++i) {
-      torch::Tensor o = out[i];                    // [R, n]
-      torch::addmm_out(o, bias[i], x[i], w[i]);    // [R, n]
-      if (relu) torch::relu_(o);                   // [R, n]
+      torch::Tensor o = out[i];                  // [R, n]
+      torch::addmm_out(o, bias[i], x[i], w[i]);  // [R, n]
+      if (relu) torch::relu_(o);                 // [R, n]
     }
     return;
   }
@@ -152,8 +153,7 @@ torch::Tensor StackedSfNetworks::Forward(const torch::Tensor& obs) {
 
 // ---------------------------------------------------------------------------
 
-StackedDsfNetworks::StackedDsfNetworks(int num_networks,
-                                       const DsfNetwork& like)
+StackedDsfNetworks::StackedDsfNetworks(int num_networks, const DsfNetwork& like)
     : num_networks_(num_networks),
       obs_dim_(like->obs_dim()),
       num_actions_(like->num_actions()),
@@ -202,7 +202,8 @@ torch::Tensor StackedDsfNetworks::Embed(const torch::Tensor& obs) {
   DSF_CHECK_GE(b, 1);
   c10::InferenceMode guard;
   // e = ReLU(torso(obs)), the observations shared by every slot
-  const torch::Tensor x = obs.unsqueeze(0).expand({p, b, obs_dim_});  // [P, B, O]
+  const torch::Tensor x =
+      obs.unsqueeze(0).expand({p, b, obs_dim_});  // [P, B, O]
   Reserve(e_, {p, b, hidden_});
   StackedLayer(e_, torso_b_, x, torso_w_, /*relu=*/true);  // [P, B, H]
   return e_;
@@ -215,13 +216,29 @@ torch::Tensor StackedDsfNetworks::TauEmbedding(const torch::Tensor& tau) {
   const int64_t p = num_networks_;
   c10::InferenceMode guard;
   // cos(π i τ) once, shared by every slot
-  const torch::Tensor cos = CosineEmbedding(tau, num_cosines_)
-                                .view({1, t * k, num_cosines_})
-                                .expand({p, t * k, num_cosines_});  // [P, T·K, n]
+  const torch::Tensor cos =
+      CosineEmbedding(tau, num_cosines_)
+          .view({1, t * k, num_cosines_})
+          .expand({p, t * k, num_cosines_});  // [P, T·K, n]
   // c = ReLU(Linear(cos)) per slot
   Reserve(c_, {p, t * k, hidden_});
   StackedLayer(c_, embed_b_, cos, embed_w_, /*relu=*/true);  // [P, T·K, H]
-  return c_.view({p, t, k, hidden_});               // [P, T, K, H]
+  return c_.view({p, t, k, hidden_});                        // [P, T, K, H]
+}
+
+torch::Tensor StackedDsfNetworks::SlotTauEmbedding(const torch::Tensor& tau) {
+  CheckInput(tau, 3, 0, num_networks_, "tau");
+  const int64_t p = num_networks_;
+  const int64_t b = tau.size(1);
+  const int64_t k = tau.size(2);
+  c10::InferenceMode guard;
+  const torch::Tensor cos =
+      CosineEmbedding(tau.reshape({p * b, k}), num_cosines_)
+          .view({p, b * k, num_cosines_});  // [P, B·K, n]
+  // c = ReLU(Linear(cos)) per slot
+  Reserve(c_, {p, b * k, hidden_});
+  StackedLayer(c_, embed_b_, cos, embed_w_, /*relu=*/true);  // [P, B·K, H]
+  return c_.view({p, b, k, hidden_});                        // [P, B, K, H]
 }
 
 torch::Tensor StackedDsfNetworks::Quantiles(const torch::Tensor& e,
@@ -256,7 +273,7 @@ torch::Tensor StackedDsfNetworks::Quantiles(const torch::Tensor& e,
   // D_τ = head(h)
   Reserve(out_, {p, b * k, ad});
   StackedLayer(out_, head_b_, h_, head_w_, /*relu=*/false);  // [P, B·K, A·D]
-  return out_.view({p, b, k, num_actions_, feature_dim_});  // [P, B, K, A, D]
+  return out_.view({p, b, k, num_actions_, feature_dim_});   // [P, B, K, A, D]
 }
 
 torch::Tensor StackedDsfNetworks::Forward(const torch::Tensor& obs,
@@ -266,9 +283,9 @@ torch::Tensor StackedDsfNetworks::Forward(const torch::Tensor& obs,
   DSF_CHECK_MSG(tau.size(0) == obs.size(0) || tau.size(0) == 1,
                 "tau has " << tau.size(0) << " rows for " << obs.size(0)
                            << " observations");
-  const torch::Tensor e = Embed(obs);  // [P, B, H]
+  const torch::Tensor e = Embed(obs);         // [P, B, H]
   const torch::Tensor c = TauEmbedding(tau);  // [P, T, K, H]
-  return Quantiles(e, c);  // [P, B, K, A, D]
+  return Quantiles(e, c);                     // [P, B, K, A, D]
 }
 
 }  // namespace dsf

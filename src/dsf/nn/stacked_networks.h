@@ -3,7 +3,8 @@
 // §7: the library is evaluated in one call, not P separate forwards).
 //
 //   StackedSfNetworks   P SfNetworks:  obs [B, O]          → ψ   [P, B, A, D]
-//   StackedDsfNetworks  P DsfNetworks: obs [B, O], τ [·, K] → D_τ [P, B, K, A, D]
+//   StackedDsfNetworks  P DsfNetworks: obs [B, O], τ [·, K] → D_τ [P, B, K, A,
+//   D]
 //
 // Every linear layer y = x Wᵀ + b of the source networks is held as one
 // weight [P, in, out] (Wᵀ per slot, so a batched matmul needs no transpose)
@@ -89,6 +90,11 @@ class StackedDsfNetworks {
   // REQUIRES: tau [T, K] float. Returns c [P, T, K, H].
   torch::Tensor TauEmbedding(const torch::Tensor& tau);
 
+  // τ-embedding of every slot at its own fractions (FQF: each policy's
+  // proposal for each observation).
+  // REQUIRES: tau [P, B, K] float. Returns c [P, B, K, H].
+  torch::Tensor SlotTauEmbedding(const torch::Tensor& tau);
+
   // D_τ from a torso and a τ-embedding of these parameters:
   // head(ReLU(hidden(e ⊙ c))).
   // REQUIRES: e [P, B, H]; c [P, T, K, H] with T = B or T = 1; both float
@@ -114,11 +120,11 @@ class StackedDsfNetworks {
   torch::Tensor hidden_w_, hidden_b_;
   torch::Tensor head_w_, head_b_;
   // Output buffers.
-  torch::Tensor e_;      // [P, B, H]
-  torch::Tensor c_;      // [P, T·K, H]
-  torch::Tensor x_;      // [P, B, K, H]
-  torch::Tensor h_;      // [P, B·K, H]
-  torch::Tensor out_;    // [P, B·K, A·D]
+  torch::Tensor e_;    // [P, B, H]
+  torch::Tensor c_;    // [P, T·K, H]
+  torch::Tensor x_;    // [P, B, K, H]
+  torch::Tensor h_;    // [P, B·K, H]
+  torch::Tensor out_;  // [P, B·K, A·D]
 };
 
 }  // namespace dsf
