@@ -1,5 +1,6 @@
 #include "dsf/agents/deep_common.h"
 
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -13,8 +14,9 @@ BatchTensors ViewBatch(const ReplayBuffer::Batch& batch, int obs_dim,
   const int64_t b = batch.size;
   DSF_CHECK_GE(batch.obs.size(), static_cast<size_t>(b * obs_dim));
   const auto f = torch::kFloat32;
-  auto view = [](const auto& v) { return const_cast<void*>(
-                                      static_cast<const void*>(v.data())); };
+  auto view = [](const auto& v) {
+    return const_cast<void*>(static_cast<const void*>(v.data()));
+  };
   BatchTensors t;
   t.obs = torch::from_blob(view(batch.obs), {b, obs_dim}, f);
   t.action = torch::from_blob(view(batch.action), {b}, torch::kInt64);
@@ -67,6 +69,20 @@ void UpdateTarget(const DeepTrainConfig& config, int64_t updates,
     PolyakUpdate(target, online, config.polyak);
   } else if (updates % config.target_every == 0) {
     HardUpdate(target, online);
+  }
+}
+
+double ScheduledLearningRate(const DeepTrainConfig& config, int64_t updates) {
+  if (config.lr_decay_updates <= 0) return config.lr;
+  const double f =
+      std::min(1.0, static_cast<double>(updates) /
+                        static_cast<double>(config.lr_decay_updates));
+  return config.lr + f * (config.lr_end - config.lr);
+}
+
+void SetLearningRate(torch::optim::Adam& optimizer, double lr) {
+  for (torch::optim::OptimizerParamGroup& group : optimizer.param_groups()) {
+    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
   }
 }
 
@@ -134,8 +150,8 @@ Status WriteModule(const torch::nn::Module& module, std::ostream& out) {
 }
 
 Status ReadModule(std::istream& in, torch::nn::Module& module) {
-  return ReadArchive(in,
-                     [&](torch::serialize::InputArchive& a) { module.load(a); });
+  return ReadArchive(
+      in, [&](torch::serialize::InputArchive& a) { module.load(a); });
 }
 
 Status WriteOptimizer(const torch::optim::Optimizer& optimizer,

@@ -3,14 +3,14 @@
 #ifndef DSF_AGENTS_DEEP_COMMON_H_
 #define DSF_AGENTS_DEEP_COMMON_H_
 
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
 #include <cstdint>
 #include <functional>
 #include <istream>
 #include <mutex>
 #include <ostream>
-
-#include <ATen/CPUGeneratorImpl.h>
-#include <torch/torch.h>
 
 #include "dsf/agents/learners.h"
 #include "dsf/agents/replay_buffer.h"
@@ -41,6 +41,13 @@ void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& online,
 // Polyak every update, or a hard copy when updates % target_every == 0.
 void UpdateTarget(const DeepTrainConfig& config, int64_t updates,
                   torch::nn::Module& target, const torch::nn::Module& online);
+
+// The step size of config for the update after `updates` updates of a task
+// (0-based): lr falling linearly to lr_end over lr_decay_updates, then
+// lr_end; lr when lr_decay_updates is 0.
+double ScheduledLearningRate(const DeepTrainConfig& config, int64_t updates);
+// Sets the step size of every parameter group of an Adam optimizer.
+void SetLearningRate(torch::optim::Adam& optimizer, double lr);
 
 // Puts libtorch's global CPU generator back as it was when it goes out of
 // scope: building a network to read or restore into draws initial weights,

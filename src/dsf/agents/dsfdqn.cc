@@ -230,6 +230,14 @@ Status ValidateDsfdqnConfig(const DsfdqnConfig& config) {
           ": with fractions = \"proposed\" the target fractions are the "
           "proposal for s', N of them; set target_quantiles to N");
     }
+    if (config.eval_quantiles != config.num_quantiles) {
+      return Status::InvalidArgument(
+          "dsfdqn.eval_quantiles = " + std::to_string(config.eval_quantiles) +
+          " but dsfdqn.num_quantiles = " +
+          std::to_string(config.num_quantiles) +
+          ": with fractions = \"proposed\" a policy is evaluated at its "
+          "proposal's N fractions for each state; set eval_quantiles to N");
+    }
   }
   return Status::Ok();
 }
@@ -469,6 +477,10 @@ void DsfdqnLearner::Update(Rng& rng) {
     torch::nn::utils::clip_grad_norm_(online_->parameters(),
                                       config_.train.grad_clip);
   }
+  if (config_.train.lr_decay_updates > 0) {
+    SetLearningRate(*optimizer_,
+                    ScheduledLearningRate(config_.train, updates_));
+  }
   optimizer_->step();
   if (proposal_optimizer_) proposal_optimizer_->step();
   last_loss_ = loss.item<double>();
@@ -490,9 +502,7 @@ void DsfdqnLearner::Update(Rng& rng) {
 void DsfdqnLearner::set_learning_rate(double lr) {
   DSF_CHECK_MSG(in_task_, "set_learning_rate outside a task");
   DSF_CHECK_GT(lr, 0.0);
-  for (torch::optim::OptimizerParamGroup& group : optimizer_->param_groups()) {
-    static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
-  }
+  SetLearningRate(*optimizer_, lr);
 }
 
 std::unique_ptr<Policy> DsfdqnLearner::FinishTask() {

@@ -148,8 +148,8 @@ class DsfdqnLearner final : public Learner {
   int64_t updates() const { return updates_; }  // in this task
   int64_t tasks() const { return tasks_; }      // BeginTask calls so far
   // Sets the Adam step size of the quantile network for the rest of the
-  // task (an annealing schedule of the caller). REQUIRES: inside a task;
-  // lr > 0.
+  // task (an annealing schedule of the caller; train.lr_decay_updates > 0
+  // overrides it at every update). REQUIRES: inside a task; lr > 0.
   void set_learning_rate(double lr);
   // The minibatch quantile loss of the last update.
   double last_loss() const { return last_loss_; }

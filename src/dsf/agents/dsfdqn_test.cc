@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "dsf/agents/deep_common.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/distributional/distance.h"
 #include "dsf/envs/tabular/oracles.h"
@@ -586,6 +587,49 @@ std::vector<torch::Tensor> Parameters(DsfdqnLearner& learner) {
 // Save after 50 updates, then 100 more Observe calls (each one update) on
 // the original and on a fresh learner restored from the save, fed the same
 // transitions and the same random stream: every parameter bit-identical.
+// train.lr_decay_updates: lr falls linearly to lr_end, then stays there.
+// With lr_end = 1e-12 after one update, the second update moves no
+// parameter by more than ~1e-12 (Adam steps are about lr per parameter);
+// with a constant lr it moves them by ~1e-3.
+TEST_F(DsfdqnTest, LearningRateFallsLinearlyWithinATask) {
+  DeepTrainConfig train;
+  train.lr = 1e-3;
+  train.lr_end = 1e-4;
+  EXPECT_DOUBLE_EQ(ScheduledLearningRate(train, 50), 1e-3);  // no decay
+  train.lr_decay_updates = 100;
+  EXPECT_DOUBLE_EQ(ScheduledLearningRate(train, 0), 1e-3);
+  EXPECT_DOUBLE_EQ(ScheduledLearningRate(train, 50), 5.5e-4);
+  EXPECT_DOUBLE_EQ(ScheduledLearningRate(train, 100), 1e-4);
+  EXPECT_DOUBLE_EQ(ScheduledLearningRate(train, 1000), 1e-4);
+
+  auto second_update_change = [](int64_t decay_updates) {
+    Mdp mdp = MakeMdp();
+    const auto risk = Risk("neutral");
+    DsfdqnConfig config = SmallConfig("fixed");
+    config.train.lr_decay_updates = decay_updates;
+    config.train.lr_end = 1e-12;
+    DsfdqnLearner learner(config, mdp.spec, *risk);
+    learner.BeginTask(std::vector<double>{0.3, 0.7});
+    Rng rng(4);
+    Collect(mdp, learner, 500, rng);
+    learner.Update(rng);
+    std::vector<torch::Tensor> before;
+    for (const auto& p : learner.online()->parameters()) {
+      before.push_back(p.detach().clone());
+    }
+    learner.Update(rng);
+    double change = 0.0;
+    const auto after = learner.online()->parameters();
+    for (size_t i = 0; i < before.size(); ++i) {
+      change =
+          std::max(change, (after[i] - before[i]).abs().max().item<double>());
+    }
+    return change;
+  };
+  EXPECT_LT(second_update_change(1), 1e-9);
+  EXPECT_GT(second_update_change(0), 1e-4);
+}
+
 // With finished_task, a first task (w = (1, 0)) is learned and finished
 // before, and the second bootstraps with the GPI action over both, so the
 // finished network (and its proposal net) is part of the state.

@@ -70,6 +70,15 @@ void DeepTrainConfig::Fields(FieldVisitor& v) {
           {.help = "Adam step size of the network (SFOLS reference: 1e-3)",
            .min = 0.0,
            .min_exclusive = true});
+  v.Field("lr_decay_updates", lr_decay_updates,
+          {.help = "updates of each task over which the step size falls "
+                   "linearly from lr to lr_end (then stays there); 0 = a "
+                   "constant lr",
+           .min = 0.0});
+  v.Field("lr_end", lr_end,
+          {.help = "step size after lr_decay_updates updates of a task",
+           .min = 0.0,
+           .min_exclusive = true});
   v.Field("batch_size", batch_size,
           {.help = "transitions per gradient update (SFOLS reference: 256)",
            .min = 1.0,
@@ -93,17 +102,17 @@ void DeepTrainConfig::Fields(FieldVisitor& v) {
           {.help = "hard: copy the online network every target_every "
                    "updates; polyak: θ' ← (1−polyak)θ' + polyak·θ each update",
            .choices = {"hard", "polyak"}});
-  v.Field("target_every", target_every,
-          {.help = "updates between hard target copies (SFOLS: 500)",
-           .min = 1.0});
+  v.Field(
+      "target_every", target_every,
+      {.help = "updates between hard target copies (SFOLS: 500)", .min = 1.0});
   v.Field("polyak", polyak,
           {.help = "Polyak averaging rate of the target network",
            .min = 0.0,
            .min_exclusive = true,
            .max = 1.0});
-  v.Field("grad_clip", grad_clip,
-          {.help = "largest L2 norm of the gradient; 0 = no clipping",
-           .min = 0.0});
+  v.Field(
+      "grad_clip", grad_clip,
+      {.help = "largest L2 norm of the gradient; 0 = no clipping", .min = 0.0});
   v.Field("target_action", target_action,
           {.help = "own: a' from this policy's online network (Algorithm 1, "
                    "line 15); gpi: the (D)GPI action over the library (SFOLS)",
@@ -183,7 +192,8 @@ const std::vector<LearnerEntry>& Registry() {
   static const std::vector<LearnerEntry> entries = {
       {{"exact", "value iteration on the tabular model: the ground truth",
         false},
-       true, true,
+       true,
+       true,
        [](const LearnerConfig& c, const EnvSpec& spec,
           const TabularModel* model, const RiskOperator&) {
          return std::unique_ptr<Learner>(
@@ -192,7 +202,8 @@ const std::vector<LearnerEntry>& Registry() {
       {{"tabular_sf",
         "tabular successor features, SF Q-learning (Barreto et al. 2017)",
         false},
-       false, true,
+       false,
+       true,
        [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
           const RiskOperator&) {
          return std::unique_ptr<Learner>(
@@ -202,7 +213,8 @@ const std::vector<LearnerEntry>& Registry() {
         "tabular distributional SFs, N quantiles x D features per (s,a) "
         "(Algorithm 1)",
         true},
-       false, true,
+       false,
+       true,
        [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
           const RiskOperator& risk) {
          return std::unique_ptr<Learner>(
@@ -211,7 +223,8 @@ const std::vector<LearnerEntry>& Registry() {
       {{"sfdqn",
         "deep successor features, SFDQN (Barreto et al. 2017), libtorch",
         false},
-       false, false,
+       false,
+       false,
        [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
           const RiskOperator&) {
          return std::unique_ptr<Learner>(new SfdqnLearner(c.sfdqn, spec));
@@ -220,7 +233,8 @@ const std::vector<LearnerEntry>& Registry() {
         "deep distributional SFs, DSFDQN (Algorithm 1) with "
         "fixed/sampled/proposed fractions, libtorch",
         true},
-       false, false,
+       false,
+       false,
        [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
           const RiskOperator& risk) {
          return std::unique_ptr<Learner>(
@@ -293,7 +307,8 @@ StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
     return Status::InvalidArgument(
         "learner.kind = \"auto\" names no learner by itself: a run resolves "
         "it from its algorithm (sfdqn for sfols and wcpi, dsfdqn for rdsfols "
-        "and dgpi_wcpi); name a kind here: " + KindList());
+        "and dgpi_wcpi); name a kind here: " +
+        KindList());
   }
   if (entry == nullptr) {
     return Status::NotFound("unknown learner kind \"" + config.kind +
@@ -302,7 +317,8 @@ StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
 
   // Every field in range.
   LearnerConfig copy = config;
-  const Status fields = ValidateFields([&](FieldVisitor& v) { copy.Fields(v); });
+  const Status fields =
+      ValidateFields([&](FieldVisitor& v) { copy.Fields(v); });
   if (!fields.ok()) return fields.WithContext("learner config");
   if (config.kind == "dsfdqn") {
     const Status dsfdqn = ValidateDsfdqnConfig(config.dsfdqn);

@@ -216,6 +216,10 @@ void SfdqnLearner::Update(Rng& rng) {
     torch::nn::utils::clip_grad_norm_(online_->parameters(),
                                       config_.train.grad_clip);
   }
+  if (config_.train.lr_decay_updates > 0) {
+    SetLearningRate(*optimizer_,
+                    ScheduledLearningRate(config_.train, updates_));
+  }
   optimizer_->step();
 
   // New priorities: |δ| summed over features.

@@ -239,6 +239,41 @@ TEST(SfdqnLearner, UpdateEveryRunsOneRoundPerThatManyTransitions) {
   EXPECT_EQ(updates, want);
 }
 
+// train.lr_decay_updates = 1, lr_end = 1e-12: the first update steps at
+// lr 0.01, every later one at 1e-12, so the network stops moving (Adam
+// steps are about lr per parameter); a new task starts at lr again.
+TEST(SfdqnLearner, LearningRateDecaysWithinEachTask) {
+  const EnvSpec spec = SmallSpec(2, 3, 2, 0.9);
+  SfdqnConfig config = TinyConfig();
+  config.train.lr_decay_updates = 1;
+  config.train.lr_end = 1e-12;
+  SfdqnLearner learner(config, spec);
+  Rng rng(5);
+  const Observation s = Obs({0.5f, -0.5f}), s2 = Obs({0.1f, 0.2f});
+  const std::vector<double> phi = {1.0, 0.5};
+  auto change_of_one_update = [&](int action) {
+    std::vector<torch::Tensor> before;
+    for (const auto& p : learner.online()->parameters()) {
+      before.push_back(p.detach().clone());
+    }
+    learner.Observe({s, action, phi, s2, false}, rng);
+    double change = 0.0;
+    const auto after = learner.online()->parameters();
+    for (size_t i = 0; i < before.size(); ++i) {
+      change =
+          std::max(change, (after[i] - before[i]).abs().max().item<double>());
+    }
+    return change;
+  };
+  for (int task = 0; task < 2; ++task) {
+    learner.BeginTask(std::vector<double>{0.3, 0.7});
+    EXPECT_GT(change_of_one_update(0), 1e-3) << "task " << task;
+    EXPECT_LT(change_of_one_update(1), 1e-9) << "task " << task;
+    EXPECT_LT(change_of_one_update(2), 1e-9) << "task " << task;
+    learner.FinishTask();
+  }
+}
+
 TEST(SfdqnLearner, CurrentSharesTheOnlineNetworkAndFinishHandsItOver) {
   SfdqnLearner learner(TinyConfig(), SmallSpec(2, 3, 2, 0.9));
   learner.BeginTask(std::vector<double>{0.5, 0.5});
@@ -268,8 +303,9 @@ TEST(SfdqnLearner, CurrentSharesTheOnlineNetworkAndFinishHandsItOver) {
 // (s, a, s')) has the largest optimal action gap of seeds 0..199 (0.042;
 // the ψ range is 1.30), so the greedy policy settles. The buffer holds all
 // 400k transitions (6.7k per (s, a) on average, at least about 2.2k on
-// this MDP: sampling noise of the data well under the tolerance), then 5000 updates at batch 512 and lr 2e-4.
-// Measured: max error 2.9% of the range (mean 0.7%).
+// this MDP: sampling noise of the data well under the tolerance), then 5000
+// updates at batch 512 and lr 2e-4. Measured: max error 2.9% of the range (mean
+// 0.7%).
 TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
   SetTorchThreads(1, 1);
   auto env = MakeEnvironment(

@@ -52,36 +52,29 @@ std::vector<std::unique_ptr<Policy>> SfLibrary(int p, int64_t seed,
   return out;
 }
 
-std::vector<std::unique_ptr<Policy>> DsfLibrary(int p, int64_t seed) {
+// With proposals, FQF policies: each network with its own proposal net,
+// whose weights are scaled up so that its fractions are far from k/K and
+// differ by state.
+std::vector<std::unique_ptr<Policy>> DsfLibrary(int p, int64_t seed,
+                                                bool proposals = false) {
   DsfNetworkConfig config;
   config.hidden = kH;
   std::vector<std::unique_ptr<Policy>> out;
   for (int i = 0; i < p; ++i) {
     SeedTorchForTask(seed, i);
-    out.push_back(
-        std::make_unique<DsfNetPolicy>(DsfNetwork(kObs, kA, kD, config),
-                                       std::vector<double>(kD, 1.0 / kD), kK));
-  }
-  return out;
-}
-
-// FQF policies: each network with its own proposal net, whose weights are
-// scaled up so that its fractions are far from k/K and differ by state.
-std::vector<std::unique_ptr<Policy>> ProposalLibrary(int p, int64_t seed) {
-  DsfNetworkConfig config;
-  config.hidden = kH;
-  std::vector<std::unique_ptr<Policy>> out;
-  for (int i = 0; i < p; ++i) {
-    SeedTorchForTask(seed, i);
+    DsfNetwork net(kObs, kA, kD, config);
+    std::vector<double> w(kD, 1.0 / kD);
+    if (!proposals) {
+      out.push_back(
+          std::make_unique<DsfNetPolicy>(std::move(net), std::move(w), kK));
+      continue;
+    }
     FractionProposalNet proposal(
         kH, FractionProposalConfig{.hidden = 16, .num_fractions = kK});
-    {
-      torch::NoGradGuard no_grad;
-      for (auto& t : proposal->parameters()) t.mul_(2.5f);
-    }
-    out.push_back(std::make_unique<DsfNetPolicy>(
-        DsfNetwork(kObs, kA, kD, config), std::vector<double>(kD, 1.0 / kD),
-        std::move(proposal)));
+    torch::NoGradGuard no_grad;
+    for (auto& t : proposal->parameters()) t.mul_(2.5f);
+    out.push_back(std::make_unique<DsfNetPolicy>(std::move(net), std::move(w),
+                                                 std::move(proposal)));
   }
   return out;
 }
@@ -188,7 +181,7 @@ TEST_F(BatchedGpiTest, ProposalLibraryEqualsSeparateEvaluationUnderEveryRisk) {
                            "mean_variance(0.1)"}) {
     const auto risk = Risk(spec);
     for (int p : {1, 3, 16}) {
-      const auto owned = ProposalLibrary(p, 40 + p);
+      const auto owned = DsfLibrary(p, 40 + p, /*proposals=*/true);
       ExpectBatchedEqualsSeparate(Views(owned), *risk, rng);
     }
   }
@@ -201,7 +194,9 @@ TEST_F(BatchedGpiTest, ProposalAndMidpointPoliciesAreNotStackedTogether) {
   const auto risk = Risk("cvar(0.25)");
   Rng rng(9);
   auto owned = DsfLibrary(2, 70);
-  for (auto& p : ProposalLibrary(2, 80)) owned.push_back(std::move(p));
+  for (auto& p : DsfLibrary(2, 80, /*proposals=*/true)) {
+    owned.push_back(std::move(p));
+  }
   const std::vector<const Policy*> mixed = Views(owned);
   BatchedGpiEvaluator batched;
   EXPECT_FALSE(batched.Sync(mixed));
