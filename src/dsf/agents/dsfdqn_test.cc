@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "dsf/agents/deep_common.h"
+#include "dsf/agents/deep_test_util.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/distributional/distance.h"
 #include "dsf/envs/tabular/oracles.h"
@@ -613,18 +614,8 @@ TEST_F(DsfdqnTest, LearningRateFallsLinearlyWithinATask) {
     Rng rng(4);
     Collect(mdp, learner, 500, rng);
     learner.Update(rng);
-    std::vector<torch::Tensor> before;
-    for (const auto& p : learner.online()->parameters()) {
-      before.push_back(p.detach().clone());
-    }
-    learner.Update(rng);
-    double change = 0.0;
-    const auto after = learner.online()->parameters();
-    for (size_t i = 0; i < before.size(); ++i) {
-      change =
-          std::max(change, (after[i] - before[i]).abs().max().item<double>());
-    }
-    return change;
+    return testing::MaxParameterChange(*learner.online(),
+                                       [&] { learner.Update(rng); });
   };
   EXPECT_LT(second_update_change(1), 1e-9);
   EXPECT_GT(second_update_change(0), 1e-4);

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/agents/deep_test_util.h"
 #include "dsf/agents/learners.h"
 #include "dsf/envs/registry.h"
 #include "dsf/envs/tabular/oracles.h"
@@ -252,18 +253,9 @@ TEST(SfdqnLearner, LearningRateDecaysWithinEachTask) {
   const Observation s = Obs({0.5f, -0.5f}), s2 = Obs({0.1f, 0.2f});
   const std::vector<double> phi = {1.0, 0.5};
   auto change_of_one_update = [&](int action) {
-    std::vector<torch::Tensor> before;
-    for (const auto& p : learner.online()->parameters()) {
-      before.push_back(p.detach().clone());
-    }
-    learner.Observe({s, action, phi, s2, false}, rng);
-    double change = 0.0;
-    const auto after = learner.online()->parameters();
-    for (size_t i = 0; i < before.size(); ++i) {
-      change =
-          std::max(change, (after[i] - before[i]).abs().max().item<double>());
-    }
-    return change;
+    return testing::MaxParameterChange(*learner.online(), [&] {
+      learner.Observe({s, action, phi, s2, false}, rng);
+    });
   };
   for (int task = 0; task < 2; ++task) {
     learner.BeginTask(std::vector<double>{0.3, 0.7});
