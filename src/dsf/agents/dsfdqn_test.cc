@@ -254,6 +254,13 @@ TEST_F(DsfdqnTest, MakeLearnerRefusesAProposalOfAnotherSize) {
   EXPECT_TRUE(
       MakeLearner(config, testing::TinySpec(2, 2, 1, 0.9), nullptr, *risk)
           .ok());
+  // an FQF policy is evaluated at its proposal's N fractions
+  config.dsfdqn.eval_quantiles = 16;
+  made = MakeLearner(config, testing::TinySpec(2, 2, 1, 0.9), nullptr, *risk);
+  ASSERT_FALSE(made.ok());
+  EXPECT_NE(made.status().message().find("eval_quantiles = 16"),
+            std::string::npos)
+      << made.status().message();
 }
 
 // ---------------------------------------------------------------------------

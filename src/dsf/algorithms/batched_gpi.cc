@@ -26,9 +26,8 @@ namespace {
 // in double, each feature sorted along K (monotone rearrangement,
 // DESIGN.md §6); the K values of a trained network are nearly sorted, where
 // insertion sort is O(K).
-void SortedBlock(const float* q, int num_policies, int batch, int k,
-                 int num_actions, int d, int p, int b, int a, double* col) {
-  (void)num_policies;
+void SortedBlock(const float* q, int batch, int k, int num_actions, int d,
+                 int p, int b, int a, double* col) {
   const size_t ad = static_cast<size_t>(num_actions) * d;
   const float* block =
       q + (static_cast<size_t>(p) * batch + b) * k * ad;  // [K, A, D]
@@ -74,7 +73,7 @@ void DgpiValues(const float* q, int num_policies, int batch, int k,
   for (int p = 0; p < num_policies; ++p) {
     for (int b = 0; b < batch; ++b) {
       for (int a = 0; a < num_actions; ++a) {
-        SortedBlock(q, num_policies, batch, k, num_actions, d, p, b, a, col);
+        SortedBlock(q, batch, k, num_actions, d, p, b, a, col);
         Scalarize(col, k, d, w, z);
         values[(static_cast<size_t>(b) * num_policies + p) * num_actions + a] =
             weights.Evaluate(std::span<const double>(z, k));
@@ -102,7 +101,7 @@ void DgpiValuesAt(const float* q, int num_policies, int batch, int k,
       const std::span<const double> edges = tau.subspan(pb * (k + 1), k + 1);
       const std::span<const double> points = tau_hat.subspan(pb * k, k);
       for (int a = 0; a < num_actions; ++a) {
-        SortedBlock(q, num_policies, batch, k, num_actions, d, p, b, a, col);
+        SortedBlock(q, batch, k, num_actions, d, p, b, a, col);
         Scalarize(col, k, d, w, z);
         values[(static_cast<size_t>(b) * num_policies + p) * num_actions + a] =
             risk.Evaluate(std::span<const double>(z, k), edges, points);
