@@ -13,6 +13,13 @@
 //                             reduction per policy, then argmax.
 //   BM_DgpiPerPolicyPath/P    the path GpiEvaluator took before batching,
 //                             B = 1: per policy Quantiles() + RiskValue.
+//   BM_DgpiFqf*               the same for FQF policies (fractions =
+//                             "proposed"), each evaluated at its proposal
+//                             net's K fractions for each observation: the
+//                             batched call runs the stacked torso, P
+//                             proposal forwards, one stacked τ-embedding of
+//                             P·B·K rows and the head; the separate calls
+//                             do the same per policy.
 //   BM_Gpi*                   the same for SF policies (ψᵀw).
 //
 // GFLOP/s counts 2·m·n·k per matmul actually run plus one per Hadamard
@@ -30,6 +37,7 @@
 #include <benchmark/benchmark.h>
 #include <c10/core/InferenceMode.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <memory>
 #include <vector>
@@ -65,20 +73,28 @@ struct Setup {
 void SetThreads() {
   static const bool done = [] {
     TorchThreadsConfig config;
-    if (const char* v = std::getenv("DSF_INTRA_OP")) config.intra_op = std::atoi(v);
-    if (const char* v = std::getenv("DSF_OPENBLAS")) config.openblas = std::atoi(v);
+    if (const char* v = std::getenv("DSF_INTRA_OP"))
+      config.intra_op = std::atoi(v);
+    if (const char* v = std::getenv("DSF_OPENBLAS"))
+      config.openblas = std::atoi(v);
     SetTorchThreads(config);
     return true;
   }();
   (void)done;
 }
 
-Setup MakeSetup(bool distributional, int p, int b) {
+Setup MakeSetup(bool distributional, int p, int b, bool fqf = false) {
   SetThreads();
   Setup s;
   for (int i = 0; i < p; ++i) {
     SeedTorchForTask(1, i);
-    if (distributional) {
+    if (fqf) {
+      FractionProposalConfig proposal;
+      proposal.num_fractions = kK;
+      s.owned.push_back(std::make_unique<DsfNetPolicy>(
+          DsfNetwork(kObs, kA, kD), std::vector<double>(kD, 0.25),
+          FractionProposalNet(kH, proposal)));
+    } else if (distributional) {
       s.owned.push_back(std::make_unique<DsfNetPolicy>(
           DsfNetwork(kObs, kA, kD), std::vector<double>(kD, 0.25), kK));
     } else {
@@ -101,12 +117,19 @@ Setup MakeSetup(bool distributional, int p, int b) {
 
 // FLOPs of one DSF forward of one policy at batch b (see the header).
 double DsfFlops(double b, bool tau_embedding) {
-  const double per_row = 2.0 * kObs * kH;  // torso
-  const double per_quantile = kH                      // Hadamard
-                              + 2.0 * kH * kH         // hidden
-                              + 2.0 * kH * kA * kD;   // head
+  const double per_row = 2.0 * kObs * kH;            // torso
+  const double per_quantile = kH                     // Hadamard
+                              + 2.0 * kH * kH        // hidden
+                              + 2.0 * kH * kA * kD;  // head
   const double embed = tau_embedding ? 2.0 * kCos * kH : 0.0;
   return b * (per_row + kK * (per_quantile + embed));
+}
+
+// FLOPs of one FQF policy at batch b: the DSF forward with its τ-embedding
+// and the proposal net H → 128 → 128 → K.
+double FqfFlops(double b) {
+  const double proposal = 2.0 * (kH * 128.0 + 128.0 * 128.0 + 128.0 * kK);
+  return DsfFlops(b, true) + b * proposal;
 }
 
 // FLOPs of one SF forward of one policy at batch b: obs → H → H → A·D.
@@ -132,7 +155,7 @@ void BM_DgpiSeparate(benchmark::State& state) {
   Setup s = MakeSetup(true, p, b);
   const Fractions& f = s.policies[0]->EvalFractions();
   const BinWeightCache weights(*s.risk, f.tau, f.tau_hat);
-  std::vector<double> one(static_cast<size_t>(b) * kA);     // [B, 1, A]
+  std::vector<double> one(static_cast<size_t>(b) * kA);         // [B, 1, A]
   std::vector<double> values(static_cast<size_t>(b) * p * kA);  // [B, P, A]
   std::vector<double> scratch;
   std::vector<GpiChoice> out(b);
@@ -175,6 +198,68 @@ void BM_DgpiPerPolicyPath(benchmark::State& state) {
     benchmark::DoNotOptimize(c.action);
   }
   bench::ReportFlops(state, p * DsfFlops(1, true));
+}
+
+void BM_DgpiFqfBatched(benchmark::State& state) {
+  const int p = state.range(0), b = state.range(1);
+  Setup s = MakeSetup(true, p, b, /*fqf=*/true);
+  BatchedGpiEvaluator gpi;
+  std::vector<GpiChoice> out(b);
+  if (!gpi.Sync(s.policies)) {
+    state.SkipWithError("the FQF library did not stack");
+    return;
+  }
+  gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);  // warm buffers
+  for (auto _ : state) {
+    gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  bench::ReportFlops(state, p * FqfFlops(b));
+}
+
+void BM_DgpiFqfSeparate(benchmark::State& state) {
+  const int p = state.range(0), b = state.range(1);
+  Setup s = MakeSetup(true, p, b, /*fqf=*/true);
+  std::vector<double> one(static_cast<size_t>(b) * kA);         // [B, 1, A]
+  std::vector<double> values(static_cast<size_t>(b) * p * kA);  // [B, P, A]
+  std::vector<double> tau(static_cast<size_t>(b) * (kK + 1));
+  std::vector<double> tau_hat(static_cast<size_t>(b) * kK);
+  std::vector<double> scratch;
+  std::vector<GpiChoice> out(b);
+  c10::InferenceMode guard;
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      const auto& policy = static_cast<const DsfNetPolicy&>(*s.policies[i]);
+      DsfNetwork& net = const_cast<DsfNetwork&>(policy.network());
+      const torch::Tensor e = net->Embed(s.obs);  // [B, H]
+      const ProposedFractions f =
+          const_cast<FractionProposalNet&>(policy.proposal())->forward(e);
+      const torch::Tensor q =
+          net->Quantiles(e, f.tau_hat).contiguous();  // [B, K, A, D]
+      const torch::Tensor edges = f.tau.to(torch::kFloat64).contiguous();
+      const double* t = edges.data_ptr<double>();
+      std::copy_n(t, tau.size(), tau.data());
+      for (int r = 0; r < b; ++r) {
+        for (int k = 0; k < kK; ++k) {
+          tau_hat[r * kK + k] =
+              0.5 * (t[r * (kK + 1) + k] + t[r * (kK + 1) + k + 1]);
+        }
+      }
+      DgpiValuesAt(q.data_ptr<float>(), 1, b, kK, kA, kD, s.w, *s.risk, tau,
+                   tau_hat, scratch, one);
+      for (int r = 0; r < b; ++r) {
+        std::copy_n(one.data() + r * kA, kA,
+                    values.data() + (static_cast<size_t>(r) * p + i) * kA);
+      }
+    }
+    for (int r = 0; r < b; ++r) {
+      out[r] = GpiArgmax(std::span<const double>(values).subspan(
+                             static_cast<size_t>(r) * p * kA, p * kA),
+                         p, kA);
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  bench::ReportFlops(state, p * FqfFlops(b));
 }
 
 void BM_GpiBatched(benchmark::State& state) {
@@ -250,6 +335,8 @@ void PerPolicyArgs(benchmark::internal::Benchmark* b) {
 BENCHMARK(BM_DgpiBatched)->Apply(LibraryArgs);
 BENCHMARK(BM_DgpiSeparate)->Apply(LibraryArgs);
 BENCHMARK(BM_DgpiPerPolicyPath)->Apply(PerPolicyArgs);
+BENCHMARK(BM_DgpiFqfBatched)->Apply(LibraryArgs);
+BENCHMARK(BM_DgpiFqfSeparate)->Apply(LibraryArgs);
 BENCHMARK(BM_GpiBatched)->Apply(LibraryArgs);
 BENCHMARK(BM_GpiSeparate)->Apply(LibraryArgs);
 BENCHMARK(BM_GpiPerPolicyPath)->Apply(PerPolicyArgs);
