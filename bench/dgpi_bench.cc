@@ -137,6 +137,24 @@ double SfFlops(double b) {
   return b * 2.0 * (kObs * kH + kH * kH + kH * kA * kD);
 }
 
+// One policy's values one [B, 1, A] into slot i of values [B, P, A].
+void ScatterPolicy(std::span<const double> one, int i, int p, int b,
+                   std::span<double> values) {
+  for (int r = 0; r < b; ++r) {
+    std::copy_n(one.data() + r * kA, kA,
+                values.data() + (static_cast<size_t>(r) * p + i) * kA);
+  }
+}
+
+// The (D)GPI choice of each observation from values [B, P, A].
+void ChooseEach(std::span<const double> values, int p, int b,
+                std::span<GpiChoice> out) {
+  for (int r = 0; r < b; ++r) {
+    out[r] = GpiArgmax(values.subspan(static_cast<size_t>(r) * p * kA, p * kA),
+                       p, kA);
+  }
+}
+
 void BM_DgpiBatched(benchmark::State& state) {
   const int p = state.range(0), b = state.range(1);
   Setup s = MakeSetup(true, p, b);
@@ -169,16 +187,9 @@ void BM_DgpiSeparate(benchmark::State& state) {
               .contiguous();  // [B, K, A, D]
       DgpiValues(q.data_ptr<float>(), 1, b, kK, kA, kD, s.w, weights, scratch,
                  one);
-      for (int r = 0; r < b; ++r) {
-        std::copy_n(one.data() + r * kA, kA,
-                    values.data() + (static_cast<size_t>(r) * p + i) * kA);
-      }
+      ScatterPolicy(one, i, p, b, values);
     }
-    for (int r = 0; r < b; ++r) {
-      out[r] = GpiArgmax(std::span<const double>(values).subspan(
-                             static_cast<size_t>(r) * p * kA, p * kA),
-                         p, kA);
-    }
+    ChooseEach(values, p, b, out);
     benchmark::DoNotOptimize(out.data());
   }
   bench::ReportFlops(state, p * DsfFlops(b, true));
@@ -236,27 +247,12 @@ void BM_DgpiFqfSeparate(benchmark::State& state) {
           const_cast<FractionProposalNet&>(policy.proposal())->forward(e);
       const torch::Tensor q =
           net->Quantiles(e, f.tau_hat).contiguous();  // [B, K, A, D]
-      const torch::Tensor edges = f.tau.to(torch::kFloat64).contiguous();
-      const double* t = edges.data_ptr<double>();
-      std::copy_n(t, tau.size(), tau.data());
-      for (int r = 0; r < b; ++r) {
-        for (int k = 0; k < kK; ++k) {
-          tau_hat[r * kK + k] =
-              0.5 * (t[r * (kK + 1) + k] + t[r * (kK + 1) + k + 1]);
-        }
-      }
+      ProposedFractionsInDouble(f.tau, tau, tau_hat);
       DgpiValuesAt(q.data_ptr<float>(), 1, b, kK, kA, kD, s.w, *s.risk, tau,
                    tau_hat, scratch, one);
-      for (int r = 0; r < b; ++r) {
-        std::copy_n(one.data() + r * kA, kA,
-                    values.data() + (static_cast<size_t>(r) * p + i) * kA);
-      }
+      ScatterPolicy(one, i, p, b, values);
     }
-    for (int r = 0; r < b; ++r) {
-      out[r] = GpiArgmax(std::span<const double>(values).subspan(
-                             static_cast<size_t>(r) * p * kA, p * kA),
-                         p, kA);
-    }
+    ChooseEach(values, p, b, out);
     benchmark::DoNotOptimize(out.data());
   }
   bench::ReportFlops(state, p * FqfFlops(b));
@@ -288,16 +284,9 @@ void BM_GpiSeparate(benchmark::State& state) {
       const torch::Tensor psi =
           const_cast<SfNetwork&>(policy.network())->forward(s.obs).contiguous();
       GpiValues(psi.data_ptr<float>(), 1, b, kA, kD, s.w, one);  // [B, 1, A]
-      for (int r = 0; r < b; ++r) {
-        std::copy_n(one.data() + r * kA, kA,
-                    values.data() + (static_cast<size_t>(r) * p + i) * kA);
-      }
+      ScatterPolicy(one, i, p, b, values);
     }
-    for (int r = 0; r < b; ++r) {
-      out[r] = GpiArgmax(std::span<const double>(values).subspan(
-                             static_cast<size_t>(r) * p * kA, p * kA),
-                         p, kA);
-    }
+    ChooseEach(values, p, b, out);
     benchmark::DoNotOptimize(out.data());
   }
   bench::ReportFlops(state, p * SfFlops(b));

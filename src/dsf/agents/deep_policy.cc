@@ -86,7 +86,7 @@ void DsfNetPolicy::ResampleFractions(Rng& rng) {
 }
 
 torch::Tensor DsfNetPolicy::Forward(const Observation& s,
-                                    Fractions* fractions) const {
+                                    torch::Tensor* edges) const {
   torch::NoGradGuard no_grad;
   DsfNetwork& net = const_cast<DsfNetwork&>(network_);
   if (!FractionsDependOnState()) {
@@ -96,19 +96,8 @@ torch::Tensor DsfNetPolicy::Forward(const Observation& s,
   const torch::Tensor e = net->Embed(ObservationTensor(s));  // [1, H]
   const ProposedFractions proposed =
       const_cast<FractionProposalNet&>(proposal_)->forward(e);
-  if (fractions != nullptr) {
-    const int k = eval_.size();
-    const torch::Tensor tau =
-        proposed.tau.to(torch::kFloat64).contiguous();  // [1, K+1]
-    const double* t = tau.data_ptr<double>();
-    fractions->tau.assign(t, t + k + 1);
-    fractions->tau_hat.resize(k);
-    for (int j = 0; j < k; ++j) {
-      // the midpoint of the double edges, as the float forward computes it
-      fractions->tau_hat[j] = 0.5 * (t[j] + t[j + 1]);
-    }
-  }
-  return net->Quantiles(e, proposed.tau_hat);  // [1, K, A, D]
+  if (edges != nullptr) *edges = proposed.tau;  // [1, K+1]
+  return net->Quantiles(e, proposed.tau_hat);   // [1, K, A, D]
 }
 
 void DsfNetPolicy::Quantiles(const Observation& s,
@@ -122,16 +111,22 @@ void DsfNetPolicy::QuantilesAt(const Observation& s, std::span<double> out,
   const int d = FeatureDim();
   const int k = NumQuantiles();
   DSF_CHECK_EQ(out.size(), static_cast<size_t>(a * k * d));
+  torch::Tensor edges;  // [1, K+1], proposal policies only
   // [1, K, A, D] → [A, K, D], sorted along K per (a, feature).
   const torch::Tensor q =
-      std::get<0>(Forward(s, fractions)[0].permute({1, 0, 2}).sort(/*dim=*/1))
+      std::get<0>(Forward(s, &edges)[0].permute({1, 0, 2}).sort(/*dim=*/1))
           .contiguous();
   const float* p = q.data_ptr<float>();
   for (int i = 0; i < a * k * d; ++i) out[i] = p[i];
-  if (fractions != nullptr && !FractionsDependOnState()) {
+  if (fractions == nullptr) return;
+  if (!FractionsDependOnState()) {
     fractions->tau.assign(eval_.tau.begin(), eval_.tau.end());
     fractions->tau_hat.assign(eval_.tau_hat.begin(), eval_.tau_hat.end());
+    return;
   }
+  fractions->tau.resize(k + 1);
+  fractions->tau_hat.resize(k);
+  ProposedFractionsInDouble(edges, fractions->tau, fractions->tau_hat);
 }
 
 void DsfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
@@ -139,21 +134,14 @@ void DsfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
   const int d = FeatureDim();
   DSF_CHECK_EQ(out.size(), static_cast<size_t>(a * d));
   torch::NoGradGuard no_grad;
-  torch::Tensor mean;  // [A, D]
-  if (!FractionsDependOnState()) {
-    // equal masses 1/K
-    mean = Forward(s, nullptr)[0].mean(/*dim=*/0).contiguous();
-  } else {
-    // Σ_k (τ_{k+1} − τ_k) D(τ̂_k), the masses of the proposal for s
-    const torch::Tensor e =
-        const_cast<DsfNetwork&>(network_)->Embed(ObservationTensor(s));
-    const ProposedFractions proposed =
-        const_cast<FractionProposalNet&>(proposal_)->forward(e);
-    const torch::Tensor q = const_cast<DsfNetwork&>(network_)->Quantiles(
-        e, proposed.tau_hat)[0];                             // [K, A, D]
-    const torch::Tensor mass = proposed.tau[0].diff();       // [K]
-    mean = (q * mass.view({-1, 1, 1})).sum(0).contiguous();  // [A, D]
-  }
+  torch::Tensor edges;  // [1, K+1], proposal policies only
+  const torch::Tensor q = Forward(s, &edges)[0];  // [K, A, D]
+  // Σ_k (τ_{k+1} − τ_k) D(τ̂_k): equal masses 1/K at the midpoints, the
+  // proposal's bin masses for s otherwise
+  const torch::Tensor mean =
+      (FractionsDependOnState() ? (q * edges[0].diff().view({-1, 1, 1})).sum(0)
+                                : q.mean(/*dim=*/0))
+          .contiguous();  // [A, D]
   const float* p = mean.data_ptr<float>();
   for (int i = 0; i < a * d; ++i) out[i] = p[i];
 }

@@ -123,8 +123,9 @@ class DsfNetPolicy final : public Policy {
   // eval_tau_ = eval_.tau_hat in float.
   void WriteEvalTau();
   // D at this policy's fractions for s, [1, K, A, D] (no gradient); for a
-  // proposal policy also those fractions into *fractions (if not null).
-  torch::Tensor Forward(const Observation& s, Fractions* fractions) const;
+  // proposal policy also the proposed edges [1, K+1] into *edges (if not
+  // null).
+  torch::Tensor Forward(const Observation& s, torch::Tensor* edges) const;
 
   DsfNetwork network_;
   FractionProposalNet proposal_{nullptr};

@@ -145,17 +145,23 @@ torch::Tensor RiskValuesAt(const torch::Tensor& q, const torch::Tensor& tau,
   // monotone rearrangement per feature, then Z = Dᵀw
   const torch::Tensor sorted = std::get<0>(q.sort(/*dim=*/1));  // [B, K, A, D]
   const torch::Tensor z = torch::matmul(sorted, w);             // [B, K, A]
-  const torch::Tensor edges = tau.to(torch::kFloat64).contiguous();  // [B, K+1]
-  const double* t = edges.data_ptr<double>();
-  std::vector<double> mid(k);
+  // each row's edges and midpoints in double
+  std::vector<double> edges(static_cast<size_t>(b) * (k + 1));
+  std::vector<double> mids(static_cast<size_t>(b) * k);
+  ProposedFractionsInDouble(tau, edges, mids);
+  auto row_edges = [&](int64_t r) {
+    return std::span<const double>(edges).subspan(r * (k + 1), k + 1);
+  };
+  auto row_mids = [&](int64_t r) {
+    return std::span<const double>(mids).subspan(r * k, k);
+  };
   if (risk.IsLinear()) {
     // Σ_k c_k z_k with each row's bin weights c [B, K]
     torch::Tensor c = torch::empty({b, k}, torch::kFloat64);
     double* cp = c.data_ptr<double>();
     for (int64_t r = 0; r < b; ++r) {
-      const std::span<const double> row(t + r * (k + 1), k + 1);
-      for (int64_t j = 0; j < k; ++j) mid[j] = 0.5 * (row[j] + row[j + 1]);
-      risk.BinWeights(row, mid, std::span<double>(cp + r * k, k));
+      risk.BinWeights(row_edges(r), row_mids(r),
+                      std::span<double>(cp + r * k, k));
     }
     return (z * c.to(z.scalar_type()).unsqueeze(2)).sum(1);  // [B, A]
   }
@@ -166,11 +172,10 @@ torch::Tensor RiskValuesAt(const torch::Tensor& q, const torch::Tensor& tau,
   const double* zp = zc.data_ptr<double>();
   double* op = out.data_ptr<double>();
   for (int64_t r = 0; r < b; ++r) {
-    const std::span<const double> row(t + r * (k + 1), k + 1);
-    for (int64_t j = 0; j < k; ++j) mid[j] = 0.5 * (row[j] + row[j + 1]);
     for (int64_t i = 0; i < a; ++i) {
-      op[r * a + i] = risk.Evaluate(
-          std::span<const double>(zp + (r * a + i) * k, k), row, mid);
+      op[r * a + i] =
+          risk.Evaluate(std::span<const double>(zp + (r * a + i) * k, k),
+                        row_edges(r), row_mids(r));
     }
   }
   return out.to(z.scalar_type());
@@ -344,38 +349,53 @@ void DsfdqnLearner::FillUniform(Rng& rng, torch::Tensor& t) {
 }
 
 torch::Tensor DsfdqnLearner::NextValues(const DsfNetParams& params,
-                                        DsfNetwork& net,
-                                        FractionProposalNet& proposal,
-                                        const torch::Tensor& next_obs,
+                                        DsfNetwork& net, const torch::Tensor& e,
+                                        const ProposedFractions* proposed,
                                         const torch::Tensor& eval_tau) {
-  const torch::Tensor e = net->Embed(next_obs);  // [B, H]
-  if (proposal.is_empty()) {
+  if (proposed == nullptr) {
     return ActionRiskValues(params, e, eval_tau, w_tensor_,
                             eval_risk_);  // [B, A]
   }
   // FQF: the quantiles at this network's proposal for s'
-  const ProposedFractions f = proposal->forward(e);  // [B, K(+1)]
-  return RiskValuesAt(net->Quantiles(e, f.tau_hat), f.tau, w_tensor_,
-                      risk_);  // [B, A]
+  return RiskValuesAt(net->Quantiles(e, proposed->tau_hat), proposed->tau,
+                      w_tensor_, risk_);  // [B, A]
 }
 
 torch::Tensor DsfdqnLearner::TargetActions(const torch::Tensor& next_obs) {
   DSF_CHECK_MSG(in_task_, "TargetActions outside a task");
   torch::NoGradGuard no_grad;
+  const torch::Tensor e = online_->Embed(next_obs);  // [B, H]
+  if (fraction_kind_ != FractionKind::kProposed) {
+    return TargetActions(next_obs, e, nullptr);
+  }
+  const ProposedFractions proposed = proposal_->forward(e);
+  return TargetActions(next_obs, e, &proposed);
+}
+
+torch::Tensor DsfdqnLearner::TargetActions(
+    const torch::Tensor& next_obs, const torch::Tensor& online_embedding,
+    const ProposedFractions* online_proposed) {
   const int64_t b = next_obs.size(0);
   const torch::Tensor eval_tau = b == eval_tau_.size(0)
                                      ? eval_tau_
                                      : MidpointRows(b, config_.eval_quantiles);
   // this policy's φ[D(s', b)ᵀw] [B, A] (Algorithm 1, line 15)
-  torch::Tensor values =
-      NextValues(online_params_, online_, proposal_, next_obs, eval_tau);
+  torch::Tensor values = NextValues(online_params_, online_, online_embedding,
+                                    online_proposed, eval_tau);
   if (config_.train.target_action == "gpi") {
-    // DGPI: the best over the finished networks too (Definition 2)
+    // DGPI: the best over the finished networks too (Definition 2), each
+    // at its own fractions for s'
     for (size_t i = 0; i < finished_.size(); ++i) {
-      values =
-          torch::maximum(values, NextValues(finished_params_[i], finished_[i],
-                                            finished_proposals_[i], next_obs,
-                                            eval_tau));  // [B, A]
+      const torch::Tensor e = finished_[i]->Embed(next_obs);  // [B, H]
+      ProposedFractions proposed;
+      if (!finished_proposals_[i].is_empty()) {
+        proposed = finished_proposals_[i]->forward(e);
+      }
+      values = torch::maximum(
+          values,
+          NextValues(finished_params_[i], finished_[i], e,
+                     finished_proposals_[i].is_empty() ? nullptr : &proposed,
+                     eval_tau));  // [B, A]
     }
   }
   return values.argmax(1);  // [B]
@@ -414,8 +434,17 @@ void DsfdqnLearner::Update(Rng& rng) {
   torch::Tensor target_mass;  // [B, M]
   {
     torch::NoGradGuard no_grad;
-    const torch::Tensor next_action = TargetActions(t.next_obs);  // [B]
-    torch::Tensor target_tau;                                     // [B, M]
+    // the online torso and, for FQF, its proposal for s': shared by the
+    // target action and the target fractions
+    const torch::Tensor next_e = online_->Embed(t.next_obs);  // [B, H]
+    ProposedFractions next;
+    if (fraction_kind_ == FractionKind::kProposed) {
+      next = proposal_->forward(next_e);
+    }
+    const torch::Tensor next_action = TargetActions(
+        t.next_obs, next_e,
+        fraction_kind_ == FractionKind::kProposed ? &next : nullptr);  // [B]
+    torch::Tensor target_tau;                                          // [B, M]
     switch (fraction_kind_) {
       case FractionKind::kFixed:
         target_tau = fixed_target_tau_;
@@ -426,14 +455,11 @@ void DsfdqnLearner::Update(Rng& rng) {
         target_tau = sampled_target_tau_;
         target_mass = uniform_mass_;
         break;
-      case FractionKind::kProposed: {
+      case FractionKind::kProposed:
         // the proposal for s', with its bin masses τ_{j+1} − τ_j
-        const ProposedFractions next =
-            proposal_->forward(online_->Embed(t.next_obs));
         target_tau = next.tau_hat;          // [B, M]
         target_mass = next.tau.diff(1, 1);  // [B, M]
         break;
-      }
     }
     const torch::Tensor next_q = TakenActionQuantiles(
         target_params_, target_->Embed(t.next_obs), target_tau,

@@ -201,13 +201,19 @@ class DsfdqnLearner final : public Learner {
   // current_, its own fractions); null otherwise and outside a task.
   std::unique_ptr<DsfNetPolicy> acting_;
 
-  // φ[D(s', b)ᵀw] [B, A] of one network for next_obs [B, O] at its
-  // evaluation fractions (the proposal's for s' when proposal is not
-  // empty). eval_tau [B, K] midpoints.
+  // φ[D(s', b)ᵀw] [B, A] of one network from its torso embedding e [B, H]
+  // of s', at its evaluation fractions: `proposed`, its proposal for s', or
+  // the midpoints eval_tau [B, K] when proposed is null.
   torch::Tensor NextValues(const DsfNetParams& params, DsfNetwork& net,
-                           FractionProposalNet& proposal,
-                           const torch::Tensor& next_obs,
+                           const torch::Tensor& e,
+                           const ProposedFractions* proposed,
                            const torch::Tensor& eval_tau);
+  // TargetActions with the online network's embedding of next_obs and, for
+  // "proposed", its proposal there (null otherwise), computed by the
+  // caller, which needs them again for the target fractions. No gradient.
+  torch::Tensor TargetActions(const torch::Tensor& next_obs,
+                              const torch::Tensor& online_embedding,
+                              const ProposedFractions* online_proposed);
 
   // Finished networks and their tasks, for target_action = "gpi"; with
   // their proposal nets for "proposed" (empty holders otherwise).

@@ -270,20 +270,13 @@ void BatchedGpiEvaluator::Evaluate(std::span<const Policy* const> policies,
           const_cast<FractionProposalNet&>(AsDsf(*policies[p]).proposal());
       const ProposedFractions f = proposal->forward(e[p]);  // [B, K(+1)]
       slot_tau_hat_[p].copy_(f.tau_hat);
-      const torch::Tensor edges = f.tau.to(torch::kFloat64).contiguous();
-      const double* t = edges.data_ptr<double>();
-      double* out_tau =
-          slot_tau_.data() + static_cast<size_t>(p) * batch * (k + 1);
-      double* out_mid =
-          slot_tau_mid_.data() + static_cast<size_t>(p) * batch * k;
-      for (int b = 0; b < batch; ++b) {
-        const double* row = t + static_cast<size_t>(b) * (k + 1);
-        std::copy(row, row + k + 1, out_tau + static_cast<size_t>(b) * (k + 1));
-        // the midpoints of the double edges, as DsfNetPolicy::QuantilesAt
-        for (int j = 0; j < k; ++j) {
-          out_mid[static_cast<size_t>(b) * k + j] = 0.5 * (row[j] + row[j + 1]);
-        }
-      }
+      // this slot's edges and midpoints in double, for the operator
+      ProposedFractionsInDouble(
+          f.tau,
+          std::span<double>(slot_tau_).subspan(
+              static_cast<size_t>(p) * batch * (k + 1), batch * (k + 1)),
+          std::span<double>(slot_tau_mid_)
+              .subspan(static_cast<size_t>(p) * batch * k, batch * k));
     }
     const torch::Tensor c =
         dsf_->SlotTauEmbedding(slot_tau_hat_);      // [P, B, K, H]

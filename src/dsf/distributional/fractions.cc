@@ -114,10 +114,15 @@ Fractions FractionsFromEdges(std::span<const double> tau) {
   // interior edges may sit within the tolerance outside [0, 1]
   for (double& t : f.tau) t = std::clamp(t, 0.0, 1.0);
   f.tau_hat.resize(n);
-  for (size_t k = 0; k < n; ++k) {
-    f.tau_hat[k] = 0.5 * (f.tau[k] + f.tau[k + 1]);
-  }
+  BinMidpoints(f.tau, f.tau_hat);
   return f;
+}
+
+void BinMidpoints(std::span<const double> tau, std::span<double> tau_hat) {
+  DSF_CHECK_EQ(tau.size(), tau_hat.size() + 1);
+  for (size_t k = 0; k < tau_hat.size(); ++k) {
+    tau_hat[k] = 0.5 * (tau[k] + tau[k + 1]);
+  }
 }
 
 StatusOr<FractionKind> ParseFractionKind(std::string_view name) {

@@ -33,6 +33,9 @@ Fractions FixedFractions(int n);
 // edges are τ_k = k/N (a Monte Carlo estimate of any distorted expectation).
 Fractions SampledFractions(int n, Rng& rng);
 
+// τ̂_k = (τ_k + τ_{k+1}) / 2 of edges tau [N+1] into tau_hat [N].
+void BinMidpoints(std::span<const double> tau, std::span<double> tau_hat);
+
 // FQF-style: edges given by the caller (e.g. cumulative softmax of a
 // proposal net), τ̂_k the bin midpoints. Ends within 1e-6 of 0 and 1 are
 // set to exactly 0 and 1. REQUIRES: ValidateFractionEdges(tau).ok().

@@ -1,11 +1,13 @@
 #include "dsf/nn/networks.h"
 
+#include <algorithm>
 #include <cmath>
 #include <initializer_list>
 #include <numbers>
 #include <sstream>
 
 #include "dsf/core/check.h"
+#include "dsf/distributional/fractions.h"
 
 namespace dsf {
 namespace {
@@ -205,6 +207,22 @@ FractionProposalNetImpl::FractionProposalNetImpl(
   mlp_->push_back(torch::nn::ReLU());
   mlp_->push_back(torch::nn::Linear(config.hidden, config.num_fractions));
   register_module("mlp", mlp_);
+}
+
+void ProposedFractionsInDouble(const torch::Tensor& tau,
+                               std::span<double> edges,
+                               std::span<double> midpoints) {
+  DSF_CHECK_EQ(tau.dim(), 2);
+  const int64_t b = tau.size(0), n = tau.size(1) - 1;
+  DSF_CHECK_EQ(edges.size(), static_cast<size_t>(b * (n + 1)));
+  DSF_CHECK_EQ(midpoints.size(), static_cast<size_t>(b * n));
+  const torch::Tensor t = tau.to(torch::kFloat64).contiguous();
+  const double* p = t.data_ptr<double>();
+  std::copy(p, p + edges.size(), edges.begin());
+  for (int64_t r = 0; r < b; ++r) {
+    BinMidpoints(edges.subspan(r * (n + 1), n + 1),
+                 midpoints.subspan(r * n, n));
+  }
 }
 
 ProposedFractions FractionProposalNetImpl::forward(

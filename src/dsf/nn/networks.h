@@ -14,6 +14,8 @@
 
 #include <torch/nn.h>
 
+#include <span>
+
 #include "dsf/core/fields.h"
 
 namespace dsf {
@@ -122,6 +124,13 @@ struct ProposedFractions {
   torch::Tensor tau_hat;  // [B, N] midpoints (τ_k + τ_{k+1}) / 2
   torch::Tensor entropy;  // [B] entropy of the softmax, in [0, log N]
 };
+
+// Proposed edges tau [B, N+1] (float) in double, as the risk operators take
+// them: the edges into edges [B·(N+1)] and their bin midpoints
+// (BinMidpoints of the double edges) into midpoints [B·N], row-major.
+void ProposedFractionsInDouble(const torch::Tensor& tau,
+                               std::span<double> edges,
+                               std::span<double> midpoints);
 
 class FractionProposalNetImpl : public torch::nn::Module {
  public:
