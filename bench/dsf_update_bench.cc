@@ -49,7 +49,7 @@ constexpr int kCos = 64, kProposalHidden = 128;
 //                     proposal net (H → P → P → N) forward + backward on s
 //                     (3×, 2× for its first layer) and forward on s' for
 //                     the target fractions; the target action is taken at
-//                     the proposal for s' (a second proposal forward), so
+//                     the proposal for s' (the same proposal forward), so
 //                     its head is the full one, 2RHAD, not scalarized
 double UpdateFlops(bool proposed) {
   const double b = kB, n = kN, h = kH, c = kCos, d = kD, a = kA, o = kObs;
@@ -67,8 +67,8 @@ double UpdateFlops(bool proposed) {
     const double layer1 = 2.0 * b * h * p, rest = 2.0 * b * (p * p + p * n);
     f += 2.0 * layer1 + 3.0 * rest;  // online s, forward + backward
     f += layer1 + rest;              // s', forward
-    // target action at the proposal: one more proposal forward, full head
-    f += layer1 + rest + 2.0 * r * h * a * d - 2.0 * b * h * a;
+    // target action at the proposal for s': the full head
+    f += 2.0 * r * h * a * d - 2.0 * b * h * a;
   }
   return f;
 }
