@@ -62,37 +62,39 @@ def read_toml(path):
                 return tomllib.load(f)
             except tomllib.TOMLDecodeError as e:
                 raise UserError(f"{path}: {e}")
+            except UnicodeDecodeError as e:
+                raise UserError(f"{path}: not UTF-8 text (byte at offset "
+                                f"{e.start}); the file is damaged") from None
     # `key = value` lines under [a.b] headers, which is all WriteToml emits
     root, table = {}, None
     table = root
-    with open(path, encoding="utf-8") as f:
-        for line in f:
-            line = line.strip()
-            if not line or line.startswith("#"):
-                continue
-            if line.startswith("["):
-                table = root
-                for part in line.strip("[]").split("."):
-                    table = table.setdefault(part, {})
-                continue
-            key, _, value = line.partition("=")
-            value = value.strip()
-            if value.startswith('"'):
-                value = value.strip('"')
-            else:
-                try:
-                    value = float(value) if any(c in value for c in ".e") else int(value)
-                except ValueError:
-                    pass
-            table[key.strip()] = value
+    for line in utf8_lines(path):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        if line.startswith("["):
+            table = root
+            for part in line.strip("[]").split("."):
+                table = table.setdefault(part, {})
+            continue
+        key, _, value = line.partition("=")
+        value = value.strip()
+        if value.startswith('"'):
+            value = value.strip('"')
+        else:
+            try:
+                value = float(value) if any(c in value for c in ".e") else int(value)
+            except ValueError:
+                pass
+        table[key.strip()] = value
     return root
 
 
 def read_metrics(path):
     """metrics.csv (iteration,step,key,value) as {key: {iteration: value}}."""
     metrics = {}
-    with open(path, newline="", encoding="utf-8") as f:
-        reader = csv.reader(f)
+    reader = csv.reader(utf8_lines(path))
+    try:
         header = next(reader, None)
         if header != ["iteration", "step", "key", "value"]:
             raise UserError(f"{path}: not a dsf metrics file (header {header})")
@@ -104,7 +106,23 @@ def read_metrics(path):
             except ValueError:
                 continue
             metrics.setdefault(row[2], {})[iteration] = value
+    except csv.Error as e:
+        raise UserError(f"{path}:{reader.line_num}: not a dsf metrics file ({e})")
     return metrics
+
+
+def utf8_lines(path):
+    """The lines of a text file; a line that is not UTF-8 is a UserError
+    naming the file and line (a damaged or foreign file, not a traceback)."""
+    with open(path, "rb") as f:
+        for number, raw in enumerate(f, start=1):
+            try:
+                yield raw.decode("utf-8")
+            except UnicodeDecodeError as e:
+                raise UserError(
+                    f"{path}:{number}: not UTF-8 text (byte 0x{raw[e.start]:02x} "
+                    f"at column {e.start + 1}); the file is damaged or not "
+                    f"written by dsf") from None
 
 
 def is_run_dir(path):
