@@ -19,7 +19,7 @@
 #include "dsf/core/fields.h"
 #include "dsf/core/status.h"
 #include "dsf/envs/environment.h"
-#include "dsf/nn/networks.h"
+#include "dsf/nn/network_config.h"
 
 namespace dsf {
 

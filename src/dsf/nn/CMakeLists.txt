@@ -1,6 +1,7 @@
 # libtorch (Debian libtorch-dev) with OpenBLAS; see the root CMakeLists.txt.
 dsf_library(dsf_nn
-  SOURCES dsf_loss.cc networks.cc stacked_networks.cc threads.cc
+  SOURCES dsf_loss.cc network_config.cc networks.cc stacked_networks.cc
+          threads.cc
   DEPS dsf_core dsf_distributional ${TORCH_LIBRARIES} ${OPENBLAS_LIBRARY})
 dsf_test(dsf_nn_test
   SOURCES networks_test.cc stacked_networks_test.cc

@@ -64,16 +64,6 @@ torch::Tensor CosineEmbedding(const torch::Tensor& tau, int n_cos) {
 
 // ---------------------------------------------------------------------------
 
-void SfNetworkConfig::Fields(FieldVisitor& v) {
-  v.Field("hidden", hidden,
-          {.help = "H, width of each hidden layer (SFOLS Reacher: 256)",
-           .min = 1,
-           .max = 65536});
-  v.Field(
-      "hidden_layers", hidden_layers,
-      {.help = "number of ReLU hidden layers of width H", .min = 1, .max = 16});
-}
-
 SfNetworkImpl::SfNetworkImpl(int obs_dim, int num_actions, int feature_dim,
                              const SfNetworkConfig& config)
     : obs_dim_(obs_dim),
@@ -103,18 +93,6 @@ torch::Tensor SfNetworkImpl::forward(const torch::Tensor& obs) {
 }
 
 // ---------------------------------------------------------------------------
-
-void DsfNetworkConfig::Fields(FieldVisitor& v) {
-  v.Field("hidden", hidden,
-          {.help = "H, width of the torso, τ-embedding and hidden layer "
-                   "(SFOLS Reacher: 256)",
-           .min = 1,
-           .max = 65536});
-  v.Field("num_cosines", num_cosines,
-          {.help = "n_cos, τ-embedding cos(π i τ) for i = 1..n_cos (IQN: 64)",
-           .min = 1,
-           .max = 4096});
-}
 
 DsfNetworkImpl::DsfNetworkImpl(int obs_dim, int num_actions, int feature_dim,
                                const DsfNetworkConfig& config)
@@ -174,25 +152,6 @@ torch::Tensor DsfNetworkImpl::forward(const torch::Tensor& obs,
 }
 
 // ---------------------------------------------------------------------------
-
-void FractionProposalConfig::Fields(FieldVisitor& v) {
-  v.Field("hidden", hidden,
-          {.help = "width of the proposal net's two hidden layers "
-                   "(DESIGN.md §5.2: 128)",
-           .min = 1,
-           .max = 65536});
-  v.Field("num_fractions", num_fractions,
-          {.help = "N, fractions proposed per state", .min = 1, .max = 4096});
-  v.Field("lr", lr,
-          {.help = "Adam step size of the proposal net (FQF: 1e-5)",
-           .min = 0.0,
-           .min_exclusive = true,
-           .max = 1.0});
-  v.Field("entropy_coef", entropy_coef,
-          {.help = "weight of the softmax entropy bonus in the fraction "
-                   "loss; 0 turns it off",
-           .min = 0.0});
-}
 
 FractionProposalNetImpl::FractionProposalNetImpl(
     int embedding_dim, const FractionProposalConfig& config)

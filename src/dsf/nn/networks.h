@@ -16,7 +16,7 @@
 
 #include <span>
 
-#include "dsf/core/fields.h"
+#include "dsf/nn/network_config.h"
 
 namespace dsf {
 
@@ -26,12 +26,6 @@ torch::Tensor CosineEmbedding(const torch::Tensor& tau, int n_cos = 64);
 
 // ---------------------------------------------------------------------------
 // SF network (SFDQN, Barreto et al. 2017).
-
-struct SfNetworkConfig {
-  int hidden = 256;       // H, width of every hidden layer (SFOLS Reacher)
-  int hidden_layers = 2;  // number of ReLU hidden layers of width H
-  void Fields(FieldVisitor& v);
-};
 
 class SfNetworkImpl : public torch::nn::Module {
  public:
@@ -61,12 +55,6 @@ TORCH_MODULE(SfNetwork);
 //   c   = ReLU(tau_embedding(cos(π i τ)))       [B, N, H]
 //   h   = ReLU(hidden(e ⊙ c))                   [B, N, H]
 //   D_τ = head(h)                               [B, N, A, D]
-
-struct DsfNetworkConfig {
-  int hidden = 256;      // H, torso, embedding and hidden layer width
-  int num_cosines = 64;  // n_cos, cos(π i τ) for i = 1..n_cos (IQN)
-  void Fields(FieldVisitor& v);
-};
 
 class DsfNetworkImpl : public torch::nn::Module {
  public:
@@ -110,14 +98,6 @@ TORCH_MODULE(DsfNetwork);
 // MLP(H → 128 → 128 → N) → softmax → cumulative fractions. It has its own
 // optimizer and is trained only by the fraction loss, so it reads a detached
 // copy of the torso embedding: no gradient flows from it into the torso.
-
-struct FractionProposalConfig {
-  int hidden = 128;        // width of its two hidden layers (DESIGN.md §5.2)
-  int num_fractions = 32;  // N, fractions proposed per state
-  double lr = 1e-5;        // its own Adam step size (FQF paper)
-  double entropy_coef = 0.0;  // weight of the entropy bonus; 0 turns it off
-  void Fields(FieldVisitor& v);
-};
 
 struct ProposedFractions {
   torch::Tensor tau;      // [B, N+1] edges, τ_0 = 0 < τ_1 < ... < τ_N = 1
