@@ -102,6 +102,7 @@ function(dsf_test name)
                        "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR}\\;OMP_NUM_THREADS=1\\;OPENBLAS_NUM_THREADS=1")
 endfunction()
 
+include(cmake/torch.cmake)
 add_subdirectory(src/dsf)
 if(DSF_BUILD_BENCH)
   add_subdirectory(bench)

@@ -13,15 +13,18 @@ add_executable(dgpi_bench dgpi_bench.cc)
 target_include_directories(dgpi_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(dgpi_bench PRIVATE dsf_algorithms benchmark::benchmark
                       benchmark::benchmark_main)
+dsf_torch_sources(dgpi_bench dgpi_bench.cc)
 
 # One DSFDQN update per fraction kind at the Reacher defaults.
 add_executable(dsf_update_bench dsf_update_bench.cc)
 target_include_directories(dsf_update_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(dsf_update_bench PRIVATE dsf_agents dsf_nn
                       benchmark::benchmark benchmark::benchmark_main)
+dsf_torch_sources(dsf_update_bench dsf_update_bench.cc)
 
 # SFDQN: one update at the Reacher defaults, and SFDQN + GPI on FourRoom.
 add_executable(sfdqn_bench sfdqn_bench.cc)
 target_include_directories(sfdqn_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(sfdqn_bench PRIVATE dsf_algorithms dsf_envs dsf_nn
                       benchmark::benchmark benchmark::benchmark_main)
+dsf_torch_sources(sfdqn_bench sfdqn_bench.cc)

@@ -2,10 +2,13 @@ dsf_library(dsf_agents
   SOURCES deep_common.cc deep_policy.cc dsfdqn.cc exact_learner.cc learners.cc
           policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_sf.cc
   DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn)
+dsf_torch_sources(dsf_agents deep_common.cc deep_policy.cc dsfdqn.cc
+                  learners.cc policy_io.cc sfdqn.cc)
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc
           replay_buffer_test.cc tabular_dsf_test.cc tabular_sf_test.cc
   DEPS dsf_agents dsf_envs)
+dsf_torch_sources(dsf_agents_test policy_io_test.cc)
 # Replaces the global operator new, so it runs alone.
 dsf_test(dsf_replay_buffer_allocation_test
   SOURCES replay_buffer_allocation_test.cc
@@ -14,11 +17,14 @@ dsf_test(dsf_replay_buffer_allocation_test
 dsf_test(dsf_sfdqn_test
   SOURCES sfdqn_test.cc
   DEPS dsf_agents dsf_envs)
+dsf_torch_sources(dsf_sfdqn_test sfdqn_test.cc)
 # DSFDQN (libtorch): its own binary, so its tests build and run apart.
 dsf_test(dsf_dsfdqn_test
   SOURCES dsfdqn_test.cc
   DEPS dsf_agents dsf_envs)
+dsf_torch_sources(dsf_dsfdqn_test dsfdqn_test.cc)
 # DSFDQN acting fractions (IQN acts at fresh samples; libtorch).
 dsf_test(dsf_dsfdqn_acting_test
   SOURCES dsfdqn_acting_test.cc
   DEPS dsf_agents)
+dsf_torch_sources(dsf_dsfdqn_acting_test dsfdqn_acting_test.cc)
