@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Installs dsf's Debian packages (only those missing) and builds it with CMake
-# into build/ (Release). Idempotent: a second run only rebuilds what changed.
+# into build/ (Release): every target, or only the targets named (and what
+# they link). Idempotent: a second run only rebuilds what changed.
 #
-#   tools/setup.sh            # install + configure + build
-#   BUILD_DIR=out tools/setup.sh
+#   tools/setup.sh            # install + configure + build everything
+#   tools/setup.sh dsf        # ... build only the dsf binary (the main job)
+#   BUILD_DIR=out JOBS=1 tools/setup.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -34,5 +36,8 @@ fi
 
 build_dir="${BUILD_DIR:-build}"
 jobs="${JOBS:-$(nproc)}"
-cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release
-cmake --build "$build_dir" -j "$jobs"
+cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+targets=()
+if (($#)); then targets=(--target "$@"); fi
+cmake --build "$build_dir" -j "$jobs" "${targets[@]}"
