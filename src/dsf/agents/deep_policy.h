@@ -35,6 +35,7 @@ class SfNetPolicy final : public Policy {
   PolicyKind Kind() const override { return PolicyKind::kSfNet; }
   int NumActions() const override { return network_->num_actions(); }
   int FeatureDim() const override { return network_->feature_dim(); }
+  int ObsDim() const override { return network_->obs_dim(); }
   int NumQuantiles() const override { return 0; }
   std::span<const double> Task() const override { return task_; }
   void Psi(const Observation& s, std::span<double> out) const override;
@@ -81,6 +82,7 @@ class DsfNetPolicy final : public Policy {
   PolicyKind Kind() const override { return PolicyKind::kDsfNet; }
   int NumActions() const override { return network_->num_actions(); }
   int FeatureDim() const override { return network_->feature_dim(); }
+  int ObsDim() const override { return network_->obs_dim(); }
   int NumQuantiles() const override { return eval_.size(); }
   std::span<const double> Task() const override { return task_; }
   // The mean of D(s, a): Σ_k (τ_{k+1} − τ_k) D(τ̂_k), the average of the K

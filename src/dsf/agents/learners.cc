@@ -1,6 +1,7 @@
 #include "dsf/agents/learners.h"
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <sstream>
 #include <string>
@@ -259,10 +260,92 @@ std::vector<std::string> KindNames() {
   return out;
 }
 
-// Largest table a tabular learner allocates: 2^30 doubles (8 GiB).
-constexpr double kMaxTableEntries = 1073741824.0;
+const LearnerEntry* FindEntry(const std::string& kind) {
+  for (const LearnerEntry& e : Registry()) {
+    if (e.info.kind == kind) return &e;
+  }
+  return nullptr;
+}
+
+// "4.1 GiB", "2.1 MiB", "512 bytes".
+std::string Bytes(double bytes) {
+  char buf[48];
+  if (bytes >= (1 << 30)) {
+    std::snprintf(buf, sizeof(buf), "%.3g GiB", bytes / (1 << 30));
+  } else if (bytes >= (1 << 20)) {
+    std::snprintf(buf, sizeof(buf), "%.3g MiB", bytes / (1 << 20));
+  } else if (bytes >= 1024) {
+    std::snprintf(buf, sizeof(buf), "%.3g KiB", bytes / 1024);
+  } else {
+    std::snprintf(buf, sizeof(buf), "%.0f bytes", bytes);
+  }
+  return buf;
+}
+
+std::string Count(double n) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.4g", n);
+  return buf;
+}
+
+// Parameters of a fully connected layer in -> out.
+double Linear(double in, double out) { return in * out + out; }
+
+// A network of `params` floats as a learner holds it: online and target
+// copies, the gradient and Adam's two moments.
+constexpr double kNetworkCopies = 5;
 
 }  // namespace
+
+LearnerFootprint EstimateLearnerFootprint(const LearnerConfig& config,
+                                          const EnvSpec& spec) {
+  const double s = spec.num_states, a = spec.num_actions,
+               d = spec.feature_dim, o = spec.obs_dim;
+  LearnerFootprint f;
+  const auto add = [&f](const std::string& what, double bytes,
+                        const std::string& how) {
+    f.bytes += bytes;
+    f.parts += (f.parts.empty() ? "" : ", ") + what + " " + Bytes(bytes) +
+               " (" + how + ")";
+  };
+  const auto table = [&](double entries, const std::string& shape) {
+    // the value table and one visit count per (s, a)
+    add("table", entries * sizeof(double) + s * a * sizeof(int64_t),
+        shape + " = " + Count(entries) + " doubles");
+  };
+  const auto networks = [&](double params, const std::string& what) {
+    add(what, kNetworkCopies * params * sizeof(float),
+        Count(kNetworkCopies) + " x " + Count(params) + " floats");
+  };
+  const auto replay = [&](const ReplayConfig& r) {
+    add("replay buffer", ReplayBuffer::BytesFor(r, spec.obs_dim, spec.feature_dim),
+        Count(static_cast<double>(r.capacity)) + " transitions");
+  };
+  if (config.kind == "exact" || config.kind == "tabular_sf") {
+    table(s * a * d, "states x actions x features");
+  } else if (config.kind == "tabular_dsf") {
+    table(s * a * d * config.tabular_dsf.num_quantiles,
+          "states x actions x features x quantiles");
+  } else if (config.kind == "sfdqn") {
+    const SfNetworkConfig& n = config.sfdqn.network;
+    double params = Linear(o, n.hidden) + Linear(n.hidden, a * d);
+    for (int l = 1; l < n.hidden_layers; ++l) params += Linear(n.hidden, n.hidden);
+    networks(params, "ψ networks");
+    replay(config.sfdqn.train.replay);
+  } else if (config.kind == "dsfdqn") {
+    const DsfdqnConfig& c = config.dsfdqn;
+    const double h = c.network.hidden;
+    double params = Linear(o, h) + Linear(c.network.num_cosines, h) +
+                    Linear(h, h) + Linear(h, a * d);
+    if (c.fractions == "proposed") {
+      const double p = c.proposal.hidden;
+      params += Linear(h, p) + Linear(p, p) + Linear(p, c.num_quantiles);
+    }
+    networks(params, "quantile networks");
+    replay(c.train.replay);
+  }
+  return f;
+}
 
 void LearnerConfig::Fields(FieldVisitor& v) {
   std::vector<std::string> kinds = KindNames();
@@ -294,15 +377,10 @@ std::vector<LearnerInfo> ListLearners() {
   return out;
 }
 
-StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
-                                               const EnvSpec& spec,
-                                               const TabularModel* model,
-                                               const RiskOperator& risk) {
+Status ValidateLearner(const LearnerConfig& config, const EnvSpec& spec,
+                       const TabularModel* model, double max_bytes) {
   // The kind.
-  const LearnerEntry* entry = nullptr;
-  for (const LearnerEntry& e : Registry()) {
-    if (e.info.kind == config.kind) entry = &e;
-  }
+  const LearnerEntry* entry = FindEntry(config.kind);
   if (config.kind == kAutoLearnerKind) {
     return Status::InvalidArgument(
         "learner.kind = \"auto\" names no learner by itself: a run resolves "
@@ -358,24 +436,24 @@ StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
           " features) does not match its spec");
     }
   }
-  if (entry->needs_states) {
-    double entries = static_cast<double>(spec.num_states) * spec.num_actions *
-                     spec.feature_dim;
-    if (config.kind == "tabular_dsf") {
-      entries *= config.tabular_dsf.num_quantiles;
-    }
-    if (entries > kMaxTableEntries) {
-      std::ostringstream msg;
-      msg << "learner \"" << config.kind << "\" on " << env << " needs a "
-          << entries * 8.0 / (1 << 30)
-          << " GiB table (states x actions x features"
-          << (config.kind == "tabular_dsf" ? " x quantiles" : "")
-          << "), above the 8 GiB limit; use fewer quantiles or a smaller "
-             "environment";
-      return Status::InvalidArgument(msg.str());
-    }
+  // What it allocates, before anything is allocated.
+  const LearnerFootprint footprint = EstimateLearnerFootprint(config, spec);
+  if (footprint.bytes > max_bytes) {
+    return Status::InvalidArgument(
+        "learner \"" + config.kind + "\" on " + env + " would allocate " +
+        Bytes(footprint.bytes) + " (" + footprint.parts + "), above the " +
+        "memory limit of " + Bytes(max_bytes) +
+        " (memory_limit_gib); make the largest part smaller, or raise "
+        "memory_limit_gib if the machine has the memory");
   }
-  return entry->make(config, spec, model, risk);
+  return Status::Ok();
+}
+
+StatusOr<std::unique_ptr<Learner>> MakeLearner(
+    const LearnerConfig& config, const EnvSpec& spec, const TabularModel* model,
+    const RiskOperator& risk, double max_bytes) {
+  DSF_RETURN_IF_ERROR(ValidateLearner(config, spec, model, max_bytes));
+  return FindEntry(config.kind)->make(config, spec, model, risk);
 }
 
 }  // namespace dsf

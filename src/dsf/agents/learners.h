@@ -129,15 +129,39 @@ struct LearnerInfo {
 };
 std::vector<LearnerInfo> ListLearners();
 
+// What a learner of config.kind allocates when it is made for an
+// environment of this spec, computed without allocating: its tables, its
+// replay buffer, its networks with target copy, gradients and Adam moments.
+// Not counted: activations of a minibatch and the policies a library
+// gathers later (one network or table each). REQUIRES: config.kind is a
+// known kind.
+struct LearnerFootprint {
+  double bytes = 0;
+  std::string parts;  // e.g. "replay buffer 4.1 GiB (1e+09 transitions x
+                      // 44 bytes), networks 2.1 MiB (5 x 107k floats)"
+};
+LearnerFootprint EstimateLearnerFootprint(const LearnerConfig& config,
+                                          const EnvSpec& spec);
+
+// The memory limit of MakeLearner when none is given: 8 GiB.
+inline constexpr double kDefaultLearnerBytesLimit = 8.0 * (1 << 30);
+
+// Every check of MakeLearner without making the learner (nothing is
+// allocated): the kind, every field, the environment serving this kind,
+// and the footprint within max_bytes.
+Status ValidateLearner(const LearnerConfig& config, const EnvSpec& spec,
+                       const TabularModel* model,
+                       double max_bytes = kDefaultLearnerBytesLimit);
+
 // Makes a learner of config.kind for an environment with this spec.
 // `model` is the environment's tabular model (nullptr if it has none);
 // `risk` is used for the target action and DGPI (must outlive the learner).
 // Errors: unknown kind (lists the kinds), a tabular learner on a
-// non-tabular environment, an invalid config value.
-StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
-                                               const EnvSpec& spec,
-                                               const TabularModel* model,
-                                               const RiskOperator& risk);
+// non-tabular environment, an invalid config value, a footprint above
+// max_bytes (the message names the parts and their sizes).
+StatusOr<std::unique_ptr<Learner>> MakeLearner(
+    const LearnerConfig& config, const EnvSpec& spec, const TabularModel* model,
+    const RiskOperator& risk, double max_bytes = kDefaultLearnerBytesLimit);
 
 }  // namespace dsf
 

@@ -212,5 +212,59 @@ TEST(MakeLearner, OutOfRangeValuesNameTheField) {
             std::string::npos);
 }
 
+// A Reacher-like spec: obs 6, 9 actions, 4 features, no states.
+EnvSpec ReacherLike() {
+  EnvSpec spec;
+  spec.name = "reacher_like";
+  spec.obs_dim = 6;
+  spec.num_actions = 9;
+  spec.feature_dim = 4;
+  return spec;
+}
+
+TEST(EstimateLearnerFootprint, CountsReplayAndNetworksByHand) {
+  LearnerConfig c;
+  c.kind = "sfdqn";
+  c.sfdqn.network.hidden = 64;
+  c.sfdqn.network.hidden_layers = 2;
+  c.sfdqn.train.replay.capacity = 1000;
+  // ψ network 6 -> 64 -> 64 -> 36: (6·64 + 64) + (64·64 + 64) + (64·36 + 36)
+  // = 448 + 4160 + 2340 = 6948 floats, held 5 times (online, target,
+  // gradient, two Adam moments) = 138,960 bytes; replay: 1000 transitions
+  // of (2·6 + 4) floats + an int32 action + a terminated byte = 69,000.
+  const LearnerFootprint f = EstimateLearnerFootprint(c, ReacherLike());
+  EXPECT_EQ(f.bytes, 138960.0 + 69000.0);
+  EXPECT_NE(f.parts.find("replay buffer"), std::string::npos) << f.parts;
+  // prioritized: a tree of 2·1024 sums and 2·1024 minima (doubles) more
+  c.sfdqn.train.replay.prioritized = true;
+  EXPECT_EQ(EstimateLearnerFootprint(c, ReacherLike()).bytes,
+            138960.0 + 69000.0 + 4.0 * 1024 * 8);
+}
+
+TEST(EstimateLearnerFootprint, CountsTablesByHand) {
+  EnvSpec spec = ReacherLike();
+  spec.num_states = 100;
+  LearnerConfig c;
+  c.kind = "tabular_dsf";
+  c.tabular_dsf.num_quantiles = 8;
+  // 100·9·4·8 = 28,800 doubles + 900 int64 visit counts
+  EXPECT_EQ(EstimateLearnerFootprint(c, spec).bytes, 28800.0 * 8 + 900 * 8);
+}
+
+TEST(ValidateLearner, RefusesAFootprintAboveTheLimitNamingItsParts) {
+  LearnerConfig c;
+  c.kind = "sfdqn";
+  c.sfdqn.train.replay.capacity = 1000000000;  // 69 GB at this shape
+  const Status s = ValidateLearner(c, ReacherLike(), nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("replay buffer 64.3 GiB (1e+09 transitions)"),
+            std::string::npos)
+      << s.message();
+  EXPECT_NE(s.message().find("above the memory limit of 8 GiB"),
+            std::string::npos)
+      << s.message();
+  EXPECT_TRUE(ValidateLearner(c, ReacherLike(), nullptr, 100.0 * (1 << 30)).ok());
+}
+
 }  // namespace
 }  // namespace dsf

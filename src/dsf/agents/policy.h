@@ -33,6 +33,13 @@ class Policy {
   virtual int NumActions() const = 0;
   virtual int FeatureDim() const = 0;
 
+  // The input it was made for, checked against the environment when a
+  // policy file is read: the states of a tabular policy (it reads
+  // Observation::state) and the observation length of a network policy
+  // (Observation::x); 0 where the policy does not depend on it.
+  virtual int NumStates() const { return 0; }
+  virtual int ObsDim() const { return 0; }
+
   // N, the quantiles per feature of a distributional policy; 0 for an SF
   // policy, which has only ψ.
   virtual int NumQuantiles() const = 0;

@@ -124,6 +124,23 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config, int obs_dim,
   terminated_.assign(c, 0);
 }
 
+double ReplayBuffer::BytesFor(const ReplayConfig& config, int obs_dim,
+                              int feature_dim) {
+  const double c = static_cast<double>(config.capacity);
+  const double per_transition =
+      (2.0 * obs_dim + feature_dim) * sizeof(float) + sizeof(int32_t) +
+      sizeof(uint8_t);
+  double bytes = c * per_transition;
+  if (config.prioritized) {
+    // PriorityTree: 2L nodes of sum and of min (doubles), L = the next
+    // power of two >= capacity
+    double leaves = 1;
+    while (leaves < c) leaves *= 2;
+    bytes += 2.0 * 2.0 * leaves * sizeof(double);
+  }
+  return bytes;
+}
+
 void ReplayBuffer::Add(std::span<const float> obs, int action,
                        std::span<const double> phi,
                        std::span<const float> next_obs, bool terminated) {

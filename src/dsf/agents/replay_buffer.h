@@ -102,6 +102,12 @@ class ReplayBuffer {
   // Allocates all storage. REQUIRES: ValidateFields(config) is OK;
   // obs_dim >= 1; feature_dim >= 1.
   ReplayBuffer(const ReplayConfig& config, int obs_dim, int feature_dim);
+
+  // The bytes the constructor allocates for this config and shape (the
+  // transitions and, prioritized, the priority tree), computed without
+  // allocating, so that a run can refuse a buffer above its memory limit.
+  static double BytesFor(const ReplayConfig& config, int obs_dim,
+                         int feature_dim);
   ReplayBuffer(const ReplayBuffer&) = delete;
   ReplayBuffer& operator=(const ReplayBuffer&) = delete;
   ReplayBuffer(ReplayBuffer&&) = default;

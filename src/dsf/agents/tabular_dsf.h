@@ -39,6 +39,7 @@ class TabularDsfPolicy final : public Policy {
                    int num_quantiles, std::vector<double> w, double init);
 
   int NumActions() const override { return num_actions_; }
+  int NumStates() const override { return num_states_; }
   int FeatureDim() const override { return feature_dim_; }
   int NumQuantiles() const override { return num_quantiles_; }
   std::span<const double> Task() const override { return w_; }

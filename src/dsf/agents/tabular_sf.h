@@ -32,6 +32,7 @@ class TabularSfPolicy final : public Policy {
                   std::vector<double> w, double init);
 
   int NumActions() const override { return num_actions_; }
+  int NumStates() const override { return num_states_; }
   int FeatureDim() const override { return feature_dim_; }
   int NumQuantiles() const override { return 0; }
   std::span<const double> Task() const override { return w_; }

@@ -36,3 +36,13 @@ if(TARGET dsf_plot_cli_test)
                              DSF_BINARY="$<TARGET_FILE:dsf>")
   add_dependencies(dsf_plot_cli_test dsf)
 endif()
+
+# The reliability guarantees through the real binary (README): locks,
+# resuming a finished run, verified checkpoints, the memory limit, config
+# files that are not regular or too large, command-line words.
+dsf_test(dsf_reliability_test SOURCES reliability_test.cc DEPS dsf_experiments)
+if(TARGET dsf_reliability_test)
+  target_compile_definitions(dsf_reliability_test PRIVATE
+                             DSF_BINARY="$<TARGET_FILE:dsf>")
+  add_dependencies(dsf_reliability_test dsf)
+endif()

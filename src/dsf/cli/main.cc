@@ -34,6 +34,7 @@
 #include <cstring>
 #include <exception>
 #include <iostream>
+#include <limits>
 #include <new>
 #include <optional>
 #include <sstream>
@@ -61,9 +62,33 @@ constexpr int kExitOk = 0;
 constexpr int kExitInternal = 1;
 constexpr int kExitUser = 2;
 
+// Longest message printed whole; a longer one (it quotes a huge value from
+// the input) keeps its start and its end, where the advice is.
+constexpr size_t kMaxMessage = 2000;
+
+std::string Capped(const std::string& message) {
+  if (message.size() <= kMaxMessage) return message;
+  const size_t head = kMaxMessage * 3 / 4, tail = kMaxMessage / 4;
+  return message.substr(0, head) + " [... " +
+         std::to_string(message.size() - head - tail) +
+         " characters left out ...] " + message.substr(message.size() - tail);
+}
+
 int Fail(const Status& status) {
-  std::cerr << "error: " << status.message() << "\n";
+  std::cerr << "error: " << Capped(status.message()) << "\n";
   return status.code() == StatusCode::kInternal ? kExitInternal : kExitUser;
+}
+
+// An option given with an empty value ("--out ''") is refused rather than
+// taken as absent.
+Status NotEmpty(const CLI::Option* option, const std::string& value,
+                const std::string& meaning) {
+  if (option->count() > 0 && value.empty()) {
+    return Status::InvalidArgument(option->get_name() +
+                                   " was given an empty value; give " +
+                                   meaning);
+  }
+  return Status::Ok();
 }
 
 // Left-aligned columns, two blanks apart; the last column is not padded.
@@ -536,7 +561,8 @@ int Main(int argc, char** argv) {
   config->add_option("CONFIG", config_path, "TOML config file");
   config->add_option("-s,--set", sets, "Override one key: section.key=value")
       ->allow_extra_args(false);
-  config->add_option("-o,--out", out_dir, "Folder for the run directory");
+  CLI::Option* config_out =
+      config->add_option("-o,--out", out_dir, "Folder for the run directory");
 
   CLI::App* train = app.add_subcommand(
       "train",
@@ -558,7 +584,7 @@ int Main(int argc, char** argv) {
                    "Override one key, e.g. --set train.steps=2000 "
                    "(repeatable)")
       ->allow_extra_args(false);
-  train->add_option("-o,--out", out_dir,
+  CLI::Option* train_out = train->add_option("-o,--out", out_dir,
                     "Folder that holds the run directory (sets out_dir)");
   train->add_flag("--overwrite", overwrite,
                   "Replace an earlier run in the same run directory");
@@ -591,15 +617,15 @@ int Main(int argc, char** argv) {
   rollout
       ->add_option("--seed", rollout_options.seed,
                    "Seed of the resets and of the random policy")
-      ->check(CLI::NonNegativeNumber)
+      ->check(CLI::Range(int64_t{0}, std::numeric_limits<int64_t>::max()))
       ->capture_default_str();
   rollout
       ->add_option("--policy", rollout_options.policy,
                    "random (uniform), zero (the action whose control vector "
                    "is all zeros) or an action index")
       ->capture_default_str();
-  rollout
-      ->add_option("-o,--out", rollout_out,
+  CLI::Option* rollout_out_option =
+      rollout->add_option("-o,--out", rollout_out,
                    "CSV file to write (replaced); stdout without it")
       ->type_name("FILE.csv");
 
@@ -616,9 +642,9 @@ int Main(int argc, char** argv) {
       "takes runs r, r+R, ...; the sweep directory gets summary.csv");
   sweep->add_option("FILE", sweep_path, "Sweep file (TOML)")->required();
   sweep->add_option("-j,--jobs", sweep_jobs, "Runs at a time (per MPI rank)")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()))
       ->capture_default_str();
-  sweep->add_option("-o,--out", sweep_out,
+  CLI::Option* sweep_out_option = sweep->add_option("-o,--out", sweep_out,
                     "Folder that holds the sweep directory (sets out_dir)");
   sweep
       ->add_option("--progress", sweep_progress,
@@ -659,7 +685,7 @@ int Main(int argc, char** argv) {
   transfer
       ->add_option("--episodes", transfer_episodes,
                    "Greedy episodes; 0 = the run's eval.episodes")
-      ->check(CLI::NonNegativeNumber)
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->capture_default_str();
   CLI::Option* transfer_seed_option =
       transfer->add_option("--seed", transfer_seed,
@@ -677,9 +703,9 @@ int Main(int argc, char** argv) {
       ->required();
   eval->add_option("--episodes", eval_episodes,
                    "Episodes per test task; 0 = the run's eval.episodes")
-      ->check(CLI::NonNegativeNumber)
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->capture_default_str();
-  eval->add_option("-o,--out", eval_out,
+  CLI::Option* eval_out_option = eval->add_option("-o,--out", eval_out,
                    "CSV file to write, with eval.csv's columns (replaced)")
       ->type_name("FILE.csv");
 
@@ -694,13 +720,34 @@ int Main(int argc, char** argv) {
       "learners (bias). Runs tools/dsf_plot.py with matplotlib");
   plot->add_option("DIR", plot_dirs, "Run directories or folders of them")
       ->required();
-  plot->add_option("-o,--out", plot_out, "Image to write, e.g. fig2.png")
+  CLI::Option* plot_out_option =
+      plot->add_option("-o,--out", plot_out, "Image to write, e.g. fig2.png")
       ->required()
       ->type_name("FILE.png");
   plot->add_option("--kind", plot_kind, "return, bias, risk or fractions")
       ->check(CLI::IsMember({"return", "bias", "risk", "fractions"}))
       ->capture_default_str();
   plot->add_option("--title", plot_title, "Figure title (default per kind)");
+
+  // An unknown first word: name it and list the commands (CLI11 would say
+  // only that a subcommand is required).
+  if (argc >= 2 && argv[1][0] != '-') {
+    const std::string word = argv[1];
+    std::string names;
+    bool known = false;
+    for (const CLI::App* command :
+         {envs, risks, learners, config, train, rollout, sweep, transfer, eval,
+          plot}) {
+      known = known || command->get_name() == word;
+      names += (names.empty() ? "" : ", ") + command->get_name();
+    }
+    if (!known) {
+      std::cerr << "error: unknown command '" << Capped(word)
+                << "'; the commands are " << names
+                << "\nRun 'dsf --help' or 'dsf <command> --help' for usage.\n";
+      return kExitUser;
+    }
+  }
 
   try {
     app.parse(argc, argv);
@@ -711,6 +758,21 @@ int Main(int argc, char** argv) {
     std::cerr << "error: " << e.what() << "\nRun 'dsf --help' or 'dsf "
               << "<command> --help' for usage.\n";
     return kExitUser;
+  }
+
+  for (const auto& [option, value] :
+       {std::pair{config_out, &out_dir}, std::pair{train_out, &out_dir},
+        std::pair{sweep_out_option, &sweep_out}}) {
+    const Status given = NotEmpty(option, *value,
+                                  "the folder for runs (\".\" for this one)");
+    if (!given.ok()) return Fail(given);
+  }
+  for (const auto& [option, value] :
+       {std::pair{rollout_out_option, &rollout_out},
+        std::pair{eval_out_option, &eval_out},
+        std::pair{plot_out_option, &plot_out}}) {
+    const Status given = NotEmpty(option, *value, "a file name");
+    if (!given.ok()) return Fail(given);
   }
 
   if (envs->parsed()) return ListEnvs();

@@ -357,7 +357,7 @@ TEST_F(SweepBinary, UserErrorsExitWithTwoAndSayWhatIsWrong) {
   ASSERT_EQ(trained.code, 0) << trained.err;
   ASSERT_TRUE(fs::exists(RunDir("a", kRuns[0]) + "/config.toml"));
   expect_user_error(Sweep("a"), {"holds a run of a different config",
-                                 "in [train]", "steps = 2000", "steps = 10"});
+                                 "train.steps (10 -> 2000)"});
   EXPECT_FALSE(fs::exists(RunDir("a", kRuns[1])));  // nothing started
 }
 

@@ -6,7 +6,7 @@ dsf_library(dsf_config_io
             DEPS dsf_core tomlplusplus::tomlplusplus)
 dsf_library(dsf_experiments
   SOURCES checkpoint.cc outer_eval.cc outer_run.cc outputs.cc rollout.cc
-          run.cc run_config.cc run_parts.cc task_loop.cc transfer.cc
+          run.cc run_config.cc run_lock.cc run_parts.cc task_loop.cc transfer.cc
   DEPS dsf_config_io dsf_algorithms dsf_envs tomlplusplus::tomlplusplus
        nlohmann_json::nlohmann_json)
 

@@ -7,6 +7,8 @@
 #include <sstream>
 
 #include "dsf/agents/policy_io.h"
+#include "dsf/core/crc32c.h"
+#include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {
@@ -15,7 +17,9 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr int kStateVersion = 1;
+// 2: checksums of every file and of state.json itself, the config, the
+// finished flag. 1 (read, unverified): none of those.
+constexpr int kStateVersion = 2;
 
 // JSON has no inf or nan (a queued simplex corner may have priority +inf):
 // those are written as the strings "inf", "-inf", "nan". Finite numbers
@@ -137,12 +141,20 @@ Status WriteCheckpoint(const std::string& run_dir, const OuterCheckpoint& c) {
                 {"policy_files", c.policy_files},
                 {"policy_tasks", c.policy_tasks},
                 {"learner_file", c.learner_file},
+                {"policy_checksums", c.policy_checksums},
+                {"learner_checksum", c.learner_checksum},
+                {"config", c.config},
+                {"config_checksum", Crc32cHex(c.config)},
+                {"finished", c.finished},
+                {"expected_return", Number(c.expected_return)},
                 {"file_bytes",
                  {{"eval.csv", c.eval_bytes},
                   {"metrics.csv", c.metrics_bytes},
                   {"log.txt", c.log_bytes}}}};
   if (c.ols) state["ols"] = OlsJson(*c.ols);
   if (c.wcpi) state["wcpi"] = WcpiJson(*c.wcpi);
+  // its own checksum, over the text of everything else
+  state["checksum"] = Crc32cHex(state.dump(1));
   return WriteFileAtomic(dir + "/state.json", state.dump(1) + "\n");
 }
 
@@ -159,11 +171,25 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
   DSF_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
   OuterCheckpoint c;
   try {
-    const json state = json::parse(text);
-    if (state.at("version").get<int>() != kStateVersion) {
-      return Status::InvalidArgument(path +
-                                     ": unsupported checkpoint version " +
-                                     state.at("version").dump());
+    json state = json::parse(text);
+    c.version = state.at("version").get<int>();
+    if (c.version != 1 && c.version != kStateVersion) {
+      return Status::InvalidArgument(
+          path + ": unsupported checkpoint version " +
+          state.at("version").dump() + " (this dsf reads versions 1 and " +
+          std::to_string(kStateVersion) + "); use the dsf that wrote it");
+    }
+    if (c.version >= 2) {
+      const std::string recorded = state.at("checksum").get<std::string>();
+      state.erase("checksum");
+      const std::string actual = Crc32cHex(state.dump(1));
+      if (actual != recorded) {
+        return Status::InvalidArgument(
+            path + ": checksum mismatch (CRC-32C of its contents " + actual +
+            ", recorded " + recorded +
+            "): the file was changed or damaged after dsf wrote it; restore "
+            "it, or start the run again with --overwrite");
+      }
     }
     c.iteration = state.at("iteration").get<int>();
     c.total_steps = state.at("total_steps").get<int64_t>();
@@ -190,6 +216,22 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
     c.log_bytes = bytes.at("log.txt").get<int64_t>();
     if (state.contains("ols")) c.ols = ToOls(state.at("ols"));
     if (state.contains("wcpi")) c.wcpi = ToWcpi(state.at("wcpi"));
+    if (c.version >= 2) {
+      c.policy_checksums =
+          state.at("policy_checksums").get<std::vector<std::string>>();
+      c.learner_checksum = state.at("learner_checksum").get<std::string>();
+      c.config = state.at("config").get<std::string>();
+      c.finished = state.at("finished").get<bool>();
+      c.expected_return = ToNumber(state.at("expected_return"));
+      if (c.policy_checksums.size() != c.policy_files.size()) {
+        return Status::InvalidArgument(
+            path + ": malformed checkpoint: " +
+            std::to_string(c.policy_files.size()) + " policy files but " +
+            std::to_string(c.policy_checksums.size()) + " checksums");
+      }
+    } else {
+      c.policy_checksums.assign(c.policy_files.size(), "");
+    }
   } catch (const json::exception& e) {
     return Status::InvalidArgument(path +
                                    ": malformed checkpoint: " + e.what());
@@ -197,38 +239,101 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
   return c;
 }
 
+StatusOr<std::string> ReadVerifiedFile(const std::string& path,
+                                       const std::string& checksum) {
+  DSF_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+  if (checksum.empty()) return bytes;
+  const std::string actual = Crc32cHex(bytes);
+  if (actual != checksum) {
+    return Status::InvalidArgument(
+        path + ": checksum mismatch (CRC-32C of its " +
+        std::to_string(bytes.size()) + " bytes " + actual +
+        ", state.json records " + checksum +
+        "): the file was changed or damaged after dsf wrote it; restore "
+        "it, or start the run again with --overwrite");
+  }
+  return bytes;
+}
+
 Status WriteLearnerFile(const std::string& path, const Learner& learner,
-                        bool* written) {
+                        bool* written, std::string* checksum) {
   std::ostringstream bytes(std::ios::binary);
   DSF_RETURN_IF_ERROR(learner.SaveState(bytes).WithContext(path));
   *written = !bytes.str().empty();
+  checksum->clear();
   if (!*written) return Status::Ok();
+  *checksum = Crc32cHex(bytes.str());
   return WriteFileAtomic(path, bytes.str());
 }
 
-Status ReadLearnerFile(const std::string& path, Learner& learner) {
-  DSF_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+Status ReadLearnerFile(const std::string& path, Learner& learner,
+                       const std::string& checksum) {
+  DSF_ASSIGN_OR_RETURN(std::string bytes, ReadVerifiedFile(path, checksum));
   std::istringstream in(bytes, std::ios::binary);
   return learner.RestoreState(in).WithContext(path);
 }
 
-Status WritePolicyFile(const std::string& path, const Policy& policy) {
+Status WritePolicyFile(const std::string& path, const Policy& policy,
+                       std::string* checksum) {
   std::ostringstream bytes(std::ios::binary);
   DSF_RETURN_IF_ERROR(WritePolicy(policy, bytes).WithContext(path));
+  *checksum = Crc32cHex(bytes.str());
   return WriteFileAtomic(path, bytes.str());
 }
 
-StatusOr<std::unique_ptr<Policy>> ReadPolicyFile(const std::string& path) {
-  DSF_ASSIGN_OR_RETURN(std::string bytes, ReadFile(path));
+StatusOr<std::unique_ptr<Policy>> ReadPolicyFile(const std::string& path,
+                                                 const std::string& checksum) {
+  DSF_ASSIGN_OR_RETURN(std::string bytes, ReadVerifiedFile(path, checksum));
   std::istringstream in(bytes, std::ios::binary);
   auto policy = ReadPolicy(in);
   if (!policy.ok()) return policy.status().WithContext(path);
   return std::move(policy).value();
 }
 
+Status CheckConfigUnchanged(const std::string& config_path,
+                            const OuterCheckpoint& checkpoint,
+                            const RunConfig& resolved) {
+  if (checkpoint.config.empty()) return Status::Ok();
+  RunConfig copy = resolved;
+  const std::vector<std::string> changed =
+      ChangedKeys(checkpoint.config, WriteToml(FieldsOf(copy)));
+  if (changed.empty()) return Status::Ok();
+  std::string keys;
+  for (const std::string& k : changed) keys += (keys.empty() ? "" : ", ") + k;
+  return Status::FailedPrecondition(
+      config_path + " was changed after the run started (" + keys +
+      "); the run's checkpoint belongs to the config it started with, so put "
+      "those values back, or train the new config into another run "
+      "directory (dsf train CONFIG)");
+}
+
+Status CheckPolicyFits(const Policy& policy, const EnvSpec& spec,
+                       const std::string& what) {
+  const auto mismatch = [&](const std::string& name, int has, int wants) {
+    return Status::InvalidArgument(
+        what + ": the policy has " + std::to_string(has) + " " + name +
+        " but environment \"" + spec.name + "\" has " +
+        std::to_string(wants) +
+        "; the file belongs to another environment or was damaged");
+  };
+  if (policy.NumActions() != spec.num_actions) {
+    return mismatch("actions", policy.NumActions(), spec.num_actions);
+  }
+  if (policy.FeatureDim() != spec.feature_dim) {
+    return mismatch("features", policy.FeatureDim(), spec.feature_dim);
+  }
+  if (policy.NumStates() != 0 && policy.NumStates() != spec.num_states) {
+    return mismatch("states", policy.NumStates(), spec.num_states);
+  }
+  if (policy.ObsDim() != 0 && policy.ObsDim() != spec.obs_dim) {
+    return mismatch("observation entries", policy.ObsDim(), spec.obs_dim);
+  }
+  return Status::Ok();
+}
+
 StatusOr<Library> RestoreLibrary(const std::string& run_dir,
                                  const OuterCheckpoint& checkpoint,
-                                 Learner& learner) {
+                                 Learner& learner, const EnvSpec& spec) {
   Library library;
   for (size_t i = 0; i < checkpoint.policy_files.size(); ++i) {
     const std::string& file = checkpoint.policy_files[i];
@@ -244,8 +349,10 @@ StatusOr<Library> RestoreLibrary(const std::string& run_dir,
       library.Add(learner.FinishTask());
       continue;
     }
+    const std::string path = CheckpointDir(run_dir) + "/" + file;
     DSF_ASSIGN_OR_RETURN(std::unique_ptr<Policy> policy,
-                         ReadPolicyFile(CheckpointDir(run_dir) + "/" + file));
+                         ReadPolicyFile(path, checkpoint.policy_checksums[i]));
+    DSF_RETURN_IF_ERROR(CheckPolicyFits(*policy, spec, path));
     library.Add(std::move(policy));
   }
   return library;

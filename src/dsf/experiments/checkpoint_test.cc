@@ -5,7 +5,13 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <fstream>
 #include <string>
+
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/core/crc32c.h"
+#include "dsf/envs/registry.h"
+#include "dsf/experiments/outputs.h"
 
 namespace dsf {
 namespace {
@@ -41,6 +47,7 @@ TEST(Checkpoint, RoundTripsOlsStateIncludingInfinitePriorities) {
   c.phi_min = {0.0, -1.0};
   c.phi_max = {23.7, -1.0};
   c.policy_files = {"policy_0.bin", ""};
+  c.policy_checksums = {"0123abcd", ""};
   c.policy_tasks = {{1.0, 0.0}, {0.25, 0.75}};
   c.eval_bytes = 10;
   c.metrics_bytes = 20;
@@ -94,6 +101,116 @@ TEST(Checkpoint, MissingStateIsNotFoundAndSaysSo) {
   EXPECT_NE(back.status().message().find("holds no checkpoint"),
             std::string::npos);
   fs::remove_all(dir);
+}
+
+TEST(Checkpoint, RoundTripsChecksumsConfigAndTheFinishedFlag) {
+  const std::string dir = TempDir("v2");
+  OuterCheckpoint c;
+  c.policy_files = {"policy_0.bin"};
+  c.policy_checksums = {"e3069283"};
+  c.policy_tasks = {{0.5, 0.5}};
+  c.learner_file = "learner_1.bin";
+  c.learner_checksum = "8a9136aa";
+  c.config = "seed = 3\n[train]\nsteps = 10\n";
+  c.finished = true;
+  c.expected_return = 4.191383930138157;
+  ASSERT_TRUE(WriteCheckpoint(dir, c).ok());
+  auto back = ReadCheckpoint(dir);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->version, 2);
+  EXPECT_EQ(back->policy_checksums, c.policy_checksums);
+  EXPECT_EQ(back->learner_checksum, "8a9136aa");
+  EXPECT_EQ(back->config, c.config);
+  EXPECT_TRUE(back->finished);
+  EXPECT_EQ(back->expected_return, c.expected_return);  // bit-exact
+  fs::remove_all(dir);
+}
+
+// Every single changed byte of state.json is refused: a parse error, or a
+// parsed file whose CRC-32C is not the one it records.
+TEST(Checkpoint, AnyChangedByteOfStateJsonIsRefused) {
+  const std::string dir = TempDir("flip");
+  OuterCheckpoint c;
+  c.iteration = 2;
+  c.policy_files = {"policy_0.bin"};
+  c.policy_checksums = {"e3069283"};
+  c.policy_tasks = {{0.25, 0.75}};
+  c.phi_min = {0.0, -1.0};
+  c.phi_max = {23.7, -1.0};
+  ASSERT_TRUE(WriteCheckpoint(dir, c).ok());
+  const std::string path = dir + "/checkpoint/state.json";
+  const std::string clean = *ReadFile(path);
+  int refused = 0;
+  for (size_t i = 0; i < clean.size(); ++i) {
+    std::string changed = clean;
+    changed[i] = changed[i] == '7' ? '8' : '7';  // a digit, or not a digit
+    ASSERT_TRUE(WriteFileAtomic(path, changed).ok());
+    const auto back = ReadCheckpoint(dir);
+    refused += !back.ok();
+    if (back.ok()) {
+      ADD_FAILURE() << "byte " << i << " ('" << clean[i] << "') accepted";
+    }
+  }
+  EXPECT_EQ(refused, static_cast<int>(clean.size()));
+  fs::remove_all(dir);
+}
+
+TEST(Checkpoint, AVersion1StateIsReadUnverified) {
+  // as dsf wrote it before checksums (no checksum keys at all)
+  const std::string dir = TempDir("v1");
+  fs::create_directories(dir + "/checkpoint");
+  std::ofstream(dir + "/checkpoint/state.json")
+      << R"({"version": 1, "iteration": 1, "total_steps": 5, )"
+      << R"("wall_seconds": 0.5, "phi_seen": false, "phi_min": [], )"
+      << R"("phi_max": [], "policy_files": ["policy_0.bin"], )"
+      << R"("policy_tasks": [[1.0, 0.0]], "learner_file": "", )"
+      << R"("file_bytes": {"eval.csv": 1, "metrics.csv": 2, "log.txt": 3}})";
+  auto back = ReadCheckpoint(dir);
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_EQ(back->version, 1);
+  EXPECT_EQ(back->policy_checksums, std::vector<std::string>{""});
+  EXPECT_TRUE(back->config.empty());
+  EXPECT_FALSE(back->finished);
+  fs::remove_all(dir);
+}
+
+TEST(ReadVerifiedFile, RefusesOtherBytesAndNamesBothChecksums) {
+  const std::string dir = TempDir("verified");
+  const std::string path = dir + "/policy_0.bin";
+  ASSERT_TRUE(WriteFileAtomic(path, "123456789").ok());
+  EXPECT_TRUE(ReadVerifiedFile(path, "e3069283").ok());  // RFC 3720 check
+  EXPECT_TRUE(ReadVerifiedFile(path, "").ok());          // unverified
+  ASSERT_TRUE(WriteFileAtomic(path, "123456788").ok());
+  const auto bad = ReadVerifiedFile(path, "e3069283");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("checksum mismatch"), std::string::npos);
+  EXPECT_NE(bad.status().message().find(Crc32cHex("123456788")),
+            std::string::npos);
+  EXPECT_NE(bad.status().message().find("records e3069283"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+TEST(CheckPolicyFits, RefusesAPolicyOfAnotherEnvironmentShape) {
+  auto env = MakeEnvironment("deep_sea_treasure");
+  ASSERT_TRUE(env.ok());
+  const EnvSpec& spec = (*env)->Spec();
+  ASSERT_EQ(spec.num_states, 72);  // its exact model (deep_sea_treasure.h)
+  const TabularSfPolicy fits(72, spec.num_actions, 2, {0.5, 0.5}, 0.0);
+  EXPECT_TRUE(CheckPolicyFits(fits, spec, "p").ok());
+  // the issue's file: a header claiming 88 states
+  const TabularSfPolicy states(88, spec.num_actions, 2, {0.5, 0.5}, 0.0);
+  const Status s = CheckPolicyFits(states, spec, "policy_0.bin");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("policy_0.bin: the policy has 88 states but "
+                             "environment \"deep_sea_treasure\" has 72"),
+            std::string::npos)
+      << s.message();
+  const TabularSfPolicy actions(72, spec.num_actions + 1, 2, {0.5, 0.5}, 0.0);
+  EXPECT_NE(CheckPolicyFits(actions, spec, "p").message().find("actions"),
+            std::string::npos);
+  const TabularSfPolicy features(72, spec.num_actions, 3, {0.2, 0.3, 0.5}, 0.0);
+  EXPECT_NE(CheckPolicyFits(features, spec, "p").message().find("features"),
+            std::string::npos);
 }
 
 TEST(CcsJson, HoldsVectorsAndWeights) {

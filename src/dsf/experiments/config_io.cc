@@ -256,25 +256,56 @@ Status ReadToml(std::string_view text, std::string_view source,
   return reader.Finish();
 }
 
-Status ReadTomlFile(const std::string& path, const FieldList& fields) {
+StatusOr<std::string> ReadConfigText(const std::string& path,
+                                     std::string_view what) {
+  const std::string file = std::string(what) + " '" + path + "'";
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    return Status::InvalidArgument("config file '" + path +
-                                   "' is a directory; give a .toml file "
-                                   "such as configs/four_room_dsf.toml");
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status)) {
+    return Status::NotFound("cannot open " + file + ": " +
+                            (ec ? ec.message() : "no such file") +
+                            "; check the path");
+  }
+  if (std::filesystem::is_directory(status)) {
+    return Status::InvalidArgument(
+        file + " is a directory; give a .toml file such as " +
+        (what == "sweep file" ? "configs/sweeps/dst_tabular.toml"
+                              : "configs/four_room_dsf.toml"));
+  }
+  if (!std::filesystem::is_regular_file(status)) {
+    return Status::InvalidArgument(
+        file + " is not a regular file (a FIFO, socket or device such as "
+        "/dev/zero, which could block or never end); give a .toml file");
+  }
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && size > static_cast<uintmax_t>(kMaxConfigFileBytes)) {
+    return Status::InvalidArgument(
+        file + " has " + std::to_string(size) + " bytes, more than the " +
+        std::to_string(kMaxConfigFileBytes) +
+        " a config may have; is it the right file?");
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Status::NotFound("cannot open config file '" + path +
-                            "': " + std::strerror(errno) +
-                            "; check the path");
+    return Status::NotFound("cannot open " + file + ": " +
+                            std::strerror(errno) + "; check the path");
   }
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) {
-    return Status::IoError("cannot read config file '" + path + "'");
+  // read at most the limit (the file may have grown since the check)
+  std::string text(static_cast<size_t>(kMaxConfigFileBytes) + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad()) return Status::IoError("cannot read " + file);
+  text.resize(static_cast<size_t>(in.gcount()));
+  if (text.size() > static_cast<size_t>(kMaxConfigFileBytes)) {
+    return Status::InvalidArgument(file + " is larger than the " +
+                                   std::to_string(kMaxConfigFileBytes) +
+                                   " bytes a config may have");
   }
-  return ReadToml(text.str(), path, fields);
+  return text;
+}
+
+Status ReadTomlFile(const std::string& path, const FieldList& fields) {
+  DSF_ASSIGN_OR_RETURN(const std::string text,
+                       ReadConfigText(path, "config file"));
+  return ReadToml(text, path, fields);
 }
 
 }  // namespace dsf

@@ -20,10 +20,12 @@
 #ifndef DSF_EXPERIMENTS_CONFIG_IO_H_
 #define DSF_EXPERIMENTS_CONFIG_IO_H_
 
+#include <cstdint>
 #include <functional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "dsf/core/fields.h"
 #include "dsf/core/status.h"
@@ -44,7 +46,18 @@ FieldList FieldsOf(Config& config) {
 Status ReadToml(std::string_view text, std::string_view source,
                 const FieldList& fields);
 
-// Reads a TOML file. Errors: the file cannot be opened (NotFound), a TOML
+// The largest config or sweep file read: 1 MiB (the largest shipped config
+// is under 10 KiB; a larger file is a mistake, such as a data file).
+inline constexpr int64_t kMaxConfigFileBytes = 1 << 20;
+
+// The text of a config or sweep file (`what` names it: "config file").
+// Refused before reading anything: a path that is not a regular file (a
+// directory, a FIFO, a device such as /dev/zero) and a file above
+// kMaxConfigFileBytes. Errors: NotFound when it cannot be opened.
+StatusOr<std::string> ReadConfigText(const std::string& path,
+                                     std::string_view what);
+
+// Reads a TOML file (ReadConfigText). Errors: as ReadConfigText, a TOML
 // syntax error (with file, line and column), any invalid value or key.
 Status ReadTomlFile(const std::string& path, const FieldList& fields);
 
@@ -65,6 +78,13 @@ Status ApplyOverrides(std::span<const std::string> assignments,
 // the text back gives the same values. `header` lines (may be empty) are
 // written first as comments.
 std::string WriteToml(const FieldList& fields, std::string_view header = "");
+
+// The keys whose values differ between two texts that WriteToml wrote, in
+// the order of `after`, as "seed (0 -> 7)"; a key only one text has shows
+// "(absent)" on the other side. Empty when every value is equal (comments
+// are ignored).
+std::vector<std::string> ChangedKeys(std::string_view before,
+                                     std::string_view after);
 
 // A table of every key: dotted key, type, current value, allowed values and
 // help, one line each, for `dsf config` and `dsf train --help`.

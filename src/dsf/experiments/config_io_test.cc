@@ -2,7 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -296,6 +301,66 @@ TEST(DescribeFields, ListsEveryKeyWithTypeDefaultAllowedAndHelp) {
   EXPECT_TRUE(Contains(text, "marginal | projected | both")) << text;
   EXPECT_TRUE(Contains(text, "[0, 1)")) << text;
   EXPECT_TRUE(Contains(text, "discount γ")) << text;
+}
+
+TEST(ChangedKeys, NamesEveryChangedKeyWithBothValuesInFileOrder) {
+  const std::string before =
+      "# a comment\nseed = 0\nenv = \"four_room\"\n[train]\n# steps\n"
+      "steps = 5000\nepsilon = 0.1\n[learner.tabular_sf]\nlr = 0.3\n";
+  const std::string after =
+      "seed = 7\nenv = \"four_room\"\n[train]\nsteps = 6000\n"
+      "epsilon = 0.1\n[learner.tabular_sf]\nlr = 0.5\nlr_power = 1\n";
+  EXPECT_EQ(ChangedKeys(before, after),
+            (std::vector<std::string>{"seed (0 -> 7)", "train.steps (5000 -> 6000)",
+                                      "learner.tabular_sf.lr (0.3 -> 0.5)",
+                                      "learner.tabular_sf.lr_power ((absent) -> 1)"}));
+  EXPECT_EQ(ChangedKeys(after, before).back(),
+            "learner.tabular_sf.lr_power (1 -> (absent))");
+  // comments and blank lines alone are no change
+  EXPECT_TRUE(ChangedKeys(before, "\n" + before + "# more\n").empty());
+}
+
+// A temporary folder of its own for a test.
+std::string TestDir(const std::string& name) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() /
+      ("dsf_config_io_test_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+TEST(ReadConfigText, RefusesWhatIsNotARegularFileBeforeReading) {
+  const auto dev = ReadConfigText("/dev/zero", "config file");
+  ASSERT_FALSE(dev.ok());
+  EXPECT_EQ(dev.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(dev.status().message(),
+                       "config file '/dev/zero' is not a regular file"));
+  const std::string dir = TestDir("fifo");
+  const std::string fifo = dir + "/c.toml";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+  // no writer: opening it would block, so a return proves it was not opened
+  EXPECT_TRUE(Contains(ReadConfigText(fifo, "sweep file").status().message(),
+                       "sweep file '" + fifo + "' is not a regular file"));
+  EXPECT_TRUE(Contains(ReadConfigText(dir, "config file").status().message(),
+                       "is a directory"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReadConfigText, ReadsUpToTheLimitAndRefusesOneByteMore) {
+  const std::string dir = TestDir("size");
+  const std::string path = dir + "/c.toml";
+  std::ofstream(path, std::ios::binary)
+      << std::string(static_cast<size_t>(kMaxConfigFileBytes), '#');
+  const auto at_limit = ReadConfigText(path, "config file");
+  ASSERT_TRUE(at_limit.ok()) << at_limit.status().message();
+  EXPECT_EQ(at_limit->size(), static_cast<size_t>(kMaxConfigFileBytes));
+  std::ofstream(path, std::ios::binary | std::ios::app) << "#";
+  const auto above = ReadConfigText(path, "config file");
+  ASSERT_FALSE(above.ok());
+  EXPECT_TRUE(Contains(above.status().message(), "has 1048577 bytes"))
+      << above.status().message();
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

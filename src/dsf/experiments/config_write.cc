@@ -166,4 +166,53 @@ std::string DescribeFields(const FieldList& fields) {
   return out;
 }
 
+namespace {
+
+// "section.key" -> value text of every key line WriteToml wrote, in order.
+std::vector<std::pair<std::string, std::string>> KeyValues(
+    std::string_view text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  std::istringstream lines{std::string(text)};
+  std::string line, section;
+  while (std::getline(lines, line)) {
+    if (line.empty() || line.front() == '#') continue;
+    if (line.front() == '[') {
+      section = line.substr(1, line.find(']') - 1) + ".";
+      continue;
+    }
+    const size_t eq = line.find(" = ");
+    if (eq == std::string::npos) continue;
+    out.emplace_back(section + line.substr(0, eq), line.substr(eq + 3));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> ChangedKeys(std::string_view before,
+                                     std::string_view after) {
+  const auto old_values = KeyValues(before), new_values = KeyValues(after);
+  const auto find = [](const auto& values, const std::string& key)
+      -> const std::string* {
+    for (const auto& [k, v] : values) {
+      if (k == key) return &v;
+    }
+    return nullptr;
+  };
+  std::vector<std::string> changed;
+  for (const auto& [key, value] : new_values) {
+    const std::string* old = find(old_values, key);
+    if (old == nullptr || *old != value) {
+      changed.push_back(key + " (" + (old ? *old : "(absent)") + " -> " +
+                        value + ")");
+    }
+  }
+  for (const auto& [key, value] : old_values) {
+    if (find(new_values, key) == nullptr) {
+      changed.push_back(key + " (" + value + " -> (absent))");
+    }
+  }
+  return changed;
+}
+
 }  // namespace dsf

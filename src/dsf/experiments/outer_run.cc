@@ -233,13 +233,14 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   DSF_ASSIGN_OR_RETURN(const bool joined, run.loop->AddPolicy(w, value));
   if (joined) {
     // an exact policy is solved again on resume rather than stored
-    std::string file;
+    std::string file, checksum;
     if (run.c.learner->LearnsFromExperience()) {
       file = "policy_" + std::to_string(run.library.size()) + ".bin";
-      DSF_RETURN_IF_ERROR(
-          WritePolicyFile(CheckpointDir(run.run_dir) + "/" + file, *policy));
+      DSF_RETURN_IF_ERROR(WritePolicyFile(
+          CheckpointDir(run.run_dir) + "/" + file, *policy, &checksum));
     }
     run.done.policy_files.push_back(file);
+    run.done.policy_checksums.push_back(checksum);
     run.done.policy_tasks.emplace_back(w.begin(), w.end());
     run.library.Add(std::move(policy));
   }
@@ -290,6 +291,7 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
                       CcsJson(run.loop->vectors(), run.loop->weights())));
   run.done.iteration = k;
   run.done.wall_seconds = wall;
+  run.done.expected_return = eval.expected_return;
   run.loop->Save(&run.done);
   if (run.train_env->seen()) {
     run.done.phi_seen = true;
@@ -304,7 +306,7 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   bool learner_written = false;
   DSF_RETURN_IF_ERROR(WriteLearnerFile(
       CheckpointDir(run.run_dir) + "/" + learner_file, *run.c.learner,
-      &learner_written));
+      &learner_written, &run.done.learner_checksum));
   run.done.learner_file = learner_written ? learner_file : "";
   DSF_RETURN_IF_ERROR(WriteCheckpoint(run.run_dir, run.done));
   if (!previous_learner_file.empty() &&
@@ -391,6 +393,9 @@ StatusOr<RunResult> Continue(OuterRun& run, OuterFiles& files,
   DSF_RETURN_IF_ERROR(console.status());
   DSF_RETURN_IF_ERROR(WriteFileAtomic(run.run_dir + "/summary.json",
                                       SummaryJson(run).dump(2) + "\n"));
+  // the run is complete: a resume from now on changes nothing
+  run.done.finished = true;
+  DSF_RETURN_IF_ERROR(WriteCheckpoint(run.run_dir, run.done));
   run.result.run_dir = run.run_dir;
   run.result.resolved = run.rc;
   run.result.iterations = run.done.iteration;
@@ -417,6 +422,37 @@ StatusOr<std::unique_ptr<OuterRun>> Prepare(const RunConfig& config,
   return run;
 }
 
+// `--resume` of a complete run: says so and touches nothing (not even
+// log.txt).
+StatusOr<RunResult> Finished(const std::string& run_dir,
+                             const RunConfig& config,
+                             const OuterCheckpoint& checkpoint,
+                             const RunOptions& options) {
+  RunResult result;
+  result.run_dir = run_dir;
+  result.resolved = config;
+  result.iterations = checkpoint.iteration;
+  result.expected_return = checkpoint.expected_return;
+  result.wall_seconds = checkpoint.wall_seconds;
+  if (checkpoint.ols) {
+    result.ccs_vectors = checkpoint.ols->vectors;
+    result.ccs_weights = checkpoint.ols->weights;
+  } else if (checkpoint.wcpi) {
+    result.ccs_vectors = checkpoint.wcpi->vectors;
+    result.ccs_weights = checkpoint.wcpi->weights;
+  }
+  std::ostream& out = options.console ? *options.console : std::cout;
+  out << "run " << RunName(config) << " is complete (" << checkpoint.iteration
+      << " iterations"
+      << (checkpoint.version >= 2
+              ? ", expected return " +
+                    Printf("%.4f", checkpoint.expected_return)
+              : std::string())
+      << "; summary.json, ccs.json and eval.csv in " << run_dir
+      << "); nothing to resume, nothing changed\n";
+  return result;
+}
+
 std::string StartLine(const OuterRun& run) {
   const RunConfig& rc = run.rc;
   return "run " + run.name + ": " + rc.algorithm + " with " + rc.learner.kind +
@@ -435,7 +471,8 @@ StatusOr<RunResult> RunOuter(const RunConfig& config,
   DSF_ASSIGN_OR_RETURN(std::unique_ptr<OuterRun> run, Prepare(config, ""));
 
   // The run directory, its resolved config and its appended files.
-  DSF_RETURN_IF_ERROR(
+  DSF_ASSIGN_OR_RETURN(
+      const RunLock lock,
       run_parts::PrepareRunDir(run->run_dir, options.overwrite));
   RunConfig written = run->rc;
   DSF_RETURN_IF_ERROR(WriteFileAtomic(
@@ -452,9 +489,10 @@ StatusOr<RunResult> RunOuter(const RunConfig& config,
   console.Line(StartLine(*run));
 
   // The loop, and the checkpoint of iteration 0 (so that a kill in the
-  // first iteration is resumable too).
+  // first iteration is resumable too), with the config a resume must keep.
   DSF_ASSIGN_OR_RETURN(run->loop, MakeTaskLoop(run->rc, d, Box(*run), nullptr));
   run->loop->Save(&run->done);
+  run->done.config = WriteToml(FieldsOf(written));
   files.Sizes(&run->done);
   DSF_RETURN_IF_ERROR(WriteCheckpoint(run->run_dir, run->done));
   return Continue(*run, files, console);
@@ -472,6 +510,9 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
         "--resume takes the directory a run wrote, e.g. "
         "runs/deep_sea_treasure__sfols__exact_neutral__seed0");
   }
+  // one process at a time: a second resume would append every row twice
+  DSF_ASSIGN_OR_RETURN(const RunLock lock,
+                       RunLock::Acquire(run_dir, "run directory"));
   DSF_ASSIGN_OR_RETURN(RunConfig config, LoadRunConfig(config_path, {}));
   if (config.algorithm == kAlgorithmSingle) {
     return Status::InvalidArgument(
@@ -480,17 +521,28 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
         "which has no checkpoints; --resume continues outer-loop runs");
   }
   DSF_ASSIGN_OR_RETURN(OuterCheckpoint checkpoint, ReadCheckpoint(run_dir));
+  // A complete run stays as it is (version 1 checkpoints have no flag:
+  // their summary.json is written only when the loop has ended).
+  if (checkpoint.finished ||
+      (checkpoint.version == 1 && fs::exists(run_dir + "/summary.json", ec))) {
+    return Finished(run_dir, config, checkpoint, options);
+  }
   DSF_ASSIGN_OR_RETURN(std::unique_ptr<OuterRun> run, Prepare(config, run_dir));
+  // The config it started with (version 2): an edited config.toml would
+  // mix iterations of two configs in one directory.
+  DSF_RETURN_IF_ERROR(CheckConfigUnchanged(config_path, checkpoint, run->rc));
 
   // The library, the loop and the φ range as they were.
-  DSF_ASSIGN_OR_RETURN(run->library,
-                       RestoreLibrary(run_dir, checkpoint, *run->c.learner));
+  DSF_ASSIGN_OR_RETURN(
+      run->library, RestoreLibrary(run_dir, checkpoint, *run->c.learner,
+                                   run->c.env->Spec()));
   // the learner's own state (deep learners: replay buffer, task counter)
   if (!checkpoint.learner_file.empty()) {
     DSF_RETURN_IF_ERROR(ReadLearnerFile(
         CheckpointDir(run_dir) + "/" + checkpoint.learner_file,
-        *run->c.learner));
+        *run->c.learner, checkpoint.learner_checksum));
   }
+  run->result.expected_return = checkpoint.expected_return;
   if (checkpoint.phi_seen) {
     run->train_env->Include(checkpoint.phi_min, checkpoint.phi_max);
   }

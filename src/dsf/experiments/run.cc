@@ -178,7 +178,8 @@ void PrintSummary(const RunResult& r, const std::string& name,
 }  // namespace
 
 StatusOr<RunConfig> ResolveRunConfig(const RunConfig& config) {
-  DSF_ASSIGN_OR_RETURN(Components c, MakeComponents(config));
+  DSF_ASSIGN_OR_RETURN(Components c,
+                       MakeComponents(config, /*make_learner=*/false));
   return c.resolved;
 }
 
@@ -193,7 +194,8 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
   result.resolved = rc;
 
   // The run directory, its resolved config and its appended files.
-  DSF_RETURN_IF_ERROR(PrepareRunDir(result.run_dir, options.overwrite));
+  DSF_ASSIGN_OR_RETURN(const RunLock lock,
+                       PrepareRunDir(result.run_dir, options.overwrite));
   RunConfig written = rc;
   DSF_RETURN_IF_ERROR(WriteFileAtomic(
       result.run_dir + "/config.toml",

@@ -56,7 +56,8 @@ struct RunResult {
   std::vector<std::vector<double>> ccs_weights;
 };
 
-// Validates everything a run needs without running it: the config's fields,
+// Validates everything a run needs without running it (nothing large is
+// allocated: the learner is validated, not made): the config's fields,
 // the environment spec, w against the environment, the risk operator and
 // the learner config. Returns the resolved config (γ = the value used).
 StatusOr<RunConfig> ResolveRunConfig(const RunConfig& config);

@@ -88,6 +88,13 @@ void RunConfig::Fields(FieldVisitor& v) {
                    "vector at the start state; auto = monte_carlo for sfols "
                    "and wcpi, predicted for rdsfols and dgpi_wcpi",
            .choices = {"auto", "monte_carlo", "predicted"}});
+  v.Field("memory_limit_gib", memory_limit_gib,
+          {.help = "largest memory the learner may allocate (tables, replay "
+                   "buffer, networks with optimizer state), in GiB; a "
+                   "config above it is refused before anything is allocated",
+           .min = 0.0,
+           .min_exclusive = true,
+           .max = 1048576.0});
   v.BeginSection("learner", "the learner: its kind and one section per kind");
   learner.Fields(v);
   v.EndSection();

@@ -79,6 +79,9 @@ struct RunConfig {
   // How a new policy's value vector is obtained in the outer loops:
   // "monte_carlo" | "predicted" | "auto" (ResolvedValueSource).
   std::string value_source = "auto";
+  // What the learner may allocate (EstimateLearnerFootprint), checked
+  // before it is made; `dsf config` checks it without allocating.
+  double memory_limit_gib = 8.0;
   LearnerConfig learner;
   TrainTaskConfig train;
   OlsConfig ols;

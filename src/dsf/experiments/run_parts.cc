@@ -47,7 +47,8 @@ StatusOr<std::unique_ptr<Environment>> MakeEnv(const RunConfig& config) {
       std::make_unique<DiscountOverride>(std::move(env), config.gamma));
 }
 
-StatusOr<Components> MakeComponents(const RunConfig& config) {
+StatusOr<Components> MakeComponents(const RunConfig& config,
+                                    bool make_learner) {
   DSF_RETURN_IF_ERROR(ValidateRunConfig(config));
   Components c;
   c.resolved = config;
@@ -71,13 +72,19 @@ StatusOr<Components> MakeComponents(const RunConfig& config) {
     return risk.status().WithContext("risk = \"" + config.risk + "\"");
   }
   c.risk = std::move(risk).value();
-  SetTorchThreads(config.threads);
-  auto learner =
-      MakeLearner(c.resolved.learner, spec, c.env->Model(), *c.risk);
-  if (!learner.ok()) {
-    return learner.status().WithContext("learner.kind = \"" +
-                                        c.resolved.learner.kind + "\"");
+  const double max_bytes = config.memory_limit_gib * (1 << 30);
+  const std::string context =
+      "learner.kind = \"" + c.resolved.learner.kind + "\"";
+  if (!make_learner) {
+    DSF_RETURN_IF_ERROR(
+        ValidateLearner(c.resolved.learner, spec, c.env->Model(), max_bytes)
+            .WithContext(context));
+    return c;
   }
+  SetTorchThreads(config.threads);
+  auto learner = MakeLearner(c.resolved.learner, spec, c.env->Model(),
+                             *c.risk, max_bytes);
+  if (!learner.ok()) return learner.status().WithContext(context);
   c.learner = std::move(learner).value();
   return c;
 }
@@ -114,13 +121,14 @@ void Console::Log(const std::string& line) {
   if (log_ != nullptr && status_.ok()) status_ = log_->Append(line);
 }
 
-Status PrepareRunDir(const std::string& dir, bool overwrite) {
+StatusOr<RunLock> PrepareRunDir(const std::string& dir, bool overwrite) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) {
     return Status::IoError("cannot create run directory '" + dir +
                            "': " + ec.message());
   }
+  DSF_ASSIGN_OR_RETURN(RunLock lock, RunLock::Acquire(dir, "run directory"));
   if (fs::exists(dir + "/metrics.csv", ec) && !overwrite) {
     return Status::FailedPrecondition(
         "run directory '" + dir +
@@ -138,7 +146,7 @@ Status PrepareRunDir(const std::string& dir, bool overwrite) {
                              "': " + ec.message());
     }
   }
-  return Status::Ok();
+  return lock;
 }
 
 std::string FormatDuration(double seconds) {

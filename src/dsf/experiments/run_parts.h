@@ -18,6 +18,7 @@
 #include "dsf/experiments/outputs.h"
 #include "dsf/experiments/run.h"
 #include "dsf/experiments/run_config.h"
+#include "dsf/experiments/run_lock.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf::run_parts {
@@ -40,8 +41,11 @@ struct Components {
 };
 
 // Validates the config and makes its parts; the resolved config has γ and
-// (outer loops) value_source filled in.
-StatusOr<Components> MakeComponents(const RunConfig& config);
+// (outer loops) value_source filled in. Without make_learner the learner is
+// validated (ValidateLearner, its footprint against memory_limit_gib) but
+// not made, so nothing large is allocated (`dsf config`, sweep plans).
+StatusOr<Components> MakeComponents(const RunConfig& config,
+                                    bool make_learner = true);
 
 // kAuto resolved: kTty when writing to stdout on a terminal, else kPlain.
 ProgressStyle ResolveStyle(const RunOptions& options);
@@ -69,10 +73,11 @@ class Console {
   Status status_;
 };
 
-// Creates the run directory; without overwrite, refuses one that already
+// Creates the run directory and takes its lock (run_lock.h; held until the
+// returned lock is destroyed); without overwrite, refuses one that already
 // holds a run (metrics.csv). Removes the outputs of an earlier run,
 // checkpoint/ included.
-Status PrepareRunDir(const std::string& dir, bool overwrite);
+StatusOr<RunLock> PrepareRunDir(const std::string& dir, bool overwrite);
 
 // "1:02:03" or "2:03"; "?" for a negative or huge duration.
 std::string FormatDuration(double seconds);

@@ -65,6 +65,50 @@ std::vector<Leaf> Leaves(const toml::table& table) {
   return out;
 }
 
+// A dotted key with blanks around each part removed: "train. steps" and
+// "train.steps" name the same config key.
+std::string NormalizedKey(std::string_view key) {
+  std::string out, part;
+  const auto flush = [&] {
+    const size_t a = part.find_first_not_of(" \t");
+    const size_t b = part.find_last_not_of(" \t");
+    out += a == std::string::npos ? "" : part.substr(a, b - a + 1);
+    part.clear();
+  };
+  for (const char c : key) {
+    if (c == '.') {
+      flush();
+      out += '.';
+    } else {
+      part += c;
+    }
+  }
+  flush();
+  return out;
+}
+
+// Refuses two leaves that name one key: a quoted dotted key ("train.steps"
+// = ...) beside the same key as a table entry ([train] steps = ...), which
+// TOML keeps apart but a config has once.
+Status CheckDistinct(const std::vector<Leaf>& leaves, const std::string& path,
+                     const std::string& prefix) {
+  for (size_t i = 0; i < leaves.size(); ++i) {
+    for (size_t j = 0; j < i; ++j) {
+      if (NormalizedKey(leaves[i].key) != NormalizedKey(leaves[j].key)) {
+        continue;
+      }
+      const auto& first = leaves[j].node->source().begin;
+      return Status::InvalidArgument(
+          Where(path, *leaves[i].node) + "key '" + prefix + leaves[i].key +
+          "' is given twice (also at line " + std::to_string(first.line) +
+          " as '" + prefix + leaves[j].key +
+          "'); a quoted dotted key and a table entry name the same key: "
+          "keep one of them");
+    }
+  }
+  return Status::Ok();
+}
+
 // A TOML value as `--set` text: strings as written, numbers in shortest
 // form, booleans, and number lists as "[a, b]".
 StatusOr<std::string> OverrideText(const toml::node& node,
@@ -147,7 +191,9 @@ StatusOr<std::vector<SweepGridKey>> ReadGrid(const toml::table& grid,
                                              const RunConfig& base,
                                              const std::string& path) {
   std::vector<SweepGridKey> out;
-  for (const Leaf& leaf : Leaves(grid)) {
+  const std::vector<Leaf> leaves = Leaves(grid);
+  DSF_RETURN_IF_ERROR(CheckDistinct(leaves, path, "grid."));
+  for (const Leaf& leaf : leaves) {
     const std::string where = Where(path, *leaf.node);
     const std::string what = "grid key '" + leaf.key + "'";
     if (leaf.key == "name" || leaf.key == "out_dir") {
@@ -252,7 +298,23 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
     DSF_RETURN_IF_ERROR(ReadTomlFile(resolved.string(), FieldsOf(base))
                             .WithContext(path + ": base"));
   }
-  for (const Leaf& leaf : Leaves(root)) {
+  // a quoted "grid.seed" at the top level is not in the [grid] table
+  for (const auto& [key, node] : root) {
+    const std::string k(key.str());
+    const std::string top = NormalizedKey(k.substr(0, k.find('.')));
+    if (k.find('.') != std::string::npos &&
+        std::find(std::begin(kSweepKeys), std::end(kSweepKeys), top) !=
+            std::end(kSweepKeys)) {
+      return Status::InvalidArgument(
+          Where(path, node) + "the quoted key \"" + k +
+          "\" is one key of the top level, not an entry of [" + top +
+          "]; write it inside the table, e.g. [" + top + "] " +
+          k.substr(k.find('.') + 1) + " = ...");
+    }
+  }
+  const std::vector<Leaf> root_leaves = Leaves(root);
+  DSF_RETURN_IF_ERROR(CheckDistinct(root_leaves, path, ""));
+  for (const Leaf& leaf : root_leaves) {
     const std::string top = leaf.key.substr(0, leaf.key.find('.'));
     if (std::find(std::begin(kSweepKeys), std::end(kSweepKeys), top) !=
         std::end(kSweepKeys)) {
@@ -322,18 +384,9 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
 
 StatusOr<SweepPlan> LoadSweep(const std::string& path,
                               const std::string& out_dir) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    return Status::InvalidArgument("sweep file '" + path +
-                                   "' is a directory; give a .toml file "
-                                   "such as configs/sweeps/dst_tabular.toml");
-  }
-  auto text = ReadFile(path);
-  if (!text.ok()) {
-    return Status::NotFound("cannot open sweep file '" + path +
-                            "'; check the path");
-  }
-  return ParseSweep(*text, path, out_dir);
+  DSF_ASSIGN_OR_RETURN(const std::string text,
+                       ReadConfigText(path, "sweep file"));
+  return ParseSweep(text, path, out_dir);
 }
 
 }  // namespace dsf

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
@@ -22,6 +23,7 @@
 #include "dsf/experiments/checkpoint.h"
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outputs.h"
+#include "dsf/experiments/run_lock.h"
 #include "dsf/experiments/run_parts.h"
 #include "dsf/experiments/sweep.h"
 
@@ -115,22 +117,6 @@ class MpiSession {
   int rank_ = 0, size_ = 1;
 };
 
-// The first line where two configs' TOML differ, for the mismatch message.
-std::string FirstDifference(const std::string& a, const std::string& b) {
-  std::istringstream x(a), y(b);
-  std::string p, q, section;
-  while (true) {
-    const bool more_x = static_cast<bool>(std::getline(x, p));
-    const bool more_y = static_cast<bool>(std::getline(y, q));
-    if (!more_x && !more_y) return "";
-    if (p != q) {
-      return "in " + (section.empty() ? "the top level" : section) +
-             ", the sweep has '" + p + "', the run directory '" + q + "'";
-    }
-    if (!p.empty() && p.front() == '[') section = p;
-  }
-}
-
 // A run directory's config.toml against the sweep's config of that run.
 Status CheckSameConfig(const SweepRun& run, const std::string& dir) {
   DSF_ASSIGN_OR_RETURN(RunConfig existing,
@@ -139,11 +125,14 @@ Status CheckSameConfig(const SweepRun& run, const std::string& dir) {
   existing.out_dir = wanted.out_dir;  // the sweep folder may have moved
   // `dsf train` of the same config without the name the sweep sets
   if (RunName(existing) == wanted.name) existing.name = wanted.name;
-  const std::string diff = FirstDifference(WriteToml(FieldsOf(wanted)),
-                                           WriteToml(FieldsOf(existing)));
-  if (diff.empty()) return Status::Ok();
+  const std::vector<std::string> changed = ChangedKeys(
+      WriteToml(FieldsOf(existing)), WriteToml(FieldsOf(wanted)));
+  if (changed.empty()) return Status::Ok();
+  std::string keys;
+  for (const std::string& k : changed) keys += (keys.empty() ? "" : ", ") + k;
   return Status::FailedPrecondition(
-      "run directory '" + dir + "' holds a run of a different config (" + diff +
+      "run directory '" + dir + "' holds a run of a different config (run "
+      "directory -> sweep: " + keys +
       "): the sweep file changed since it ran; remove that directory to "
       "run it again, or give the sweep another name");
 }
@@ -324,12 +313,21 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
   // (an error on one rank alone would leave the others at a collective).
   std::vector<const SweepRun*> queue;
   std::map<const SweepRun*, SweepRunState> state;
+  // One sweep process (one MPI launch: its rank 0) per sweep directory; a
+  // second would start every run again beside the first. Each run's child
+  // also locks its run directory.
+  std::optional<RunLock> sweep_lock;
   const auto prepare = [&]() -> Status {
     std::error_code ec;
     fs::create_directories(plan.dir + "/configs", ec);
     if (ec) {
       return Status::IoError("cannot create sweep directory '" + plan.dir +
                              "': " + ec.message());
+    }
+    if (outcome.rank == 0) {
+      DSF_ASSIGN_OR_RETURN(RunLock lock,
+                           RunLock::Acquire(plan.dir, "sweep directory"));
+      sweep_lock.emplace(std::move(lock));
     }
     for (const SweepRun& run : plan.runs) {
       DSF_ASSIGN_OR_RETURN(const SweepRunState s, InspectSweepRun(run));
@@ -384,6 +382,14 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
            static_cast<int>(running.size()) < options.jobs) {
       const SweepRun& run = *queue[next++];
       const std::string dir = RunDir(run);
+      // finished since the plan was made (by `dsf train` by hand, say)
+      if (const auto now = InspectSweepRun(run);
+          now.ok() && *now == SweepRunState::kFinished) {
+        ++outcome.skipped;
+        console.Progress("skip   " + run.name + ": finished meanwhile  (" +
+                         counts() + ")");
+        continue;
+      }
       std::error_code ec;
       fs::create_directories(dir, ec);
       std::vector<std::string> argv = {binary, "train"};

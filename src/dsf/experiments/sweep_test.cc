@@ -272,10 +272,9 @@ TEST_F(SweepDir, ARunDirectoryOfAnotherConfigIsAnError) {
   const auto state = InspectSweepRun(plan_.runs[1]);
   ASSERT_FALSE(state.ok());
   EXPECT_EQ(state.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_TRUE(Contains(state.status().message(), "in [eval]"))
+  // the run directory's value, then the sweep's
+  EXPECT_TRUE(Contains(state.status().message(), "eval.test_tasks (7 -> 60)"))
       << state.status().message();
-  EXPECT_TRUE(Contains(state.status().message(), "test_tasks = 60"));
-  EXPECT_TRUE(Contains(state.status().message(), "test_tasks = 7"));
   // only out_dir differing (a moved sweep folder) is the same run
   RunConfig moved = plan_.runs[1].config;
   moved.out_dir = "/elsewhere";

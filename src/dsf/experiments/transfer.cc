@@ -54,6 +54,7 @@ StatusOr<SavedRun> LoadSavedRun(const std::string& run_dir) {
   // the run's parts, and its library as of the checkpoint
   DSF_ASSIGN_OR_RETURN(run_parts::Components c,
                        run_parts::MakeComponents(config));
+  DSF_RETURN_IF_ERROR(CheckConfigUnchanged(config_path, checkpoint, c.resolved));
   SavedRun run;
   run.run_dir = run_dir;
   run.config = c.resolved;
@@ -62,7 +63,8 @@ StatusOr<SavedRun> LoadSavedRun(const std::string& run_dir) {
   run.risk = std::move(c.risk);
   run.learner = std::move(c.learner);
   DSF_ASSIGN_OR_RETURN(run.library,
-                       RestoreLibrary(run_dir, checkpoint, *run.learner));
+                       RestoreLibrary(run_dir, checkpoint, *run.learner,
+                                      run.env->Spec()));
   if (run.library.empty()) {
     return Status::FailedPrecondition(
         "'" + run_dir + "' has no policy yet (checkpoint after iteration " +
