@@ -181,6 +181,43 @@ TEST_F(Reliability, ALockedSweepDirectoryIsRefused) {
   EXPECT_FALSE(fs::exists(dir_ + "/out/s/summary.csv"));
 }
 
+TEST_F(Reliability, TwoSweepsAtOnceRunEachRunOnce) {
+  // Without the sweep lock both processes ran all four runs ("0 failed").
+  // Now the second is refused while the first runs (or, if it came after
+  // the end, finds every run finished): each run is launched once.
+  const std::string sweep =
+      "sweep '" + Source() + "/configs/sweeps/dst_tabular.toml' --out '" +
+      dir_ + "/out' --progress none";
+  const std::string both =
+      "( '" + std::string(DSF_BINARY) + "' " + sweep + " >'" + dir_ +
+      "/1.out' 2>&1; echo $? >'" + dir_ + "/1.rc' ) & ( '" + DSF_BINARY +
+      "' " + sweep + " >'" + dir_ + "/2.out' 2>&1; echo $? >'" + dir_ +
+      "/2.rc' ) & wait";
+  ASSERT_EQ(std::system(both.c_str()), 0);
+  const std::string outs =
+      *ReadFile(dir_ + "/1.out") + *ReadFile(dir_ + "/2.out");
+  const std::string codes = *ReadFile(dir_ + "/1.rc") + *ReadFile(dir_ + "/2.rc");
+  EXPECT_TRUE(codes == "0\n2\n" || codes == "2\n0\n" || codes == "0\n0\n")
+      << codes << outs;
+  if (codes != "0\n0\n") {
+    EXPECT_NE(outs.find("sweep directory"), std::string::npos) << outs;
+    EXPECT_NE(outs.find("is in use by process"), std::string::npos) << outs;
+  }
+  int launches = 0, runs = 0;
+  for (const auto& entry : fs::directory_iterator(dir_ + "/out/dst_tabular")) {
+    const std::string log = entry.path().string() + "/console.log";
+    if (!fs::exists(log)) continue;
+    ++runs;
+    const std::string text = *ReadFile(log);
+    for (size_t at = text.find("[sweep] launch:"); at != std::string::npos;
+         at = text.find("[sweep] launch:", at + 1)) {
+      ++launches;
+    }
+  }
+  EXPECT_EQ(runs, 4);
+  EXPECT_EQ(launches, 4) << outs;
+}
+
 TEST_F(Reliability, ResumingAFinishedRunChangesNothing) {
   ASSERT_EQ(RunDsf("", TabularRun("c")).code, 0);
   const std::string run = dir_ + "/c/r";
