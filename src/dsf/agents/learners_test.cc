@@ -61,6 +61,7 @@ const RiskOperator& Neutral() {
   return *op;
 }
 
+// Reacher's shape: obs 6, 9 actions, 4 features, no states.
 EnvSpec ContinuousSpec() {
   EnvSpec spec;
   spec.name = "reacher";
@@ -212,16 +213,6 @@ TEST(MakeLearner, OutOfRangeValuesNameTheField) {
             std::string::npos);
 }
 
-// A Reacher-like spec: obs 6, 9 actions, 4 features, no states.
-EnvSpec ReacherLike() {
-  EnvSpec spec;
-  spec.name = "reacher_like";
-  spec.obs_dim = 6;
-  spec.num_actions = 9;
-  spec.feature_dim = 4;
-  return spec;
-}
-
 TEST(EstimateLearnerFootprint, CountsReplayAndNetworksByHand) {
   LearnerConfig c;
   c.kind = "sfdqn";
@@ -232,17 +223,17 @@ TEST(EstimateLearnerFootprint, CountsReplayAndNetworksByHand) {
   // = 448 + 4160 + 2340 = 6948 floats, held 5 times (online, target,
   // gradient, two Adam moments) = 138,960 bytes; replay: 1000 transitions
   // of (2·6 + 4) floats + an int32 action + a terminated byte = 69,000.
-  const LearnerFootprint f = EstimateLearnerFootprint(c, ReacherLike());
+  const LearnerFootprint f = EstimateLearnerFootprint(c, ContinuousSpec());
   EXPECT_EQ(f.bytes, 138960.0 + 69000.0);
   EXPECT_NE(f.parts.find("replay buffer"), std::string::npos) << f.parts;
   // prioritized: a tree of 2·1024 sums and 2·1024 minima (doubles) more
   c.sfdqn.train.replay.prioritized = true;
-  EXPECT_EQ(EstimateLearnerFootprint(c, ReacherLike()).bytes,
+  EXPECT_EQ(EstimateLearnerFootprint(c, ContinuousSpec()).bytes,
             138960.0 + 69000.0 + 4.0 * 1024 * 8);
 }
 
 TEST(EstimateLearnerFootprint, CountsTablesByHand) {
-  EnvSpec spec = ReacherLike();
+  EnvSpec spec = ContinuousSpec();
   spec.num_states = 100;
   LearnerConfig c;
   c.kind = "tabular_dsf";
@@ -255,7 +246,7 @@ TEST(ValidateLearner, RefusesAFootprintAboveTheLimitNamingItsParts) {
   LearnerConfig c;
   c.kind = "sfdqn";
   c.sfdqn.train.replay.capacity = 1000000000;  // 69 GB at this shape
-  const Status s = ValidateLearner(c, ReacherLike(), nullptr);
+  const Status s = ValidateLearner(c, ContinuousSpec(), nullptr);
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("replay buffer 64.3 GiB (1e+09 transitions)"),
             std::string::npos)
@@ -263,7 +254,7 @@ TEST(ValidateLearner, RefusesAFootprintAboveTheLimitNamingItsParts) {
   EXPECT_NE(s.message().find("above the memory limit of 8 GiB"),
             std::string::npos)
       << s.message();
-  EXPECT_TRUE(ValidateLearner(c, ReacherLike(), nullptr, 100.0 * (1 << 30)).ok());
+  EXPECT_TRUE(ValidateLearner(c, ContinuousSpec(), nullptr, 100.0 * (1 << 30)).ok());
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <initializer_list>
 #include <string>
 
 #include "dsf/experiments/outputs.h"
@@ -51,6 +52,18 @@ class BinaryTest : public ::testing::Test {
     o.out = ReadFile(out).ok() ? *ReadFile(out) : "";
     o.err = ReadFile(err).ok() ? *ReadFile(err) : "";
     return o;
+  }
+
+  // Expects a user error: exit code 2 and a message on stderr that starts
+  // with "error: " and contains every part.
+  static void ExpectUserError(const Outcome& o,
+                              std::initializer_list<std::string> parts) {
+    EXPECT_EQ(o.code, 2) << o.err;
+    EXPECT_EQ(o.err.rfind("error: ", 0), 0u) << o.err;
+    for (const std::string& part : parts) {
+      EXPECT_NE(o.err.find(part), std::string::npos)
+          << "missing '" << part << "' in: " << o.err;
+    }
   }
 
   std::string dir_;

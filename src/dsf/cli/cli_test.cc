@@ -44,17 +44,6 @@ class DsfBinary : public BinaryTest {
                   "log_every = 500\n");
   }
 
-  // Expects a user error whose message contains every part.
-  void ExpectUserError(const Outcome& o,
-                       std::initializer_list<std::string> parts) {
-    EXPECT_EQ(o.code, 2) << o.err;
-    EXPECT_EQ(o.err.rfind("error: ", 0), 0u) << o.err;
-    for (const std::string& part : parts) {
-      EXPECT_NE(o.err.find(part), std::string::npos)
-          << "missing '" << part << "' in: " << o.err;
-    }
-  }
-
   std::string Out() const { return "--out '" + dir_ + "/runs'"; }
 
 };

@@ -81,17 +81,6 @@ class Reliability : public BinaryTest {
            dir_ + "/" + folder + "'";
   }
 
-  // Expects exit code 2 and a message with every part.
-  void ExpectRefused(const Outcome& o,
-                     std::initializer_list<std::string> parts) {
-    EXPECT_EQ(o.code, 2) << o.err;
-    EXPECT_EQ(o.err.rfind("error: ", 0), 0u) << o.err;
-    for (const std::string& part : parts) {
-      EXPECT_NE(o.err.find(part), std::string::npos)
-          << "missing '" << part << "' in: " << o.err;
-    }
-  }
-
   static bool KilledBySigkill(const Outcome& o) {
     return o.code == 128 + 9 || o.code == -1;
   }
@@ -122,9 +111,9 @@ TEST_F(Reliability, ALockedRunDirectoryIsRefusedAndNamesTheHolder) {
   {
     HeldLock held(run);
     const std::string pid = "process " + std::to_string(::getpid());
-    ExpectRefused(RunDsf("", "train --resume '" + run + "'"),
+    ExpectUserError(RunDsf("", "train --resume '" + run + "'"),
                   {"run directory '" + run + "' is in use by " + pid});
-    ExpectRefused(RunDsf("", TabularRun("a", "--overwrite")),
+    ExpectUserError(RunDsf("", TabularRun("a", "--overwrite")),
                   {"is in use by " + pid});
     EXPECT_EQ(Snapshot(run), before) << "a refused process changed the run";
   }
@@ -176,7 +165,7 @@ TEST_F(Reliability, ALockedSweepDirectoryIsRefused) {
   HeldLock held(dir_ + "/out/s");
   const Outcome o =
       RunDsf("", "sweep '" + sweep + "' --out '" + dir_ + "/out'");
-  ExpectRefused(o, {"sweep directory", "is in use by process " +
+  ExpectUserError(o, {"sweep directory", "is in use by process " +
                                            std::to_string(::getpid())});
   EXPECT_FALSE(fs::exists(dir_ + "/out/s/summary.csv"));
 }
@@ -292,7 +281,7 @@ TEST_F(Reliability, AFlippedBitInALearnerFileStopsTheResume) {
   ASSERT_TRUE(fs::exists(learner));
   FlipBit(learner, fs::file_size(learner) / 2, 3);
   const auto before = Snapshot(run);
-  ExpectRefused(RunDsf("", "train --resume '" + run + "'"),
+  ExpectUserError(RunDsf("", "train --resume '" + run + "'"),
                 {"learner_1.bin", "checksum mismatch", "--overwrite"});
   EXPECT_EQ(Snapshot(run), before);
 }
@@ -310,10 +299,10 @@ TEST_F(Reliability, AConfigEditedBeforeResumeIsRefusedByKey) {
   config.replace(steps, 12, "steps = 6000");
   std::ofstream(run + "/config.toml", std::ios::trunc) << config;
   const auto before = Snapshot(run);
-  ExpectRefused(RunDsf("", "train --resume '" + run + "'"),
+  ExpectUserError(RunDsf("", "train --resume '" + run + "'"),
                 {"config.toml was changed after the run started",
                  "seed (0 -> 7)", "train.steps (5000 -> 6000)"});
-  ExpectRefused(RunDsf("", "eval '" + run + "'"), {"seed (0 -> 7)"});
+  ExpectUserError(RunDsf("", "eval '" + run + "'"), {"seed (0 -> 7)"});
   EXPECT_EQ(Snapshot(run), before);
 }
 
@@ -330,7 +319,7 @@ TEST_F(Reliability, ConfigAllocatesNothingAndTrainChecksTheMemoryLimit) {
     const double seconds = std::chrono::duration<double>(
                                std::chrono::steady_clock::now() - start)
                                .count();
-    ExpectRefused(o, {"replay buffer", "1e+09 transitions", "GiB",
+    ExpectUserError(o, {"replay buffer", "1e+09 transitions", "GiB",
                       "memory_limit_gib"});
     EXPECT_LT(seconds, 30.0) << "refusing must not allocate first";
   }
@@ -349,7 +338,7 @@ TEST_F(Reliability, ConfigFilesThatAreNotRegularOrTooLargeAreRefused) {
                          std::initializer_list<std::string> parts) {
     SCOPED_TRACE(path);
     const auto start = std::chrono::steady_clock::now();
-    ExpectRefused(RunDsf("", "config '" + path + "'"), parts);
+    ExpectUserError(RunDsf("", "config '" + path + "'"), parts);
     EXPECT_LT(std::chrono::duration<double>(
                   std::chrono::steady_clock::now() - start)
                   .count(),
@@ -363,7 +352,7 @@ TEST_F(Reliability, ConfigFilesThatAreNotRegularOrTooLargeAreRefused) {
   std::ofstream(big) << "w = [" << std::string(2 << 20, ' ') << "0.5]\n";
   quick(big, {"big.toml", "bytes", "1048576"});
   // a sweep file too
-  ExpectRefused(RunDsf("", "sweep /dev/zero"), {"sweep file", "not a regular"});
+  ExpectUserError(RunDsf("", "sweep /dev/zero"), {"sweep file", "not a regular"});
 }
 
 TEST_F(Reliability, AHugeValueIsQuotedInPartOnly) {
@@ -386,7 +375,7 @@ TEST_F(Reliability, ASweepGridKeyWrittenTwiceIsRefused) {
                               "[grid]\n\"train.steps\" = [100, 200]\n"
                               "train.steps = [300]\n";
   const Outcome o = RunDsf("", "sweep '" + sweep + "' --list");
-  ExpectRefused(o, {"twice.toml:4", "grid.train.steps", "given twice",
+  ExpectUserError(o, {"twice.toml:4", "grid.train.steps", "given twice",
                     "line 3"});
 }
 
@@ -398,33 +387,33 @@ TEST_F(Reliability, PlotOfAMetricsFileWithBinaryBytesNamesFileAndLine) {
     metrics << "1,2,eval/expected_return,\xff\xfe\x01\n";
   }
   const Outcome o = RunDsf("", "plot '" + run + "' --out '" + dir_ + "/p.png'");
-  ExpectRefused(o, {"metrics.csv:", "not UTF-8"});
+  ExpectUserError(o, {"metrics.csv:", "not UTF-8"});
   EXPECT_EQ(o.err.find("Traceback"), std::string::npos) << o.err;
 }
 
 TEST_F(Reliability, EmptyOutIsRefused) {
   const std::string config = "'" + Source() + "/configs/dst_sfols.toml'";
-  ExpectRefused(RunDsf("", "train " + config + " --out ''"),
+  ExpectUserError(RunDsf("", "train " + config + " --out ''"),
                 {"--out", "empty value"});
-  ExpectRefused(RunDsf("", "config " + config + " --out ''"), {"--out"});
-  ExpectRefused(RunDsf("", "sweep '" + Source() +
+  ExpectUserError(RunDsf("", "config " + config + " --out ''"), {"--out"});
+  ExpectUserError(RunDsf("", "sweep '" + Source() +
                                "/configs/sweeps/dst_tabular.toml' --out ''"),
                 {"--out", "empty value"});
-  ExpectRefused(RunDsf("", "rollout deep_sea_treasure --out ''"),
+  ExpectUserError(RunDsf("", "rollout deep_sea_treasure --out ''"),
                 {"--out", "a file name"});
   EXPECT_FALSE(fs::exists("runs/deep_sea_treasure__sfols__tabular_sf_neutral__seed0/lock"));
 }
 
 TEST_F(Reliability, UnknownCommandsAndIntegerRangesAreNamed) {
-  ExpectRefused(RunDsf("", "frobnicate"),
+  ExpectUserError(RunDsf("", "frobnicate"),
                 {"unknown command 'frobnicate'", "train", "sweep", "plot"});
   const Outcome jobs = RunDsf(
       "", "sweep '" + Source() + "/configs/sweeps/dst_tabular.toml' --jobs 0");
-  ExpectRefused(jobs, {"--jobs", "0", "2147483647"});
+  ExpectUserError(jobs, {"--jobs", "0", "2147483647"});
   EXPECT_EQ(jobs.err.find("1797693"), std::string::npos) << jobs.err;
   EXPECT_EQ(jobs.err.find("0.000000"), std::string::npos) << jobs.err;
   const Outcome episodes = RunDsf("", "eval '" + dir_ + "' --episodes -3");
-  ExpectRefused(episodes, {"--episodes", "-3", "2147483647"});
+  ExpectUserError(episodes, {"--episodes", "-3", "2147483647"});
   EXPECT_EQ(episodes.err.find("1797693"), std::string::npos) << episodes.err;
 }
 
