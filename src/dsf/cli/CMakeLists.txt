@@ -37,6 +37,25 @@ if(TARGET dsf_plot_cli_test)
   add_dependencies(dsf_plot_cli_test dsf)
 endif()
 
+# Hostile input through the real binary (issue 12): one case per kind of
+# bad input or fault, each refused with exit code 2 and a message that
+# names the problem, leaving the files of two finished runs unchanged.
+# One ctest test for the whole binary, not one per case as dsf_test
+# registers them: the cases share runs trained once per process
+# (SetUpTestSuite), and a process per case would train them ~65 times.
+if(DSF_BUILD_TESTS)
+  add_executable(dsf_hostile_input_test hostile_input_test.cc)
+  target_link_libraries(dsf_hostile_input_test PRIVATE dsf_experiments
+                        GTest::gtest GTest::gtest_main)
+  target_compile_definitions(dsf_hostile_input_test PRIVATE
+                             DSF_BINARY="$<TARGET_FILE:dsf>")
+  add_dependencies(dsf_hostile_input_test dsf)
+  add_test(NAME dsf_hostile_input_test COMMAND dsf_hostile_input_test)
+  set_tests_properties(dsf_hostile_input_test PROPERTIES TIMEOUT 300
+    ENVIRONMENT
+    "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR};OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+endif()
+
 # The reliability guarantees through the real binary (README): locks,
 # resuming a finished run, verified checkpoints, the memory limit, config
 # files that are not regular or too large, command-line words.
