@@ -300,13 +300,13 @@ def plot(runs, kind, out, title):
     value_key = "eval/bias_mean" if kind == "bias" else "eval/expected_return"
     plotted = [r for r in runs if r["metrics"].get(value_key)]
     skipped = [r for r in runs if not r["metrics"].get(value_key)]
-    for r in skipped:
-        print(f"dsf plot: skipping {r['path']}: no {value_key} (a single-task "
-              "run, or no iteration finished yet)", file=sys.stderr)
     if not plotted:
         raise UserError(f"none of the {len(runs)} run(s) has per-iteration "
                         f"evaluations ({value_key} in metrics.csv); plot "
                         "outer-loop runs (sfols, rdsfols, wcpi, dgpi_wcpi)")
+    for r in skipped:
+        print(f"dsf plot: skipping {r['path']}: no {value_key} (a single-task "
+              "run, or no iteration finished yet)", file=sys.stderr)
     groups = group_runs(plotted, kind)
 
     plt.rcParams.update({

@@ -332,10 +332,10 @@ TEST_F(DsfBinary, RolloutErrorsSayWhatIsWrong) {
   ExpectUserError(Dsf("rollout"), {"ENV is required"});
   ExpectUserError(
       Dsf("rollout deep_sea_treasure --out '" + dir_ + "/absent/r.csv'"),
-      {"cannot create rollout file", "absent/r.csv",
-       "No such file or directory"});
+      {"rollout file", "cannot write '" + dir_ + "/absent/r.csv'",
+       "its folder '" + dir_ + "/absent' does not exist"});
   ExpectUserError(Dsf("rollout deep_sea_treasure --out '" + dir_ + "'"),
-                  {"cannot rename", dir_});
+                  {"cannot write '" + dir_ + "'", "is a directory"});
 }
 
 // metrics.csv without the rows that time the run.

@@ -431,11 +431,7 @@ TEST_F(HostileInput, EvalOfACheckpointOfAnotherVersion) {
   ExpectRefused("eval " + Quote(run), {"unsupported checkpoint version 999"});
 }
 
-// DISABLED: a defect. ReadFile (experiments/outputs.cc) reads a directory
-// as an empty file, so this says "malformed checkpoint: ... unexpected end
-// of input" instead of naming state.json as a directory (a policy_0.bin
-// that is a directory likewise reads as "checksum mismatch ... 0 bytes").
-TEST_F(HostileInput, DISABLED_EvalOfACheckpointThatIsADirectory) {
+TEST_F(HostileInput, EvalOfACheckpointThatIsADirectory) {
   const std::string run = Copy(outer_);
   fs::remove(run + "/checkpoint/state.json");
   fs::create_directory(run + "/checkpoint/state.json");
@@ -459,7 +455,7 @@ TEST_F(HostileInput, EvalOfARunWithATruncatedPolicyFile) {
 TEST_F(HostileInput, EvalRowsIntoAMissingFolder) {
   ExpectRefused(
       "eval " + Quote(outer_) + " --out " + Quote(dir_ + "/absent/rows.csv"),
-      {"cannot create", "absent/rows.csv"});
+      {"cannot write", "absent/rows.csv", "does not exist"});
 }
 
 // -------- rollout
@@ -469,13 +465,16 @@ TEST_F(HostileInput, RolloutOfNegativeSteps) {
                 {"steps = -5 is out of range"});
 }
 
-// DISABLED: a defect. CLI11 takes a number past the range of --steps
-// (int64) without an error, and the rollout then runs for practically
-// ever (as do 18446744073709551617 and 99999999999999999999; --seed
-// 99999999999999999999 is taken too, and exits 0).
-TEST_F(HostileInput, DISABLED_RolloutOfMoreStepsThanAnInt64Holds) {
-  ExpectRefused("rollout deep_sea_treasure --steps 9223372036854775808",
-                {"--steps", "9223372036854775808"});
+// CLI11 alone took a number past an int64 (clamped: the rollout then ran
+// for practically ever); every integer option checks its text first.
+TEST_F(HostileInput, RolloutOfMoreStepsThanAnInt64Holds) {
+  for (const char* steps :
+       {"9223372036854775808", "18446744073709551617", "99999999999999999999"}) {
+    ExpectRefused(std::string("rollout deep_sea_treasure --steps ") + steps,
+                  {"--steps", steps, "out of range"});
+  }
+  ExpectRefused("rollout deep_sea_treasure --seed 99999999999999999999",
+                {"--seed", "out of range"});
 }
 
 TEST_F(HostileInput, RolloutWithAnUnknownPolicy) {
@@ -491,7 +490,7 @@ TEST_F(HostileInput, RolloutWithAnActionOutOfRange) {
 TEST_F(HostileInput, RolloutIntoAMissingFolder) {
   ExpectRefused(
       "rollout deep_sea_treasure --out " + Quote(dir_ + "/absent/r.csv"),
-      {"cannot create rollout file", "absent/r.csv"});
+      {"rollout file", "absent/r.csv", "does not exist"});
 }
 
 // -------- sweep
@@ -549,10 +548,7 @@ TEST_F(HostileInput, PlotOfAFolderWithoutRuns) {
       {"holds no run directory", "empty"});
 }
 
-// DISABLED: a defect. stderr starts with the script's note "dsf plot:
-// skipping ..." and only then "error: none of the 1 run(s) ...", so it
-// does not start with "error: " (exit code and message are right).
-TEST_F(HostileInput, DISABLED_PlotOfASingleTaskRunOnly) {
+TEST_F(HostileInput, PlotOfASingleTaskRunOnly) {
   ExpectRefused("plot " + Quote(single_) + " --out " + Quote(dir_ + "/f.png"),
                 {"has per-iteration evaluations"});
 }

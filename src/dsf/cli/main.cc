@@ -29,6 +29,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -77,6 +78,28 @@ std::string Capped(const std::string& message) {
 int Fail(const Status& status) {
   std::cerr << "error: " << Capped(status.message()) << "\n";
   return status.code() == StatusCode::kInternal ? kExitInternal : kExitUser;
+}
+
+// The text of an integer option within the range of T: CLI11 alone clamps
+// a number past int64 ("--steps 99999999999999999999" ran for ever).
+template <typename T>
+CLI::Validator IntegerText() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        T value{};
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+        if (ec == std::errc::result_out_of_range) {
+          return "Value " + text + " is out of range (" +
+                 std::to_string(std::numeric_limits<T>::min()) + " to " +
+                 std::to_string(std::numeric_limits<T>::max()) + ")";
+        }
+        if (ec != std::errc() || ptr != end) {
+          return "Value " + text + " is not an integer";
+        }
+        return "";
+      },
+      "INTEGER");
 }
 
 // An option given with an empty value ("--out ''") is refused rather than
@@ -417,6 +440,11 @@ int TransferCmd(const std::string& run_dir, const std::string& w_text,
 // `dsf eval`: the run's evaluation protocol on its saved library.
 int EvalCmd(const std::string& run_dir, int episodes,
             const std::string& out_path) {
+  // a bad --out is refused before the evaluation, not after it
+  if (!out_path.empty()) {
+    const Status writable = CheckWritablePath(out_path);
+    if (!writable.ok()) return Fail(writable.WithContext("--out"));
+  }
   auto run = LoadSavedRun(run_dir);
   if (!run.ok()) return Fail(run.status());
   auto e = EvaluateSavedRun(*run, episodes);
@@ -503,6 +531,8 @@ StatusOr<std::string> Python() {
 // errors are on stderr, starting with "error: ").
 int PlotCmd(const std::vector<std::string>& dirs, const std::string& out,
             const std::string& kind, const std::string& title) {
+  const Status writable = CheckWritablePath(out);
+  if (!writable.ok()) return Fail(writable.WithContext("--out"));
   auto script = PlotScript();
   if (!script.ok()) return Fail(script.status());
   auto python = Python();
@@ -613,10 +643,12 @@ int Main(int argc, char** argv) {
   rollout
       ->add_option("--steps", rollout_options.steps,
                    "Environment steps in total, over all episodes")
+      ->check(IntegerText<int64_t>())
       ->capture_default_str();
   rollout
       ->add_option("--seed", rollout_options.seed,
                    "Seed of the resets and of the random policy")
+      ->check(IntegerText<int64_t>())
       ->check(CLI::Range(int64_t{0}, std::numeric_limits<int64_t>::max()))
       ->capture_default_str();
   rollout
@@ -642,6 +674,7 @@ int Main(int argc, char** argv) {
       "takes runs r, r+R, ...; the sweep directory gets summary.csv");
   sweep->add_option("FILE", sweep_path, "Sweep file (TOML)")->required();
   sweep->add_option("-j,--jobs", sweep_jobs, "Runs at a time (per MPI rank)")
+      ->check(IntegerText<int>())
       ->check(CLI::Range(1, std::numeric_limits<int>::max()))
       ->capture_default_str();
   CLI::Option* sweep_out_option = sweep->add_option("-o,--out", sweep_out,
@@ -685,11 +718,14 @@ int Main(int argc, char** argv) {
   transfer
       ->add_option("--episodes", transfer_episodes,
                    "Greedy episodes; 0 = the run's eval.episodes")
+      ->check(IntegerText<int>())
       ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->capture_default_str();
   CLI::Option* transfer_seed_option =
-      transfer->add_option("--seed", transfer_seed,
-                           "Seed of the episodes' resets; default: the run's");
+      transfer
+          ->add_option("--seed", transfer_seed,
+                       "Seed of the episodes' resets; default: the run's")
+          ->check(IntegerText<int64_t>());
 
   std::string eval_dir, eval_out;
   int eval_episodes = 0;
@@ -703,6 +739,7 @@ int Main(int argc, char** argv) {
       ->required();
   eval->add_option("--episodes", eval_episodes,
                    "Episodes per test task; 0 = the run's eval.episodes")
+      ->check(IntegerText<int>())
       ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->capture_default_str();
   CLI::Option* eval_out_option = eval->add_option("-o,--out", eval_out,

@@ -8,6 +8,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <utility>
@@ -36,24 +37,44 @@ bool WriteAll(int fd, std::string_view data) {
 
 }  // namespace
 
+Status CheckWritablePath(const std::string& path) {
+  std::error_code ec;
+  if (path.empty()) {
+    return Status::InvalidArgument("the output file name is empty");
+  }
+  if (std::filesystem::is_directory(path, ec)) {
+    return Status::InvalidArgument("cannot write '" + path +
+                                   "': it is a directory; give a file name");
+  }
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty() && !std::filesystem::is_directory(parent, ec)) {
+    return Status::InvalidArgument("cannot write '" + path + "': its folder '" +
+                                   parent.string() +
+                                   "' does not exist; create it first");
+  }
+  return Status::Ok();
+}
+
 Status WriteFileAtomic(const std::string& path, std::string_view contents) {
+  // errors name the user's path, not the temp file's
+  DSF_RETURN_IF_ERROR(CheckWritablePath(path));
   const std::string temp = path + ".tmp." + std::to_string(::getpid());
   const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC,
                         0644);
-  if (fd < 0) return Status::IoError(SystemError("cannot create", temp));
+  if (fd < 0) return Status::IoError(SystemError("cannot create", path));
   // write and sync the temp file, then move it into place
   const bool written = WriteAll(fd, contents) && ::fsync(fd) == 0;
-  const std::string write_error = written ? "" : SystemError("cannot write", temp);
+  const std::string write_error = written ? "" : SystemError("cannot write", path);
   if (::close(fd) != 0 && written) {
     ::unlink(temp.c_str());
-    return Status::IoError(SystemError("cannot close", temp));
+    return Status::IoError(SystemError("cannot write", path));
   }
   if (!written) {
     ::unlink(temp.c_str());
     return Status::IoError(write_error);
   }
   if (::rename(temp.c_str(), path.c_str()) != 0) {
-    const Status status = Status::IoError(SystemError("cannot rename " + temp + " to", path));
+    const Status status = Status::IoError(SystemError("cannot write", path));
     ::unlink(temp.c_str());
     return status;
   }
@@ -61,6 +82,11 @@ Status WriteFileAtomic(const std::string& path, std::string_view contents) {
 }
 
 StatusOr<std::string> ReadFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return Status::InvalidArgument("cannot read '" + path +
+                                   "': it is a directory, not a file");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::NotFound(SystemError("cannot open", path));
   std::ostringstream text;

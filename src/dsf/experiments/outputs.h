@@ -25,6 +25,11 @@ namespace dsf {
 // part. Errors name the path and the system's reason.
 Status WriteFileAtomic(const std::string& path, std::string_view contents);
 
+// Whether `path` can be written as a file: not empty, not a directory, in
+// a folder that exists. InvalidArgument naming the path otherwise (checked
+// before long work whose result goes to the file, and by WriteFileAtomic).
+Status CheckWritablePath(const std::string& path);
+
 // The whole file as text. NotFound when it cannot be opened.
 StatusOr<std::string> ReadFile(const std::string& path);
 

@@ -186,6 +186,7 @@ Status WriteRollout(const RolloutOptions& options, std::ostream& out) {
 Status WriteRolloutFile(const RolloutOptions& options,
                         const std::string& path) {
   DSF_ASSIGN_OR_RETURN(Prepared p, Prepare(options));
+  DSF_RETURN_IF_ERROR(CheckWritablePath(path).WithContext("rollout file"));
 
   // rows into a temp file beside `path`, then renamed over it
   const std::string temp = path + ".tmp." + std::to_string(::getpid());
@@ -196,13 +197,12 @@ Status WriteRolloutFile(const RolloutOptions& options,
   WriteRolloutRows(*p.env, p.policy, options.steps, options.seed, out);
   out.close();
   if (!out) {
-    const Status status = Status::IoError(SystemError("cannot write", temp));
+    const Status status = Status::IoError(SystemError("cannot write", path));
     std::remove(temp.c_str());
     return status;
   }
   if (std::rename(temp.c_str(), path.c_str()) != 0) {
-    const Status status =
-        Status::IoError(SystemError("cannot rename " + temp + " to", path));
+    const Status status = Status::IoError(SystemError("cannot write", path));
     std::remove(temp.c_str());
     return status;
   }
