@@ -86,20 +86,36 @@ function(dsf_library name)
   target_link_libraries(${name} PUBLIC ${ARG_DEPS})
 endfunction()
 
-# dsf_test(NAME SOURCES ... DEPS ...): a gtest binary registered with ctest.
+# dsf_test(NAME SOURCES ... DEPS ... [LEARNING Suite.Test ...]): a gtest
+# binary registered with ctest. The LEARNING tests train a learner and check
+# what it learned against a tolerance; they get the ctest label `learning`
+# (`ctest -L learning`, run under several BLAS kernels by
+# tools/check_portability.sh).
 function(dsf_test name)
   if(NOT DSF_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LEARNING" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   # One libtorch/OpenMP and one OpenBLAS thread per test: ctest -j2 runs two
   # tests at once on 2 cores, and libtorch's default (a thread per core in
   # each pool) would oversubscribe them 4x (DESIGN.md §10, nn/threads.h).
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT
-                       "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR}\\;OMP_NUM_THREADS=1\\;OPENBLAS_NUM_THREADS=1")
+  set(environment
+      "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR}\\;OMP_NUM_THREADS=1\\;OPENBLAS_NUM_THREADS=1")
+  if(NOT ARG_LEARNING)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                         PROPERTIES ENVIRONMENT "${environment}")
+    return()
+  endif()
+  # Discovery properties apply to every test it finds, so the binary is
+  # discovered twice with complementary gtest filters.
+  list(JOIN ARG_LEARNING ":" learning)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${learning}"
+                       PROPERTIES ENVIRONMENT "${environment}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${learning}"
+                       PROPERTIES ENVIRONMENT "${environment}"
+                                  LABELS learning)
 endfunction()
 
 include(cmake/torch.cmake)

@@ -7,7 +7,9 @@ dsf_torch_sources(dsf_agents deep_common.cc deep_policy.cc dsfdqn.cc
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc
           replay_buffer_test.cc tabular_dsf_test.cc tabular_sf_test.cc
-  DEPS dsf_agents dsf_envs)
+  DEPS dsf_agents dsf_envs
+  LEARNING TabularSfLearner.ConvergesToTheOraclePsiOfItsGreedyPolicy
+           TabularDsfLearner.ConvergesToOraclePsiAndMonteCarloDistributions)
 dsf_torch_sources(dsf_agents_test policy_io_test.cc)
 # Replaces the global operator new, so it runs alone.
 dsf_test(dsf_replay_buffer_allocation_test
@@ -16,12 +18,17 @@ dsf_test(dsf_replay_buffer_allocation_test
 # SFDQN (libtorch): its own binary, so its tests build and run apart.
 dsf_test(dsf_sfdqn_test
   SOURCES sfdqn_test.cc
-  DEPS dsf_agents dsf_envs)
+  DEPS dsf_agents dsf_envs
+  LEARNING SfdqnLearner.LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp)
 dsf_torch_sources(dsf_sfdqn_test sfdqn_test.cc)
 # DSFDQN (libtorch): its own binary, so its tests build and run apart.
 dsf_test(dsf_dsfdqn_test
   SOURCES dsfdqn_test.cc
-  DEPS dsf_agents dsf_envs)
+  DEPS dsf_agents dsf_envs
+  LEARNING DsfdqnTest.FixedFractionsLearnOraclePsiAndMonteCarloQuantiles
+           DsfdqnTest.SampledFractionsLearnOraclePsiAndMonteCarloQuantiles
+           DsfdqnTest.ProposedFractionsLearnOraclePsiAndMonteCarloQuantiles
+           DsfdqnTest.ProjectedLossAloneDoesNotTransferToAnOrthogonalTask)
 dsf_torch_sources(dsf_dsfdqn_test dsfdqn_test.cc)
 # DSFDQN acting fractions (IQN acts at fresh samples; libtorch).
 dsf_test(dsf_dsfdqn_acting_test

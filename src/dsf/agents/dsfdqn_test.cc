@@ -353,9 +353,11 @@ void Collect(Mdp& mdp, Learner& learner, int steps, Rng& rng) {
 struct Accuracy {
   double psi_error = 0.0;      // max |mean D − ψ_oracle| / ψ range
   double psi_mean = 0.0;       // the same, averaged over (s, a, feature)
+  double psi_p95 = 0.0;        // the 95th percentile of the same entries
   int psi_worst = -1;          // (s·A + a)·D + i of the max
   double w1 = 0.0;             // max W1 / feature range, over (s, a, feature)
   double w1_mean = 0.0;        // the same, averaged
+  double w1_p95 = 0.0;         // the 95th percentile of the same entries
   int w1_worst = -1;           // (s·A + a)·D + i of the max
   double w_prime_error = 0.0;  // max |ψᵀw' − ψ_oracleᵀw'| / ψ range
 };
@@ -383,8 +385,10 @@ Accuracy Measure(const Mdp& mdp, const Policy& policy,
   const auto [lo, hi] = std::minmax_element(oracle.begin(), oracle.end());
   const double psi_range = *hi - *lo;
   Accuracy acc;
+  std::vector<double> psi_errors(oracle.size()), w1s(oracle.size());
   for (size_t k = 0; k < oracle.size(); ++k) {
     const double error = std::abs(psi[k] - oracle[k]) / psi_range;
+    psi_errors[k] = error;
     if (error > acc.psi_error) {
       acc.psi_error = error;
       acc.psi_worst = static_cast<int>(k);
@@ -428,6 +432,7 @@ Accuracy Measure(const Mdp& mdp, const Policy& policy,
         const double w1 =
             Wasserstein1ToSamples(z, fractions[s].tau, samples[k_sai]) /
             (feature_hi[i] - feature_lo[i]);
+        w1s[k_sai] = w1;
         if (w1 > acc.w1) {
           acc.w1 = w1;
           acc.w1_worst = k_sai;
@@ -436,6 +441,8 @@ Accuracy Measure(const Mdp& mdp, const Policy& policy,
       }
     }
   }
+  acc.psi_p95 = testing::NearestRankQuantile(psi_errors, 0.95);
+  acc.w1_p95 = testing::NearestRankQuantile(w1s, 0.95);
   return acc;
 }
 
@@ -450,9 +457,11 @@ Accuracy TrainAndMeasure(Mdp& mdp, const DsfdqnConfig& config,
                          const Budget& budget, std::span<const double> w,
                          std::span<const double> w_prime) {
   const auto risk = Risk("neutral");
-  DsfdqnLearner learner(config, mdp.spec, *risk);
+  DsfdqnConfig seeded = config;
+  seeded.train.seed += testing::TestSeedOffset();
+  DsfdqnLearner learner(seeded, mdp.spec, *risk);
   learner.BeginTask(w);
-  Rng rng(5 + config.train.seed);
+  Rng rng(5 + seeded.train.seed);
   Collect(mdp, learner, budget.transitions, rng);
   for (const auto& [updates, lr] : budget.phases) {
     learner.set_learning_rate(lr);
@@ -461,10 +470,13 @@ Accuracy TrainAndMeasure(Mdp& mdp, const DsfdqnConfig& config,
   return Measure(mdp, learner.Current(), w, w_prime);
 }
 
-// Acceptance (issue 4): each feature's quantiles within W1 7% of the range
-// of the Monte Carlo distribution and the mean within 5% of the ψ range of
-// the DP oracle, for the learner's final greedy policy (Current()), as the
-// max over every (s, a) and feature (120 entries).
+// Acceptance (issue 4, made portable in issue 12): the learner's final
+// greedy policy (Current()) against the DP oracle's ψ and the Monte Carlo
+// distributions of that policy, over every (s, a) and feature (120
+// entries). Asserted: the 95th percentile of the per-entry errors (the 6th
+// largest of 120) within kPsiP95Tolerance of the ψ range for the mean and
+// kW1P95Tolerance of the feature's range for W1, and no single entry past
+// kMaxTolerance in either (see the tolerances below for the spreads).
 //
 // Seed 106 with one feature vector per (s, a, s') has the largest optimal
 // action gap of seeds 0..199 for w = (0.3, 0.7) (0.042, ψ range 1.30; the
@@ -498,16 +510,7 @@ Accuracy TrainAndMeasure(Mdp& mdp, const DsfdqnConfig& config,
 //     for each state (DsfNetPolicy, FQF's Σ Δτ D(τ̂)). At the K midpoints
 //     instead, which the network never sees, the max ψ error is 0.061,
 //     0.043 and 0.049 on seeds 0, 1, 2 (mean 1.7%).
-// Measured with these settings over train seeds 0, 1, 2 (collection and
-// minibatch stream 5, 6, 7), max ψ error / max W1:
-//   fixed    0.039 / 0.046, 0.037 / 0.046, 0.036 / 0.044
-//   sampled  0.034 / 0.045, 0.049 / 0.059, 0.042 / 0.053
-//   proposed 0.047 / 0.053, and 0.035 / 0.041 and 0.036 / 0.044 on
-//            seeds 1 and 2 (run together, so not told apart)
-// (mean ψ error 1.1-1.2%; about 22 s, 22 s and 33 s of one core): every
-// kind meets both limits on every seed. An untrained network (outputs ≈ 0)
-// is off by over 100% of the range in ψ, one trained without bootstrapping
-// or on the wrong actions' rows by far more.
+// About 22 s, 22 s and 33 s of one idle core (fixed, sampled, proposed).
 DsfdqnConfig AccuracyConfig(const std::string& fractions) {
   DsfdqnConfig config = SmallConfig(fractions);
   config.network.hidden = 128;
@@ -524,40 +527,74 @@ const Budget kAccuracyBudget = {
     .transitions = 400000,
     .phases = {{2500, 1e-3}, {2500, 3e-4}, {2500, 1e-4}, {2500, 3e-5}}};
 
-void ExpectLearnsTheDistributions(const std::string& fractions,
-                                  double psi_tolerance, double w1_tolerance) {
+// The tolerances, from the spread over train seeds 0, 1, 2
+// (DSF_TEST_SEED_OFFSET) × OpenBLAS kernels Haswell (= Zen, bit for bit),
+// Sandybridge and Nehalem (OPENBLAS_CORETYPE, on a Zen 3 machine), and seed
+// 0 with ATen's default kernels (ATEN_CPU_CAPABILITY): another kernel sums
+// in another order, so training follows another trajectory.
+// Each is about 1.4× the worst value measured: on a SkylakeX CPU
+// (AVX-512 kernels, which this machine cannot run) the max ψ error of
+// proposed, seed 0, was 0.060, 1.28× the worst here. Measured, min-max
+// over the 10 runs (the seed moves them most; the kernel by up to 0.007):
+//             ψ p95          ψ max          W1 p95         W1 max
+//   fixed     0.024-0.026    0.035-0.042    0.028-0.032    0.044-0.046
+//   sampled   0.023-0.028    0.034-0.049    0.031-0.036    0.044-0.061
+//   proposed  0.023-0.032    0.031-0.047    0.029-0.035    0.041-0.057
+// (mean ψ error 1.0-1.2%, mean W1 2.0-2.2%). The max over 120 entries
+// moves with the trajectory (proposed, seed 0: 0.047 here, 0.060 on
+// SkylakeX); the 95th percentile moves far less. A learner that does not
+// learn fails every bound: untrained (outputs ≈ 0) it scores ψ p95 1.25,
+// W1 p95 0.69; after only the first 1000 updates at lr 1e-3 (a tenth of
+// the budget, no annealing) ψ p95 0.10-0.11, W1 p95 0.066-0.073, ψ max
+// 0.18-0.19 (fixed and proposed, seed 0).
+constexpr double kPsiP95Tolerance = 0.045;  // 1.4 × 0.032
+constexpr double kW1P95Tolerance = 0.05;    // 1.4 × 0.036
+constexpr double kMaxTolerance = 0.085;     // 1.4 × 0.061 and 0.060
+
+void ExpectLearnsTheDistributions(const std::string& fractions) {
   const std::vector<double> w = {0.3, 0.7};
   const std::vector<double> w_prime = {0.7, -0.3};
   Mdp mdp = MakeMdp(/*seed=*/106, /*variants=*/1);
   const Accuracy acc = TrainAndMeasure(mdp, AccuracyConfig(fractions),
                                        kAccuracyBudget, w, w_prime);
   std::printf(
-      "%s: max |ψ error|/range = %.4f (mean %.4f, worst entry %d), "
-      "max W1/range = %.4f (mean %.4f, worst entry %d)\n",
-      fractions.c_str(), acc.psi_error, acc.psi_mean, acc.psi_worst, acc.w1,
-      acc.w1_mean, acc.w1_worst);
+      "%s: |ψ error|/range p95 %.4f max %.4f mean %.4f (worst entry %d), "
+      "W1/range p95 %.4f max %.4f mean %.4f (worst entry %d)\n",
+      fractions.c_str(), acc.psi_p95, acc.psi_error, acc.psi_mean,
+      acc.psi_worst, acc.w1_p95, acc.w1, acc.w1_mean, acc.w1_worst);
+  ::testing::Test::RecordProperty("p95_psi_error_over_range",
+                                  std::to_string(acc.psi_p95));
   ::testing::Test::RecordProperty("max_psi_error_over_range",
                                   std::to_string(acc.psi_error));
+  ::testing::Test::RecordProperty("p95_w1_over_range",
+                                  std::to_string(acc.w1_p95));
   ::testing::Test::RecordProperty("max_w1_over_range", std::to_string(acc.w1));
-  EXPECT_LE(acc.psi_error, psi_tolerance);
-  EXPECT_LE(acc.w1, w1_tolerance);
+  EXPECT_LE(acc.psi_p95, kPsiP95Tolerance);
+  EXPECT_LE(acc.w1_p95, kW1P95Tolerance);
+  EXPECT_LE(acc.psi_error, kMaxTolerance);
+  EXPECT_LE(acc.w1, kMaxTolerance);
 }
 
 TEST_F(DsfdqnTest, FixedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
-  ExpectLearnsTheDistributions("fixed", 0.05, 0.07);
+  ExpectLearnsTheDistributions("fixed");
 }
 
 TEST_F(DsfdqnTest, SampledFractionsLearnOraclePsiAndMonteCarloQuantiles) {
-  ExpectLearnsTheDistributions("sampled", 0.05, 0.07);
+  ExpectLearnsTheDistributions("sampled");
 }
 
 TEST_F(DsfdqnTest, ProposedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
-  ExpectLearnsTheDistributions("proposed", 0.05, 0.07);
+  ExpectLearnsTheDistributions("proposed");
 }
 
 // Trained for w = (1, 0), the projected loss alone never constrains
 // feature 1, so ψᵀw' for the orthogonal w' = (0, 1) is off; the marginal
 // term of "both" learns it. The SmallConfig budget on the seed-50 MDP.
+// Measured over train seeds 0, 1, 2 × OpenBLAS Haswell (= Zen),
+// Sandybridge, Nehalem: w' error / ψ range 0.14-0.28 with "both",
+// 2.03-2.39 with "projected", a ratio of 8.4-15.7 (seed 2 lowest), so the
+// bound 4 leaves a factor 2. Were the marginal term of "both" to learn
+// nothing of feature 1, both runs would be the "projected" run (ratio ≈ 1).
 TEST_F(DsfdqnTest, ProjectedLossAloneDoesNotTransferToAnOrthogonalTask) {
   const std::vector<double> w = {1.0, 0.0};
   const std::vector<double> w_prime = {0.0, 1.0};

@@ -14,6 +14,7 @@
 
 #include "dsf/agents/deep_test_util.h"
 #include "dsf/agents/learners.h"
+#include "dsf/agents/test_util.h"
 #include "dsf/envs/registry.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/tabular_model.h"
@@ -296,8 +297,13 @@ TEST(SfdqnLearner, CurrentSharesTheOnlineNetworkAndFinishHandsItOver) {
 // the ψ range is 1.30), so the greedy policy settles. The buffer holds all
 // 400k transitions (6.7k per (s, a) on average, at least about 2.2k on
 // this MDP: sampling noise of the data well under the tolerance), then 5000
-// updates at batch 512 and lr 2e-4. Measured: max error 2.9% of the range (mean
-// 0.7%).
+// updates at batch 512 and lr 2e-4. The tolerance is 1.7× the worst max
+// error measured over train seeds 0, 1, 2 (DSF_TEST_SEED_OFFSET) × OpenBLAS
+// kernels Haswell (= Zen), Sandybridge and Nehalem (OPENBLAS_CORETYPE) and
+// ATen's default kernels (ATEN_CPU_CAPABILITY): max error 2.2-2.9% of the
+// range (the seed moves it; the kernel by under 0.1%), 95th percentile
+// 1.5-1.9%, mean 0.7-0.8%. Untrained it is off by 162% (max; 95th
+// percentile 140%), after 500 updates by 56%.
 TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
   SetTorchThreads(1, 1);
   auto env = MakeEnvironment(
@@ -321,12 +327,13 @@ TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
   config.train.lr = 2e-4;
   config.train.target_update = "polyak";
   config.train.polyak = 0.01;
+  config.train.seed = testing::TestSeedOffset();
   SfdqnLearner learner(config, spec);
   learner.BeginTask(w);
 
   // Uniform random behaviour fills the buffer, then the updates.
   const auto start = std::chrono::steady_clock::now();
-  Rng rng(5);
+  Rng rng(5 + config.train.seed);
   TimeStep current, next;
   env->Reset(rng, &current);
   for (int step = 0; step < kTransitions; ++step) {
@@ -365,16 +372,20 @@ TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
   const auto [lo, hi] = std::minmax_element(oracle.begin(), oracle.end());
   const double range = *hi - *lo;
   double max_error = 0.0, mean_error = 0.0;
+  std::vector<double> errors(oracle.size());
   for (size_t k = 0; k < oracle.size(); ++k) {
+    errors[k] = std::abs(learned[k] - oracle[k]) / range;
     max_error = std::max(max_error, std::abs(learned[k] - oracle[k]));
     mean_error += std::abs(learned[k] - oracle[k]) / oracle.size();
   }
+  const double p95 = testing::NearestRankQuantile(errors, 0.95);
   EXPECT_GT(range, 0.1);
   EXPECT_LE(max_error, 0.05 * range)
       << "max |ψ − ψ_oracle| = " << max_error << ", range " << range;
-  std::printf("max |psi error|/range = %.4f, mean %.4f (%d updates, %.2f s)\n",
-              max_error / range, mean_error / range,
-              static_cast<int>(learner.updates()), seconds);
+  std::printf(
+      "|psi error|/range max %.4f p95 %.4f mean %.4f (%d updates, %.2f s)\n",
+      max_error / range, p95, mean_error / range,
+      static_cast<int>(learner.updates()), seconds);
 }
 
 // Save → restore into a fresh learner → 100 more updates gives the same

@@ -129,7 +129,11 @@ TEST(TabularDsfLearner, BothLossAddsTheProjectedGradient) {
 // range, and each feature's quantiles to the Monte Carlo distribution of
 // that feature's discounted sum under that policy within W1 ≤ 5% of the
 // feature's range (the tolerances). Measured with N = 32 and 6M
-// steps: mean error 1.7% of the ψ range, W1 at most ~2% of the range. With
+// steps over train seeds 0, 1, 2 (DSF_TEST_SEED_OFFSET): max ψ error 1.69%,
+// 1.82%, 1.66% of the ψ range (the closest of the learning tests to its
+// bound), max W1 1.80%, 1.55%, 1.60% of the range. No BLAS or ATen kernel
+// is on this path: the same digits under OPENBLAS_CORETYPE=Nehalem,
+// ATEN_CPU_CAPABILITY=default and glibc's non-FMA libm. With
 // N = 16 the mean error stalls at 2.3–2.7% however long it trains: the
 // midpoint quantiles miss part of the right tail that random termination
 // gives the discounted sums, a bias of the representation, not noise.
@@ -156,7 +160,7 @@ TEST(TabularDsfLearner, ConvergesToOraclePsiAndMonteCarloDistributions) {
   config.loss = "marginal";
   TabularDsfLearner learner(config, spec, *risk);
   learner.BeginTask(w);
-  Rng rng(5);
+  Rng rng(5 + testing::TestSeedOffset());
   TimeStep current, next;
   env->Reset(rng, &current);
   for (int step = 0; step < 6000000; ++step) {

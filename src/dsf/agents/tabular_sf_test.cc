@@ -104,7 +104,11 @@ TEST(TabularSfLearner, FinishTaskHandsOverTheLearnedTable) {
 // random MDP converges to the DP oracle's ψ of its own greedy policy. The
 // learner and the oracle use γ = 0.6 (the MDP's own 0.9 needs far more
 // steps for 2%); seed 50's optimal action gaps are ≥ 0.03, so the greedy
-// policy settles. Measured: max error 1.0% of the range.
+// policy settles. Measured over train seeds 0, 1, 2 (DSF_TEST_SEED_OFFSET):
+// max error 1.29%, 1.51%, 1.39% of the range. No BLAS or ATen kernel is on
+// this path: the same digits under OPENBLAS_CORETYPE=Nehalem,
+// ATEN_CPU_CAPABILITY=default and glibc's non-FMA libm
+// (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA,-AVX).
 TEST(TabularSfLearner, ConvergesToTheOraclePsiOfItsGreedyPolicy) {
   RandomMdpConfig mdp;
   mdp.states = 20;
@@ -125,7 +129,7 @@ TEST(TabularSfLearner, ConvergesToTheOraclePsiOfItsGreedyPolicy) {
   config.lr_power = 0.8;
   TabularSfLearner learner(config, spec);
   learner.BeginTask(w);
-  Rng rng(5);
+  Rng rng(5 + testing::TestSeedOffset());
   TimeStep current, next;
   env->Reset(rng, &current);
   for (int step = 0; step < 3000000; ++step) {

@@ -6,7 +6,8 @@ dsf_torch_sources(dsf_algorithms batched_gpi.cc gpi.cc)
 dsf_test(dsf_algorithms_test
   SOURCES corner_weights_test.cc evaluate_test.cc gpi_test.cc ols_test.cc
           train_task_test.cc wcpi_test.cc
-  DEPS dsf_algorithms dsf_envs)
+  DEPS dsf_algorithms dsf_envs
+  LEARNING TrainTask.TabularSfReachesTheOptimalValueOnARandomMdp)
 # Batched (D)GPI over network libraries (libtorch): its own binary.
 dsf_test(dsf_batched_gpi_test
   SOURCES batched_gpi_test.cc

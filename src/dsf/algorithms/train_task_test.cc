@@ -2,12 +2,16 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "dsf/agents/learners.h"
 #include "dsf/agents/tabular_sf.h"
+#include "dsf/agents/test_util.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/random_mdp.h"
@@ -164,6 +168,11 @@ TEST(TrainTask, OnlyBeginsTheTaskOfTheExactLearner) {
 // Algorithm 1 with the tabular SF learner on a random MDP finds the optimal
 // policy of value iteration (the learned greedy policy's value equals V*).
 TEST(TrainTask, TabularSfReachesTheOptimalValueOnARandomMdp) {
+  // Measured over train seeds 0-4 (DSF_TEST_SEED_OFFSET): the worst state
+  // is 0.62%, 0.00%, 0.80%, 0.02%, 0.00% below V* after 1M steps (0.34 s);
+  // after the 300k steps used before, 0.72%, 1.83%, 1.74%, 0.81%, 1.13%,
+  // so seeds 1, 2 and 4 failed. Tabular, no BLAS: the same on every kernel.
+  constexpr double kTolerance = 0.01;
   RandomMdpConfig mdp;
   mdp.states = 20;
   mdp.seed = 4;
@@ -177,9 +186,9 @@ TEST(TrainTask, TabularSfReachesTheOptimalValueOnARandomMdp) {
       std::move(MakeLearner(config, env->Spec(), &model, Neutral()).value());
   Library library;
   TrainTaskConfig train;
-  train.steps = 300000;
+  train.steps = 1000000;
   train.epsilon = 0.5;
-  Rng rng(8);
+  Rng rng(8 + testing::TestSeedOffset());
   const std::vector<double> w = {0.6, 0.4};
   TrainTask(*env, *learner, library, w, Neutral(), train, rng);
   std::unique_ptr<Policy> policy = learner->FinishTask();
@@ -190,13 +199,16 @@ TEST(TrainTask, TabularSfReachesTheOptimalValueOnARandomMdp) {
   const std::vector<double> q = PolicyQ(
       model, TabularPolicy::Deterministic(greedy, model.num_actions), w,
       env->Spec().gamma);
-  // Values within 1% of V* in every state (near-ties may pick another action).
+  // Values within kTolerance of V* in every state (near-ties may pick
+  // another action).
+  double worst = 0.0;  // the largest |V − V*| / |V*|
   for (int s = 0; s < model.num_states; ++s) {
     const double v_star = best.q[s * model.num_actions + best.policy[s]];
-    EXPECT_NEAR(q[s * model.num_actions + greedy[s]], v_star,
-                0.01 * std::abs(v_star))
-        << s;
+    const double v = q[s * model.num_actions + greedy[s]];
+    worst = std::max(worst, std::abs(v - v_star) / std::abs(v_star));
+    EXPECT_NEAR(v, v_star, kTolerance * std::abs(v_star)) << s;
   }
+  std::printf("max |V − V*| / |V*| = %.4f\n", worst);
 }
 
 }  // namespace

@@ -15,7 +15,10 @@ dsf_test(dsf_experiments_test
   SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc
           outputs_test.cc rollout_test.cc run_config_test.cc run_test.cc
           transfer_test.cc
-  DEPS dsf_experiments)
+  DEPS dsf_experiments
+  LEARNING DstSfols.TabularSfRecoversAtLeastNineFrontPoints
+           DstRdsfols.TabularDsfRecoversAtLeastNineFrontPoints
+           SavedRunTest.TransferActsUnderTheRunsRiskOrTheOneGiven)
 
 # Sweeps (sweep.h): grid expansion, child processes, MPI ranks when MPI was
 # found (only sweep_run.cc includes it), summary.csv.

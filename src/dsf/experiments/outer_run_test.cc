@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/agents/test_util.h"
 #include "dsf/algorithms/corner_weights.h"
 #include "dsf/core/weights.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
@@ -199,6 +201,11 @@ TEST(FourRoomSfolsExact, EveryVectorIsTheExactOptimumOfItsWeight) {
   fs::remove_all(out);
 }
 
+// The run's seed override: the config's seed 0 plus DSF_TEST_SEED_OFFSET.
+std::string TrainSeed() {
+  return "seed=" + std::to_string(testing::TestSeedOffset());
+}
+
 // How many of the ten front points some vector matches within 1% in every
 // component (the tolerance for learned SFs).
 int FrontPointsWithinOnePercent(const std::vector<std::vector<double>>& ccs) {
@@ -206,20 +213,26 @@ int FrontPointsWithinOnePercent(const std::vector<std::vector<double>>& ccs) {
 }
 
 TEST(DstSfols, TabularSfRecoversAtLeastNineFrontPoints) {
-  // the shipped budget: about 1 s, all ten points for seeds 0-5
+  // the shipped budget: about 1 s, all ten points for seeds 0-5 (tabular,
+  // no BLAS: the same under every OpenBLAS and ATen kernel)
   const std::string out = TempDir("dst_sfols");
   const RunResult r =
-      RunConfigFile("dst_sfols.toml", {"eval.test_tasks=5"}, out);
-  EXPECT_GE(FrontPointsWithinOnePercent(r.ccs_vectors), 9);
+      RunConfigFile("dst_sfols.toml", {"eval.test_tasks=5", TrainSeed()}, out);
+  const int within = FrontPointsWithinOnePercent(r.ccs_vectors);
+  std::printf("front points within 1%% error: %d of 10\n", within);
+  EXPECT_GE(within, 9);
   fs::remove_all(out);
 }
 
 TEST(DstRdsfols, TabularDsfRecoversAtLeastNineFrontPoints) {
-  // the shipped budget: about 12 s on one core, all ten points for seeds 0-2
+  // the shipped budget: about 12 s on one core, all ten points for seeds
+  // 0-2 (tabular, no BLAS: the same under every OpenBLAS and ATen kernel)
   const std::string out = TempDir("dst_rdsfols");
-  const RunResult r =
-      RunConfigFile("dst_rdsfols.toml", {"eval.test_tasks=5"}, out);
-  EXPECT_GE(FrontPointsWithinOnePercent(r.ccs_vectors), 9);
+  const RunResult r = RunConfigFile("dst_rdsfols.toml",
+                                    {"eval.test_tasks=5", TrainSeed()}, out);
+  const int within = FrontPointsWithinOnePercent(r.ccs_vectors);
+  std::printf("front points within 1%% error: %d of 10\n", within);
+  EXPECT_GE(within, 9);
   fs::remove_all(out);
 }
 

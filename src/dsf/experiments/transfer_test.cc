@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/agents/test_util.h"
 #include "dsf/core/weights.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/envs/tabular/oracles.h"
@@ -166,7 +168,8 @@ TEST_F(SavedRunTest, TransferActsUnderTheRunsRiskOrTheOneGiven) {
       Train("dst_rdsfols.toml",
             {"env=random_mdp", "train.steps=20000", "ols.max_iterations=2",
              "eval.test_tasks=2", "risk=wang(0.75)",
-             "learner.tabular_dsf.lr=0.05", "learner.tabular_dsf.kappa=1"});
+             "learner.tabular_dsf.lr=0.05", "learner.tabular_dsf.kappa=1",
+             "seed=" + std::to_string(testing::TestSeedOffset())});
   auto run = LoadSavedRun(dir);
   ASSERT_TRUE(run.ok()) << run.status().message();
   ASSERT_GT(run->library.at(0).NumQuantiles(), 0);
@@ -182,6 +185,9 @@ TEST_F(SavedRunTest, TransferActsUnderTheRunsRiskOrTheOneGiven) {
   EXPECT_EQ(own->risk, "wang(0.75)");
   EXPECT_EQ(neutral->risk, "neutral");
   EXPECT_EQ(cvar->risk, "cvar(0.25)");
+  std::printf("predicted: neutral %.4f, wang %.4f, cvar %.4f\n",
+              neutral->eval.predicted, own->eval.predicted,
+              cvar->eval.predicted);
   EXPECT_LT(own->eval.predicted, neutral->eval.predicted - 0.1);
   EXPECT_LT(cvar->eval.predicted, neutral->eval.predicted - 0.1);
   EXPECT_NEAR(cvar->eval.bias, cvar->eval.predicted - cvar->eval.scalar_return,
