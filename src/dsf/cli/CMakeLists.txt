@@ -26,10 +26,8 @@ if(TARGET dsf_sweep_cli_test)
   add_dependencies(dsf_sweep_cli_test dsf)
 endif()
 
-# `dsf plot` runs tools/dsf_plot.py of this source tree; `dsf transfer`,
-# `dsf eval` and `dsf plot` through the real binary (plot_cli_test.cc).
-target_compile_definitions(dsf PRIVATE
-                           DSF_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/dsf_plot.py")
+# `dsf transfer`, `dsf eval` and `dsf plot` through the real binary
+# (plot_cli_test.cc).
 dsf_test(dsf_plot_cli_test SOURCES plot_cli_test.cc DEPS dsf_experiments)
 if(TARGET dsf_plot_cli_test)
   target_compile_definitions(dsf_plot_cli_test PRIVATE

@@ -1,4 +1,6 @@
-// The `dsf` command line (DESIGN.md §3, §9).
+// The `dsf` command line (docs/design.md §3, §9): option definitions and the
+// dispatch to the experiments layer, which does the work and writes the
+// text printed here.
 //
 //   dsf envs                       environments: dims, γ, limits, parameters
 //   dsf risks                      risk operators and their parameters
@@ -23,22 +25,13 @@
 // file; the message on stderr starts with "error: "), 1 an internal failure
 // or, for sweep, any of its runs failed.
 // This is the only place a Status becomes an exit code.
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <CLI/CLI.hpp>
-#include <algorithm>
 #include <charconv>
-#include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <exception>
 #include <iostream>
 #include <limits>
 #include <new>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -49,11 +42,14 @@
 #include "dsf/experiments/config_io.h"
 #include "dsf/experiments/outer_run.h"
 #include "dsf/experiments/outputs.h"
+#include "dsf/experiments/plot_launcher.h"
 #include "dsf/experiments/rollout.h"
 #include "dsf/experiments/run.h"
 #include "dsf/experiments/run_config.h"
 #include "dsf/experiments/sweep.h"
+#include "dsf/experiments/text_table.h"
 #include "dsf/experiments/transfer.h"
+#include "dsf/experiments/transfer_report.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
@@ -114,34 +110,6 @@ Status NotEmpty(const CLI::Option* option, const std::string& value,
   return Status::Ok();
 }
 
-// Left-aligned columns, two blanks apart; the last column is not padded.
-std::string Table(const std::vector<std::vector<std::string>>& rows) {
-  std::vector<size_t> width;
-  for (const auto& row : rows) {
-    width.resize(std::max(width.size(), row.size()), 0);
-    for (size_t c = 0; c + 1 < row.size(); ++c) {
-      width[c] = std::max(width[c], row[c].size());
-    }
-  }
-  std::string out;
-  for (const auto& row : rows) {
-    std::string line = " ";
-    for (size_t c = 0; c < row.size(); ++c) {
-      line += " " + row[c];
-      if (c + 1 < row.size())
-        line += std::string(width[c] - row[c].size() + 1, ' ');
-    }
-    out += line + "\n";
-  }
-  return out;
-}
-
-std::string Number(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", x);
-  return buf;
-}
-
 int ListEnvs() {
   std::vector<std::vector<std::string>> rows = {
       {"name", "obs", "actions", "features", "states", "gamma", "max steps",
@@ -155,11 +123,11 @@ int ListEnvs() {
                     std::to_string(s.num_actions),
                     std::to_string(s.feature_dim),
                     s.num_states > 0 ? std::to_string(s.num_states) : "-",
-                    Number(s.gamma), std::to_string(s.max_steps),
+                    ShortNumber(s.gamma), std::to_string(s.max_steps),
                     info.parameters.empty() ? "-" : info.parameters});
     help += "  " + info.name + ": " + info.help + "\n";
   }
-  std::cout << Table(rows) << "\n"
+  std::cout << TextTable(rows) << "\n"
             << help
             << "\nUse in a config as env = \"name\" or "
                "env = \"name(key=value,...)\".\n";
@@ -179,7 +147,7 @@ int ListLearnerKinds() {
   for (const LearnerInfo& info : ListLearners()) {
     rows.push_back({info.kind, info.distributional ? "yes" : "no", info.help});
   }
-  std::cout << Table(rows)
+  std::cout << TextTable(rows)
             << "\nUse in a config as [learner] kind = \"...\"; each kind's "
                "settings are in [learner.<kind>] (see `dsf config`).\n";
   return kExitOk;
@@ -258,71 +226,15 @@ int Rollout(const RolloutOptions& options, const std::string& out_path) {
   return kExitOk;
 }
 
+// `dsf plot`: runs tools/dsf_plot.py, whose exit status it returns (its
+// errors are on stderr, starting with "error: ").
 int PlotCmd(const std::vector<std::string>& dirs, const std::string& out,
-            const std::string& kind, const std::string& title);
-
-// One CSV line split into fields ("..." quoting, as summary.csv writes).
-std::vector<std::string> CsvFields(const std::string& line) {
-  std::vector<std::string> fields(1);
-  bool quoted = false;
-  for (size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (c == '"') {
-      if (quoted && i + 1 < line.size() && line[i + 1] == '"') {
-        fields.back() += '"';
-        ++i;
-      } else {
-        quoted = !quoted;
-      }
-    } else if (c == ',' && !quoted) {
-      fields.emplace_back();
-    } else {
-      fields.back() += c;
-    }
-  }
-  return fields;
-}
-
-// The results table of a finished sweep: its grid values, then iteration,
-// expected return, SMP value and mean bias of every run × iteration.
-Status PrintSweepTable(const std::string& summary_csv,
-                       const std::vector<SweepGridKey>& grid) {
-  DSF_ASSIGN_OR_RETURN(const std::string text, ReadFile(summary_csv));
-  std::istringstream lines(text);
-  std::string line;
-  if (!std::getline(lines, line)) return Status::Ok();
-  const std::vector<std::string> header = CsvFields(line);
-  std::vector<std::string> wanted;
-  for (const SweepGridKey& k : grid) wanted.push_back(k.key);
-  for (const char* k :
-       {"iteration", "expected_return", "smp_value", "bias_mean"}) {
-    wanted.push_back(k);
-  }
-  std::vector<int> column;
-  for (const std::string& key : wanted) {
-    const auto it = std::find(header.begin(), header.end(), key);
-    if (it == header.end()) {
-      return Status::Internal(summary_csv + " has no column '" + key + "'");
-    }
-    column.push_back(static_cast<int>(it - header.begin()));
-  }
-  std::vector<std::vector<std::string>> rows = {wanted};
-  rows[0][rows[0].size() - 3] = "expected return";
-  rows[0][rows[0].size() - 2] = "SMP value";
-  rows[0][rows[0].size() - 1] = "mean bias";
-  while (std::getline(lines, line)) {
-    const std::vector<std::string> f = CsvFields(line);
-    std::vector<std::string> row;
-    for (const int c : column) {
-      row.push_back(c < static_cast<int>(f.size()) ? f[c] : "");
-    }
-    for (size_t c = row.size() - 3; c < row.size(); ++c) {
-      if (!row[c].empty()) row[c] = Number(std::stod(row[c]));
-    }
-    rows.push_back(std::move(row));
-  }
-  std::cout << "\n" << Table(rows);
-  return Status::Ok();
+            const std::string& kind, const std::string& title) {
+  const Status writable = CheckWritablePath(out);
+  if (!writable.ok()) return Fail(writable.WithContext("--out"));
+  auto exit_code = RunPlotScript(dirs, out, kind, title);
+  if (!exit_code.ok()) return Fail(exit_code.status());
+  return *exit_code;
 }
 
 // `dsf sweep`: the plan (validated whole before anything runs), then the
@@ -352,8 +264,9 @@ int Sweep(const std::string& path, const std::string& out_dir, int jobs,
     return kExitInternal;
   }
   if (outcome->summary_csv.empty()) return kExitOk;  // not rank 0
-  const Status table = PrintSweepTable(outcome->summary_csv, plan->grid);
-  if (!table.ok()) return Fail(table);
+  auto table = SweepResultsTable(outcome->summary_csv, plan->grid);
+  if (!table.ok()) return Fail(table.status());
+  if (!table->empty()) std::cout << "\n" << *table;
   std::cout << "\n  summary    " << outcome->summary_csv << "\n";
   if (!plot.empty()) {
     const int drawn = PlotCmd({plan->dir}, plot, plot_kind, "");
@@ -361,40 +274,6 @@ int Sweep(const std::string& path, const std::string& out_dir, int jobs,
     std::cout << "  figure     " << plot << "\n";
   }
   return kExitOk;
-}
-
-// "  key                   value": the rows of a report.
-void ReportRow(const std::string& key, const std::string& value) {
-  std::string line = "  " + key;
-  line.resize(std::max<size_t>(line.size() + 1, 24), ' ');
-  std::cout << line << value << "\n";
-}
-
-std::string Fixed(const char* format, double x) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), format, x);
-  return buf;
-}
-
-// "1 episode", "5 episodes".
-std::string Count(int n, const std::string& noun) {
-  return std::to_string(n) + " " + noun + (n == 1 ? "" : "s");
-}
-
-// "[0.2, 0.3, 0.5]".
-std::string Weights(const std::vector<double>& w) {
-  std::string out = "[";
-  for (size_t i = 0; i < w.size(); ++i) {
-    out += (i > 0 ? ", " : "") + Number(w[i]);
-  }
-  return out + "]";
-}
-
-std::string LibraryLine(const SavedRun& run) {
-  return run.run_dir + ": " + run.config.algorithm + " with " +
-         run.config.learner.kind + " on " + run.config.env + ", library of " +
-         std::to_string(run.library.size()) + " policies after iteration " +
-         std::to_string(run.iteration);
 }
 
 // `dsf transfer`: the saved library acting on a new task.
@@ -412,28 +291,7 @@ int TransferCmd(const std::string& run_dir, const std::string& w_text,
   options.seed = seed;
   auto t = Transfer(*run, options);
   if (!t.ok()) return Fail(t.status().WithContext(run_dir));
-  const TaskEvaluation& e = t->eval;
-  std::cout << "transfer of " << LibraryLine(*run) << "\n";
-  ReportRow("task w", Weights(t->w));
-  ReportRow("return",
-            Fixed("%.4f", e.scalar_return) +
-                "   wᵀG discounted (γ = " + Number(run->config.gamma) +
-                "), mean of " + Count(e.episodes, "greedy (D)GPI episode") +
-                ", seed " + std::to_string(t->seed));
-  if (t->optimal_return) {
-    ReportRow("exact optimum",
-              Fixed("%.4f", *t->optimal_return) +
-                  "   V*(s0) of w by value iteration on the model");
-    ReportRow("regret", Fixed("%.4f", *t->optimal_return - e.scalar_return) +
-                            "   exact optimum − return");
-  }
-  ReportRow("undiscounted return",
-            Fixed("%.4f", Dot(t->w, e.undiscounted_return)));
-  ReportRow("predicted", Fixed("%.4f", e.predicted) +
-                             "   v̂(s0) = max_a max_i φ[D_i(s0,a)ᵀw] (" +
-                             t->risk + ")");
-  ReportRow("bias", Fixed("%+.4f", e.bias) +
-                        "   predicted − return; negative = underestimation");
+  std::cout << TransferReport(*run, *t);
   return kExitOk;
 }
 
@@ -449,120 +307,13 @@ int EvalCmd(const std::string& run_dir, int episodes,
   if (!run.ok()) return Fail(run.status());
   auto e = EvaluateSavedRun(*run, episodes);
   if (!e.ok()) return Fail(e.status().WithContext(run_dir));
-  std::cout << "eval of " << LibraryLine(*run) << "\n";
-  ReportRow("test tasks",
-            std::to_string(e->tasks.size()) + " (Dirichlet(1), " +
-                "test_seed " + std::to_string(run->config.eval.test_seed) +
-                "), " + Count(e->episodes, "episode") + " each, seed " +
-                std::to_string(run->config.seed));
-  ReportRow("expected return",
-            Fixed("%.4f", e->expected_return) +
-                "   mean over test tasks of wᵀG discounted (γ = " +
-                Number(run->config.gamma) + ")");
-  ReportRow("undiscounted return", Fixed("%.4f", e->undiscounted_return));
-  ReportRow("predicted", Fixed("%.4f", e->predicted) + "   mean v̂(s0) (" +
-                             run->config.risk + ")");
-  ReportRow("bias mean", Fixed("%+.4f", e->bias.mean) +
-                             "   predicted − return; negative = "
-                             "underestimation");
-  ReportRow("bias median", Fixed("%+.4f", e->bias.median));
-  ReportRow("bias p10 / p90",
-            Fixed("%+.4f", e->bias.p10) + " / " + Fixed("%+.4f", e->bias.p90));
-  ReportRow("bias max", Fixed("%+.4f", e->bias.max));
+  std::cout << EvalReport(*run, *e);
   if (!out_path.empty()) {
     const Status written = WriteFileAtomic(out_path, EvaluationCsv(*e));
     if (!written.ok()) return Fail(written);
-    ReportRow("rows", out_path + " (eval.csv's columns)");
+    std::cout << ReportRow("rows", out_path + " (eval.csv's columns)");
   }
   return kExitOk;
-}
-
-bool IsExecutable(const std::string& path) {
-  return !path.empty() && ::access(path.c_str(), X_OK) == 0;
-}
-
-// The plot script: the source tree this binary was built from
-// (DSF_PLOT_SCRIPT), else $DSF_SOURCE_DIR/tools/dsf_plot.py.
-StatusOr<std::string> PlotScript() {
-  std::vector<std::string> tried;
-#ifdef DSF_PLOT_SCRIPT
-  tried.push_back(DSF_PLOT_SCRIPT);
-#endif
-  if (const char* dir = std::getenv("DSF_SOURCE_DIR")) {
-    tried.push_back(std::string(dir) + "/tools/dsf_plot.py");
-  }
-  std::string names;
-  for (const std::string& path : tried) {
-    if (::access(path.c_str(), R_OK) == 0) return path;
-    names += (names.empty() ? "" : ", ") + ("'" + path + "'");
-  }
-  return Status::NotFound(
-      "cannot find the plot script tools/dsf_plot.py (tried " +
-      (names.empty() ? std::string("nothing") : names) +
-      "); set DSF_SOURCE_DIR to the dsf source tree");
-}
-
-// The interpreter: $DSF_PYTHON, else Debian's /usr/bin/python3 (the one
-// python3-matplotlib is installed for; a python3 earlier on PATH, e.g. a
-// pyenv shim, may lack it), else python3 on PATH.
-StatusOr<std::string> Python() {
-  if (const char* chosen = std::getenv("DSF_PYTHON")) {
-    if (IsExecutable(chosen)) return std::string(chosen);
-    return Status::NotFound("DSF_PYTHON = '" + std::string(chosen) +
-                            "' is not an executable file");
-  }
-  if (IsExecutable("/usr/bin/python3")) return std::string("/usr/bin/python3");
-  const char* path = std::getenv("PATH");
-  std::string dirs = path != nullptr ? path : "";
-  size_t start = 0;
-  while (start <= dirs.size()) {
-    const size_t end = std::min(dirs.find(':', start), dirs.size());
-    const std::string candidate = dirs.substr(start, end - start) + "/python3";
-    if (end > start && IsExecutable(candidate)) return candidate;
-    start = end + 1;
-  }
-  return Status::NotFound(
-      "python3 not found (dsf plot draws with matplotlib); install the Debian "
-      "packages python3 and python3-matplotlib (tools/setup.sh does), or set "
-      "DSF_PYTHON");
-}
-
-// `dsf plot`: runs tools/dsf_plot.py, whose exit status it returns (its
-// errors are on stderr, starting with "error: ").
-int PlotCmd(const std::vector<std::string>& dirs, const std::string& out,
-            const std::string& kind, const std::string& title) {
-  const Status writable = CheckWritablePath(out);
-  if (!writable.ok()) return Fail(writable.WithContext("--out"));
-  auto script = PlotScript();
-  if (!script.ok()) return Fail(script.status());
-  auto python = Python();
-  if (!python.ok()) return Fail(python.status());
-  std::vector<std::string> args = {*python, *script};
-  args.insert(args.end(), dirs.begin(), dirs.end());
-  for (const std::string& a :
-       {std::string("--out"), out, std::string("--kind"), kind}) {
-    args.push_back(a);
-  }
-  if (!title.empty()) {
-    args.push_back("--title");
-    args.push_back(title);
-  }
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::cout.flush();
-  pid_t pid = 0;
-  const int spawned = ::posix_spawn(&pid, python->c_str(), nullptr, nullptr,
-                                    argv.data(), environ);
-  if (spawned != 0) {
-    return Fail(Status::Internal("cannot start " + *python + ": " +
-                                 std::strerror(spawned)));
-  }
-  int status = 0;
-  if (::waitpid(pid, &status, 0) < 0 || !WIFEXITED(status)) {
-    return Fail(Status::Internal(*script + " did not exit normally"));
-  }
-  return WEXITSTATUS(status);
 }
 
 int Main(int argc, char** argv) {

@@ -3,12 +3,17 @@
 # its outputs; it is the only layer that touches files (DESIGN.md §3).
 dsf_library(dsf_config_io
   SOURCES config_io.cc config_override.cc config_write.cc field_text.cc
-            DEPS dsf_core tomlplusplus::tomlplusplus)
+          text_table.cc
+  DEPS dsf_core tomlplusplus::tomlplusplus)
 dsf_library(dsf_experiments
-  SOURCES checkpoint.cc outer_eval.cc outer_run.cc outputs.cc rollout.cc
-          run.cc run_config.cc run_lock.cc run_parts.cc task_loop.cc transfer.cc
+  SOURCES checkpoint.cc outer_eval.cc outer_run.cc outputs.cc plot_launcher.cc
+          rollout.cc run.cc run_config.cc run_lock.cc run_parts.cc task_loop.cc
+          transfer.cc transfer_report.cc
   DEPS dsf_config_io dsf_algorithms dsf_envs tomlplusplus::tomlplusplus
        nlohmann_json::nlohmann_json)
+# `dsf plot` runs tools/dsf_plot.py of this source tree (plot_launcher.cc).
+target_compile_definitions(dsf_experiments PRIVATE
+  DSF_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/dsf_plot.py")
 
 dsf_test(dsf_config_io_test SOURCES config_io_test.cc DEPS dsf_config_io)
 dsf_test(dsf_experiments_test

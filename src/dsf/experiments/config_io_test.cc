@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "dsf/experiments/text_table.h"
+
 namespace dsf {
 namespace {
 
@@ -301,6 +303,25 @@ TEST(DescribeFields, ListsEveryKeyWithTypeDefaultAllowedAndHelp) {
   EXPECT_TRUE(Contains(text, "marginal | projected | both")) << text;
   EXPECT_TRUE(Contains(text, "[0, 1)")) << text;
   EXPECT_TRUE(Contains(text, "discount γ")) << text;
+}
+
+TEST(TextTable, PadsEveryColumnButTheLastToItsWidestCellPlusTwo) {
+  const std::vector<std::vector<std::string>> rows = {
+      {"a", "bb", "c"}, {"dddd", "e", ""}, {"f"}};
+  EXPECT_EQ(TextTable(rows),
+            "  a     bb  c\n"
+            "  dddd  e\n"
+            "  f\n");
+  EXPECT_EQ(TextTable(rows, /*trim_trailing_blanks=*/false),
+            "  a     bb  c\n"
+            "  dddd  e   \n"
+            "  f\n");
+}
+
+TEST(ShortNumber, WritesPercentG) {
+  EXPECT_EQ(ShortNumber(0.99), "0.99");
+  EXPECT_EQ(ShortNumber(1234567.0), "1.23457e+06");
+  EXPECT_EQ(ShortNumber(-2.0), "-2");
 }
 
 TEST(ChangedKeys, NamesEveryChangedKeyWithBothValuesInFileOrder) {

@@ -1,13 +1,13 @@
 // WriteToml and DescribeFields: the field list as TOML text and as a table.
 #include "dsf/experiments/config_io.h"
 
-#include <algorithm>
 #include <memory>
 #include <sstream>
 #include <utility>
 #include <vector>
 
 #include "dsf/experiments/field_text.h"
+#include "dsf/experiments/text_table.h"
 
 namespace dsf {
 namespace {
@@ -146,24 +146,7 @@ std::string DescribeFields(const FieldList& fields) {
   std::vector<std::vector<std::string>> rows = {
       {"key", "type", "default", "allowed", "meaning"}};
   DescribeSection(collector.root(), &rows);
-  // pad every column but the last to its widest cell
-  std::vector<size_t> width(5, 0);
-  for (const auto& row : rows) {
-    for (size_t c = 0; c + 1 < row.size(); ++c) {
-      width[c] = std::max(width[c], row[c].size());
-    }
-  }
-  std::string out;
-  for (const auto& row : rows) {
-    std::string line = "  ";
-    for (size_t c = 0; c < row.size(); ++c) {
-      line += row[c];
-      if (c + 1 < row.size()) line += std::string(width[c] - row[c].size() + 2, ' ');
-    }
-    while (!line.empty() && line.back() == ' ') line.pop_back();
-    out += line + "\n";
-  }
-  return out;
+  return TextTable(rows);
 }
 
 namespace {

@@ -147,6 +147,14 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
 // column. Errors: an unreadable or malformed metrics.csv.
 StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan);
 
+// The results table `dsf sweep` prints from the summary.csv that
+// SweepSummaryCsv wrote (TextTable): the grid keys' values, then
+// iteration, expected return, SMP value and mean bias (as ShortNumber) of
+// every run × iteration; "" for an empty file. Errors: those of ReadFile;
+// Internal when the file lacks one of those columns.
+StatusOr<std::string> SweepResultsTable(const std::string& summary_csv,
+                                        const std::vector<SweepGridKey>& grid);
+
 }  // namespace dsf
 
 #endif  // DSF_EXPERIMENTS_SWEEP_H_

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -26,6 +27,7 @@
 #include "dsf/experiments/run_lock.h"
 #include "dsf/experiments/run_parts.h"
 #include "dsf/experiments/sweep.h"
+#include "dsf/experiments/text_table.h"
 
 #ifdef DSF_HAVE_MPI
 // the C API only: OpenMPI's and MPICH's C++ bindings need libmpi_cxx
@@ -517,6 +519,29 @@ StatusOr<Metrics> ReadMetrics(const std::string& path) {
   return metrics;
 }
 
+// One line of summary.csv split into its fields, undoing CsvField's
+// quoting.
+std::vector<std::string> CsvFields(const std::string& line) {
+  std::vector<std::string> fields(1);
+  bool quoted = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (c == '"') {
+      if (quoted && i + 1 < line.size() && line[i + 1] == '"') {
+        fields.back() += '"';
+        ++i;
+      } else {
+        quoted = !quoted;
+      }
+    } else if (c == ',' && !quoted) {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
 }  // namespace
 
 StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan) {
@@ -560,6 +585,50 @@ StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan) {
     }
   }
   return csv;
+}
+
+StatusOr<std::string> SweepResultsTable(const std::string& summary_csv,
+                                        const std::vector<SweepGridKey>& grid) {
+  DSF_ASSIGN_OR_RETURN(const std::string text, ReadFile(summary_csv));
+  std::istringstream lines(text);
+  std::string line;
+  if (!std::getline(lines, line)) return std::string();
+
+  // the columns shown, found by name in the header
+  const std::vector<std::string> header = CsvFields(line);
+  std::vector<std::string> wanted;
+  for (const SweepGridKey& k : grid) wanted.push_back(k.key);
+  for (const char* k :
+       {"iteration", "expected_return", "smp_value", "bias_mean"}) {
+    wanted.push_back(k);
+  }
+  std::vector<int> column;
+  for (const std::string& key : wanted) {
+    const auto it = std::find(header.begin(), header.end(), key);
+    if (it == header.end()) {
+      return Status::Internal(summary_csv + " has no column '" + key + "'");
+    }
+    column.push_back(static_cast<int>(it - header.begin()));
+  }
+  std::vector<std::vector<std::string>> rows = {wanted};
+  rows[0][rows[0].size() - 3] = "expected return";
+  rows[0][rows[0].size() - 2] = "SMP value";
+  rows[0][rows[0].size() - 1] = "mean bias";
+
+  // one row per run × iteration, the three numbers shortened
+  while (std::getline(lines, line)) {
+    const std::vector<std::string> f = CsvFields(line);
+    std::vector<std::string> row;
+    for (const int c : column) {
+      row.push_back(c < static_cast<int>(f.size()) ? f[c] : "");
+    }
+    for (size_t c = row.size() - 3; c < row.size(); ++c) {
+      if (!row[c].empty()) row[c] = ShortNumber(std::stod(row[c]));
+    }
+    rows.push_back(std::move(row));
+  }
+  // a run without a mean bias keeps its padding, as the table always has
+  return TextTable(rows, /*trim_trailing_blanks=*/false);
 }
 
 }  // namespace dsf
