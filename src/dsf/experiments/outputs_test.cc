@@ -35,11 +35,22 @@ TEST(WriteFileAtomic, ReplacesTheFileAndLeavesNoTempFile) {
   fs::remove_all(dir);
 }
 
-TEST(WriteFileAtomic, MissingFolderIsAnIoErrorNamingThePath) {
+TEST(WriteFileAtomic, MissingFolderIsRefusedNamingThePathNotItsTempFile) {
   const Status s = WriteFileAtomic("/nonexistent_dsf_dir/a.txt", "x");
-  EXPECT_EQ(s.code(), StatusCode::kIoError);
-  EXPECT_NE(s.message().find("/nonexistent_dsf_dir/a.txt"), std::string::npos)
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("cannot write '/nonexistent_dsf_dir/a.txt': its "
+                             "folder '/nonexistent_dsf_dir' does not exist"),
+            std::string::npos)
       << s.message();
+  EXPECT_EQ(s.message().find(".tmp."), std::string::npos) << s.message();
+}
+
+TEST(WriteFileAtomic, ADirectoryIsRefusedBeforeAnythingIsWritten) {
+  const std::string dir = TempDir("atomic_dir");
+  const Status s = WriteFileAtomic(dir, "x");
+  EXPECT_NE(s.message().find("it is a directory"), std::string::npos)
+      << s.message();
+  EXPECT_TRUE(std::filesystem::is_empty(dir));  // no temp file left
 }
 
 TEST(LineAppender, WritesTheHeaderOnceAndKeepsLinesAcrossReopens) {

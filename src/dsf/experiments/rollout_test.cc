@@ -226,12 +226,11 @@ TEST_F(RolloutFile, UnwritablePathIsAnErrorNamingIt) {
   const std::string path = dir_ + "/absent/rollout.csv";
   const Status status = WriteRolloutFile(Dst(2, "1"), path);
   ASSERT_FALSE(status.ok());
-  EXPECT_EQ(status.code(), StatusCode::kIoError);
+  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(status.message().find(dir_ + "/absent/rollout.csv"),
             std::string::npos)
       << status.message();
-  EXPECT_NE(status.message().find("No such file or directory"),
-            std::string::npos)
+  EXPECT_NE(status.message().find("does not exist"), std::string::npos)
       << status.message();
 }
 
