@@ -41,7 +41,7 @@ endif()
 add_library(dsf_glpk INTERFACE)
 target_include_directories(dsf_glpk INTERFACE ${GLPK_INCLUDE_DIR})
 target_link_libraries(dsf_glpk INTERFACE ${GLPK_LIBRARY})
-# MuJoCo 2.2.2 for the continuous-control environments (DESIGN.md §4.2).
+# MuJoCo 2.2.2 for the continuous-control environments (docs/design.md §4.2).
 # Debian's mujocoConfig.cmake also needs libqhull-dev to be installed.
 find_package(mujoco QUIET)
 if(NOT mujoco_FOUND)
@@ -59,8 +59,8 @@ if(NOT Torch_FOUND OR NOT OPENBLAS_LIBRARY)
                       "(tools/setup.sh does)")
 endif()
 # OpenMPI (Debian libopenmpi-dev + openmpi-bin), optional: with it `dsf
-# sweep` under mpirun / srun shares the runs among the ranks (DESIGN.md §9);
-# without it a sweep runs on one process.
+# sweep` under mpirun / srun shares the runs among the ranks (docs/design.md
+# §9); without it a sweep runs on one process.
 enable_language(C)  # FindMPI's C component needs a C compiler
 find_package(MPI COMPONENTS C QUIET)
 if(MPI_C_FOUND)
@@ -100,7 +100,7 @@ function(dsf_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   # One libtorch/OpenMP and one OpenBLAS thread per test: ctest -j2 runs two
   # tests at once on 2 cores, and libtorch's default (a thread per core in
-  # each pool) would oversubscribe them 4x (DESIGN.md §10, nn/threads.h).
+  # each pool) would oversubscribe them 4x (docs/design.md §10, nn/threads.h).
   set(environment
       "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR}\\;OMP_NUM_THREADS=1\\;OPENBLAS_NUM_THREADS=1")
   if(NOT ARG_LEARNING)

@@ -1,5 +1,5 @@
 // One DSFDQN update (Algorithm 1, lines 13-16) at the Reacher defaults of
-// DESIGN.md §5.2 — obs 6, A 9, D 4, H 256, batch 256, N = M = K = 32 — for
+// docs/design.md §5.2 — obs 6, A 9, D 4, H 256, batch 256, N = M = K = 32 — for
 // each fraction kind, with achieved GFLOP/s next to the sgemm peak
 // (bench/flops.h). The replay buffer is filled with random transitions
 // first; each iteration samples a minibatch and runs the whole update

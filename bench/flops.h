@@ -1,4 +1,4 @@
-// Achieved GFLOP/s next to the machine's measured sgemm peak (DESIGN.md
+// Achieved GFLOP/s next to the machine's measured sgemm peak (docs/design.md
 // §10), for the deep-learner benchmarks.
 //
 //   ReportFlops(state, flops_per_iteration);

@@ -1,4 +1,4 @@
-// Tabular SF + GPI training throughput on FourRoom (DESIGN.md §10): the
+// Tabular SF + GPI training throughput on FourRoom (docs/design.md §10): the
 // Algorithm 1 loop with α = 0.3, γ = 0.95, ε-greedy ε = 0.1 on the GPI
 // action over 3 policies (2 previously learned + the current one).
 // items_per_second is environment steps per second; the Python SFOLS

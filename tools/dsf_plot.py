@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Figures from dsf run directories (DESIGN.md §8): `dsf plot` runs this.
+"""Figures from dsf run directories (docs/design.md §8): `dsf plot` runs this.
 
     dsf_plot.py RUN_OR_SWEEP_DIR... --out FILE.png [--kind KIND] [--title T]
 

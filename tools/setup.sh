@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# every dependency is a Debian package (DESIGN.md §11); keep this list true
+# every dependency is a Debian package (docs/design.md §11); keep this list true
 packages=(
   cmake g++ make pkg-config
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev

@@ -1,4 +1,5 @@
-# Layers depend only downward (DESIGN.md §3); each folder is one library target.
+# Layers depend only downward (docs/design.md §3); each folder is one library
+# target.
 add_subdirectory(core)
 add_subdirectory(envs)
 add_subdirectory(risk)

@@ -76,7 +76,7 @@ void DsfNetPolicy::WriteEvalTau() {
 void DsfNetPolicy::ResampleFractions(Rng& rng) {
   DSF_CHECK_MSG(!FractionsDependOnState(),
                 "an FQF policy is evaluated at its proposal's fractions");
-  // K sorted U(0,1) draws, edges k/K (IQN acting, DESIGN.md §5.2)
+  // K sorted U(0,1) draws, edges k/K (IQN acting, docs/design.md §5.2)
   Fractions sampled = SampledFractions(eval_.size(), rng);
   std::ranges::copy(sampled.tau_hat, eval_.tau_hat.begin());
   std::ranges::copy(sampled.tau, eval_.tau.begin());

@@ -1,4 +1,4 @@
-// Policies of the deep learners (DESIGN.md §5.1, §5.2): a network and the
+// Policies of the deep learners (docs/design.md §5.1, §5.2): a network and the
 // task it was trained for.
 //
 // A policy either owns a frozen network (a finished library member) or
@@ -54,7 +54,7 @@ class SfNetPolicy final : public Policy {
 };
 
 // DSFDQN policy: D_τ(s, ·) = network(s, τ) [A, D], evaluated
-// deterministically (DESIGN.md §7) at
+// deterministically (docs/design.md §7) at
 //   - the K fixed midpoints τ̂_k = (2k+1)/2K for fixed (QR-DQN) and sampled
 //     (IQN) training fractions, or
 //   - the fractions its FQF proposal net gives for s, for proposed training
@@ -66,7 +66,7 @@ class SfNetPolicy final : public Policy {
 // The one exception is the IQN learner's acting view (DsfdqnLearner::
 // ActingPolicy): a second policy on the online network whose fractions are
 // redrawn by ResampleFractions before every greedy training action
-// (DESIGN.md §5.2: fresh samples "each update and each action"). Library
+// (docs/design.md §5.2: fresh samples "each update and each action"). Library
 // members and Current() are never resampled.
 class DsfNetPolicy final : public Policy {
  public:
@@ -89,7 +89,7 @@ class DsfNetPolicy final : public Policy {
   // quantiles at the midpoints.
   void Psi(const Observation& s, std::span<double> out) const override;
   // [A*K*D], each feature's K quantiles sorted along τ (monotone
-  // rearrangement, DESIGN.md §6).
+  // rearrangement, docs/design.md §6).
   void Quantiles(const Observation& s, std::span<double> out) const override;
   // REQUIRES: !FractionsDependOnState() (a proposal policy has none).
   const Fractions& EvalFractions() const override;

@@ -1,5 +1,5 @@
 // DSFDQN: deep distributional successor features (Section 4 and Algorithm 1
-// of the paper, DESIGN.md §5.2), in libtorch.
+// of the paper, docs/design.md §5.2), in libtorch.
 //
 // A DsfNetwork D_τ(s, a) ∈ R^D is trained by the quantile Huber loss of
 // nn/dsf_loss.h (marginal, projected or both) against the distributional
@@ -112,7 +112,7 @@ class DsfdqnLearner final : public Learner {
   const Policy& Current() const override;
   // fractions == "sampled": a view of the online network (shared, so every
   // update shows) at K = eval_quantiles fresh sorted τ ~ U(0,1), edges k/K,
-  // drawn from rng on each call (IQN acts with fresh samples, DESIGN.md
+  // drawn from rng on each call (IQN acts with fresh samples, docs/design.md
   // §5.2, §7). "fixed": Current() at the midpoints; "proposed": Current()
   // at the proposal net's fractions for the state acted in (FQF). Neither
   // draws anything.

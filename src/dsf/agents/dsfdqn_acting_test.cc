@@ -1,6 +1,6 @@
 // DsfdqnLearner::ActingPolicy and DsfNetPolicy::ResampleFractions: IQN acts
 // with fresh fractions, everything else stays at the K midpoints
-// (DESIGN.md §5.2, §7).
+// (docs/design.md §5.2, §7).
 #include <gtest/gtest.h>
 
 #include <memory>

@@ -1,4 +1,4 @@
-// The exact learner (DESIGN.md §5.0): solves task w by value iteration on
+// The exact learner (docs/design.md §5.0): solves task w by value iteration on
 // the environment's tabular model. It is the ground truth that learned
 // policies are compared against, and a valid inner solver of the outer
 // loops (OLS, WCPI), which then run without interaction.

@@ -42,7 +42,7 @@ TEST(ExactLearner, DeepSeaTreasureTreasureOnlyTaskReachesTheFarthestTreasure) {
   auto learner = MakeExact(*env);
   EXPECT_FALSE(learner->LearnsFromExperience());
   // w = (1, 0): no step cost; the farthest treasure 23.7 needs 19 steps
-  // (DESIGN.md §4.1 front), paid on arrival: 23.7·γ^18 with γ = 0.99.
+  // (docs/design.md §4.1 front), paid on arrival: 23.7·γ^18 with γ = 0.99.
   const std::vector<double> w = {1.0, 0.0};
   learner->BeginTask(w);
   Observation start;

@@ -1,5 +1,5 @@
 // Learner: learns one policy for one task w (Algorithm 1's inner problem,
-// DESIGN.md §5.0). The outer loops (OLS, WCPI) and the training loop see
+// docs/design.md §5.0). The outer loops (OLS, WCPI) and the training loop see
 // only this interface, so every algorithm runs with every learner.
 //
 // Life cycle per task: BeginTask(w); Observe(...) for each transition of the
@@ -52,7 +52,7 @@ class Learner {
   // (Algorithm 1, line 6: the GPI set is the library plus this policy).
   // The default is Current(). DSFDQN with sampled fractions (IQN) returns a
   // view of the same network at K fresh fractions drawn from rng on every
-  // call (DESIGN.md §5.2, §7); nothing else draws from rng here. Only
+  // call (docs/design.md §5.2, §7); nothing else draws from rng here. Only
   // training actions use it: evaluation, value vectors and the bias report
   // use Current(). The reference stays valid until the next ActingPolicy,
   // Observe or FinishTask call. REQUIRES: between BeginTask and FinishTask.

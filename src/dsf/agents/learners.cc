@@ -52,7 +52,7 @@ void TabularDsfConfig::Fields(FieldVisitor& v) {
            .min = 0.0});
   v.Field("loss", loss,
           {.help = "marginal: per-feature quantile loss; projected: the "
-                   "paper's J_Z on Dᵀw; both: their sum (DESIGN.md §5.2)",
+                   "paper's J_Z on Dᵀw; both: their sum (docs/design.md §5.2)",
            .choices = {"marginal", "projected", "both"}});
   v.Field("init", init, {.help = "initial value of every quantile"});
 }
@@ -149,7 +149,7 @@ void DsfdqnConfig::Fields(FieldVisitor& v) {
            .choices = {"fixed", "sampled", "proposed"}});
   v.Field("loss", loss,
           {.help = "both: marginal + projected; marginal: per-feature "
-                   "quantile loss; projected: J_Z on Dᵀw (DESIGN.md §5.2)",
+                   "quantile loss; projected: J_Z on Dᵀw (docs/design.md §5.2)",
            .choices = {"both", "marginal", "projected"}});
   v.Field("num_quantiles", num_quantiles,
           {.help = "N, online fractions per update (paper: 32)",

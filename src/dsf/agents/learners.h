@@ -1,5 +1,5 @@
 // The learner registry: config structs of every learner kind and the one
-// factory that makes a learner from a config (DESIGN.md §5.0).
+// factory that makes a learner from a config (docs/design.md §5.0).
 //
 // Kinds: "exact" (value iteration on a tabular model: the ground truth),
 // "tabular_sf" (Q-learning on ψ), "tabular_dsf" (per-feature quantile
@@ -55,7 +55,7 @@ struct ExactConfig {
 };
 
 // What SFDQN and DSFDQN share: optimisation, target network, replay and
-// the update schedule. Defaults: the SFOLS reference on Reacher (DESIGN.md
+// the update schedule. Defaults: the SFOLS reference on Reacher (docs/design.md
 // §5.2).
 struct DeepTrainConfig {
   double lr = 1e-3;  // Adam step size of the ψ / quantile network
@@ -81,7 +81,7 @@ struct DeepTrainConfig {
   void Fields(FieldVisitor& v);
 };
 
-// SFDQN (Barreto et al. 2017; DESIGN.md §5.1): ψ network, vector TD target
+// SFDQN (Barreto et al. 2017; docs/design.md §5.1): ψ network, vector TD target
 // φ + γ(1 − terminated) ψ_target(s', a'), Huber loss per feature.
 struct SfdqnConfig {
   SfNetworkConfig network;
@@ -90,7 +90,7 @@ struct SfdqnConfig {
   void Fields(FieldVisitor& v);
 };
 
-// DSFDQN (Algorithm 1; DESIGN.md §5.2).
+// DSFDQN (Algorithm 1; docs/design.md §5.2).
 struct DsfdqnConfig {
   DsfNetworkConfig network;
   DeepTrainConfig train;
@@ -108,7 +108,7 @@ struct DsfdqnConfig {
 };
 
 // learner.kind = "auto": the run picks the learner of its algorithm's
-// definition (DESIGN.md §7); MakeLearner itself refuses it.
+// definition (docs/design.md §7); MakeLearner itself refuses it.
 inline constexpr const char* kAutoLearnerKind = "auto";
 
 struct LearnerConfig {

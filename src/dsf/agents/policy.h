@@ -1,4 +1,4 @@
-// Policy: one member of a policy library (DESIGN.md §5.0).
+// Policy: one member of a policy library (docs/design.md §5.0).
 //
 // A policy answers, for one observation, its per-action successor features
 // ψ(s, ·) or, for a distributional policy, the sorted per-feature quantiles
@@ -62,7 +62,7 @@ class Policy {
 
   // Whether the evaluation fractions are a function of the state: an FQF
   // policy (fractions = "proposed") is evaluated, as it was trained, at its
-  // proposal net's fractions for s (DESIGN.md §7). Such a policy has no
+  // proposal net's fractions for s (docs/design.md §7). Such a policy has no
   // EvalFractions(); read its fractions with QuantilesAt.
   virtual bool FractionsDependOnState() const { return false; }
 

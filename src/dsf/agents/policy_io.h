@@ -5,7 +5,7 @@
 // A stream holds one policy of any kind; ReadPolicy reads back exactly what
 // WritePolicy wrote (bit-for-bit tables), so a resumed run continues as if
 // it had not stopped. Streams only: files are the experiments layer's
-// business (DESIGN.md §3).
+// business (docs/design.md §3).
 #ifndef DSF_AGENTS_POLICY_IO_H_
 #define DSF_AGENTS_POLICY_IO_H_
 

@@ -1,4 +1,4 @@
-// The replay buffer of the deep learners (DESIGN.md §5.2, "Replay").
+// The replay buffer of the deep learners (docs/design.md §5.2, "Replay").
 //
 // One buffer is shared by every policy of a library, as in the SFOLS
 // reference: a transition (s, a, φ, s', terminated) does not depend on the

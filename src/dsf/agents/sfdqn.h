@@ -1,4 +1,4 @@
-// SFDQN (Barreto et al. 2017; DESIGN.md §5.1): successor features ψ(s, a)
+// SFDQN (Barreto et al. 2017; docs/design.md §5.1): successor features ψ(s, a)
 // learned by a network with a target network, the vector TD target
 // y = φ + γ(1 − terminated) ψ_target(s', a') and a Huber loss per feature,
 // optimized with Adam, from a replay buffer shared by the whole library.
@@ -27,7 +27,7 @@
 
 namespace dsf {
 
-// ψ(s, ·)ᵀw [B, A] with the output layer scalarized first (DESIGN.md §10):
+// ψ(s, ·)ᵀw [B, A] with the output layer scalarized first (docs/design.md §10):
 // its A·D rows are contracted with w into A rows before the matmul, so the
 // last layer costs H·A instead of H·A·D per state. Equal to
 // (network(obs) · w).sum(-1) up to float rounding. No gradient.
@@ -45,7 +45,7 @@ torch::Tensor SfTargetAction(std::span<const SfNetwork> networks,
                              const torch::Tensor& w);
 
 // The vector TD target y = φ + γ(1 − terminated) ψ_target(s', a')
-// (DESIGN.md §5.1). No gradient.
+// (docs/design.md §5.1). No gradient.
 // REQUIRES: next_obs [B, O], phi [B, D], terminated [B] float (1 = no
 // bootstrap); next_action [B] int64 in [0, A). Returns [B, D].
 torch::Tensor SfTdTarget(const SfNetwork& target, const torch::Tensor& next_obs,
@@ -71,7 +71,7 @@ SfLoss SfTdLoss(const SfNetwork& online, const torch::Tensor& obs,
 // The SFDQN learner. Each task gets a fresh online network (seeded from
 // (config.train.seed, task index)), its target copy and a fresh Adam; the
 // replay buffer lives as long as the learner and is shared by every task
-// (DESIGN.md §5.2). Observe stores the transition and, once the buffer
+// (docs/design.md §5.2). Observe stores the transition and, once the buffer
 // holds learning_starts transitions, runs updates_per_step updates on
 // minibatches drawn with the caller's Rng.
 //

@@ -195,7 +195,7 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
     }
   }
 
-  // ∂J/∂D(s, a) of the configured loss [N*D] (DESIGN.md §5.2).
+  // ∂J/∂D(s, a) of the configured loss [N*D] (docs/design.md §5.2).
   if (use_marginal_ && config_.kappa == 0.0) {
     // pinball loss: the targets are sorted per feature, so binary search
     // gives the same gradient in O(N log M) instead of O(N·M)
@@ -213,7 +213,7 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
     for (size_t k = 0; k < block_size; ++k) grad_[k] += grad_projected_[k];
   }
 
-  // One gradient step, then the monotone rearrangement (DESIGN.md §6).
+  // One gradient step, then the monotone rearrangement (docs/design.md §6).
   for (size_t k = 0; k < block_size; ++k) pred[k] -= alpha * grad_[k];
   SortQuantileColumns(pred, n, d);
 }

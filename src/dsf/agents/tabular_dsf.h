@@ -1,5 +1,5 @@
 // Tabular distributional successor features (Section 4 and Algorithm 1 of
-// the paper, DESIGN.md §5.2): per (s, a), N quantiles of each of the D
+// the paper, docs/design.md §5.2): per (s, a), N quantiles of each of the D
 // features' discounted sums, at the fixed fractions τ̂_k = (2k+1)/2N, learned
 // by quantile regression on the distributional Bellman target
 // φ + γ(1 − term) D(s', a').
@@ -73,7 +73,7 @@ class TabularDsfPolicy final : public Policy {
 };
 
 // The tabular DSF learner. Each Observe takes one gradient step of the
-// configured loss (marginal, projected or both; DESIGN.md §5.2) with step
+// configured loss (marginal, projected or both; docs/design.md §5.2) with step
 // size α_n on the block D(s, a), against the target φ + γ(1−term) D(s', a')
 // with masses 1/N, where a' = argmax_b φ[D(s', b)ᵀw] under the risk operator
 // (Algorithm 1, line 15). Observe allocates nothing.

@@ -1,4 +1,4 @@
-// Tabular successor features (Barreto et al. 2017; DESIGN.md §5.1): a ψ
+// Tabular successor features (Barreto et al. 2017; docs/design.md §5.1): a ψ
 // table per (s, a) learned by the SF form of Q-learning.
 //
 // TabularSfPolicy is also the policy type of the exact learner and of any

@@ -24,8 +24,8 @@ namespace {
 
 // The (p, b, a) block of float quantiles q [P, B, K, A, D] into col [K, D]
 // in double, each feature sorted along K (monotone rearrangement,
-// DESIGN.md §6); the K values of a trained network are nearly sorted, where
-// insertion sort is O(K).
+// docs/design.md §6); the K values of a trained network are nearly sorted,
+// where insertion sort is O(K).
 void SortedBlock(const float* q, int batch, int k, int num_actions, int d,
                  int p, int b, int a, double* col) {
   const size_t ad = static_cast<size_t>(num_actions) * d;

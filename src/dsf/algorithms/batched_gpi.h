@@ -1,4 +1,4 @@
-// Batched (D)GPI over a library of network policies (DESIGN.md §7, issue 4
+// Batched (D)GPI over a library of network policies (docs/design.md §7, issue 4
 // item 5): the P policies are evaluated for a batch of B observations in
 // one stacked forward (nn/stacked_networks.h) instead of P·B separate ones.
 //
@@ -11,7 +11,7 @@
 //   DSF  φ[D_i(s, a)ᵀw] on each feature's K quantiles sorted along τ, at
 //        the policies' K evaluation midpoints, through the operator's bin
 //        weights (BinWeightCache) — mean-variance exactly, on the scalarized
-//        quantiles (DESIGN.md §6). A library of FQF policies
+//        quantiles (docs/design.md §6). A library of FQF policies
 //        (Policy::FractionsDependOnState) is evaluated at each policy's
 //        proposal for each observation: one stacked torso, P proposal-net
 //        forwards on its slots (each a small MLP at batch B), then one

@@ -19,7 +19,7 @@
 namespace dsf {
 namespace {
 
-// Reacher's obs, A and D (DESIGN.md §4.2) with narrow networks, K = 8
+// Reacher's obs, A and D (docs/design.md §4.2) with narrow networks, K = 8
 // evaluation quantiles, 6 observations per batch: the comparisons below are
 // about the arithmetic, which does not depend on the width.
 constexpr int kObs = 6;

@@ -1,4 +1,4 @@
-// The geometry of a convex coverage set (DESIGN.md §7): corner weights
+// The geometry of a convex coverage set (docs/design.md §7): corner weights
 // (Algorithm 3, Definition 4) by vertex enumeration with cddlib, and the
 // linear programs of optimistic improvement (Algorithm 4) and of WCPI's
 // worst-case weight (Algorithm 5, line 5) with GLPK. Pure functions of

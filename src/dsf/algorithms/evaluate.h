@@ -1,4 +1,4 @@
-// The evaluation protocol's inner step (DESIGN.md §8): greedy (D)GPI
+// The evaluation protocol's inner step (docs/design.md §8): greedy (D)GPI
 // episodes of a library on one task, and the predicted value at the start
 // state for the bias report.
 #ifndef DSF_ALGORITHMS_EVALUATE_H_

@@ -30,7 +30,7 @@ TaskEvaluation EvaluateExact(std::span<const double> w, int episodes) {
 }
 
 TEST(EvaluateTask, ExactPolicyOnDeepSeaTreasureHasZeroBias) {
-  // w = (1, 0): the farthest treasure 23.7 in 19 steps (DESIGN.md §4.1).
+  // w = (1, 0): the farthest treasure 23.7 in 19 steps (docs/design.md §4.1).
   const std::vector<double> w = {1.0, 0.0};
   const TaskEvaluation eval = EvaluateExact(w, 3);
   EXPECT_EQ(eval.episodes, 3);

@@ -4,7 +4,7 @@
 // are evaluated as always (DSF policies at their K midpoints); the policy
 // being learned acts as Learner::ActingPolicy gives it (DSFDQN with IQN
 // fractions: K fresh samples from the training rng per greedy action,
-// DESIGN.md §7).
+// docs/design.md §7).
 #ifndef DSF_ALGORITHMS_TRAIN_TASK_H_
 #define DSF_ALGORITHMS_TRAIN_TASK_H_
 

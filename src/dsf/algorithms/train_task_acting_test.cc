@@ -1,4 +1,4 @@
-// Acting during training (DESIGN.md §5.2, §7): the IQN learner's policy
+// Acting during training (docs/design.md §5.2, §7): the IQN learner's policy
 // acts at K fresh sorted τ ~ U(0,1) per greedy action, library members at
 // their midpoints; every other learner acts exactly as before.
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 // `dsf transfer`, `dsf eval` and `dsf plot` through the real binary
 // (DSF_BINARY) on tiny Deep Sea Treasure runs: the numbers they print
-// against the known front (DESIGN.md §4.1) and the run's own eval.csv, the
+// against the known front (docs/design.md §4.1) and the run's own eval.csv, the
 // PNG they write, and exit code 2 with a message for bad input.
 #include <gtest/gtest.h>
 #include <sys/wait.h>

@@ -1,4 +1,4 @@
-// Quantile fractions (DESIGN.md §5.2, Appendix F.2 of the paper).
+// Quantile fractions (docs/design.md §5.2, Appendix F.2 of the paper).
 //
 // A set of N fractions is given by bin edges 0 = τ_0 < τ_1 < ... < τ_N = 1
 // and the points τ̂_k inside each bin at which the quantile function is

@@ -1,5 +1,5 @@
 // The quantile Huber loss ρ^κ_τ (Section 4 of the paper, Dabney et al. 2018)
-// and its two DSF forms (DESIGN.md §5.2), as pure functions on arrays.
+// and its two DSF forms (docs/design.md §5.2), as pure functions on arrays.
 //
 // ρ^κ_τ(δ) = |τ − 1{δ < 0}| · L_κ(δ) / κ, with L_κ the Huber loss
 // (½δ² for |δ| ≤ κ, κ(|δ| − ½κ) otherwise). κ = 0 is the plain quantile

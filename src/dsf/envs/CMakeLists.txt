@@ -1,5 +1,5 @@
 # envs: the Environment interface, the registry and the environments
-# (DESIGN.md §4). dsf_envs_tabular holds the tabular worlds and their exact
+# (docs/design.md §4). dsf_envs_tabular holds the tabular worlds and their exact
 # oracles; dsf_envs_mujoco the MuJoCo environments with their model handles
 # and the ActionDiscretizer; dsf_envs is the registry over every family.
 dsf_library(dsf_envs_tabular

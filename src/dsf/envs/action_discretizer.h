@@ -1,5 +1,5 @@
 // ActionDiscretizer: a finite set of control vectors for a continuous-control
-// environment (DESIGN.md §4.2), index ↔ control vector.
+// environment (docs/design.md §4.2), index ↔ control vector.
 //
 // Grid order (documented, stable): the product grid of `levels` evenly
 // spaced values in [−1, 1] per actuator, in itertools.product order — the

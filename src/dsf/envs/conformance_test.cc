@@ -1,4 +1,4 @@
-// The conformance test every registered environment passes (DESIGN.md §4).
+// The conformance test every registered environment passes (docs/design.md §4).
 // It iterates ListEnvironments(), so an environment added to the registry
 // table is tested here with its default parameters without further code.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// The Environment interface (DESIGN.md §4).
+// The Environment interface (docs/design.md §4).
 //
 // An environment returns the reward features φ(s, a, s') every step; it never
 // computes a scalar reward (that is φᵀw, the learner's business). Time limits

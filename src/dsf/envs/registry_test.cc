@@ -20,7 +20,7 @@ TEST(Registry, ListsEveryEnvironmentWithItsParameters) {
 }
 
 TEST(Registry, MakesEnvironmentsWithTheirSpecs) {
-  // DESIGN.md §4.1: DST 2 features, γ 0.99, 100 steps; FourRoom obs 14
+  // docs/design.md §4.1: DST 2 features, γ 0.99, 100 steps; FourRoom obs 14
   auto dst = MakeEnvironment("deep_sea_treasure");
   ASSERT_TRUE(dst.ok()) << dst.status().message();
   EXPECT_EQ((*dst)->Spec().name, "deep_sea_treasure");

@@ -1,6 +1,6 @@
 # Config files (TOML) need only core: dsf_config_io is kept apart so that its
 # tests build without the layers below. dsf_experiments is the run loop and
-# its outputs; it is the only layer that touches files (DESIGN.md §3).
+# its outputs; it is the only layer that touches files (docs/design.md §3).
 dsf_library(dsf_config_io
   SOURCES config_io.cc config_override.cc config_write.cc field_text.cc
           text_table.cc

@@ -1,4 +1,4 @@
-// Checkpoints of the outer loops (DESIGN.md §9): everything a killed run
+// Checkpoints of the outer loops (docs/design.md §9): everything a killed run
 // needs to continue from its last completed iteration and end as an
 // uninterrupted run would.
 //

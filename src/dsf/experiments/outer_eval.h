@@ -1,5 +1,5 @@
-// The evaluation side of the outer loops (DESIGN.md §7-8), as values in and
-// values out: the fixed test tasks, the per-iteration random streams, the
+// The evaluation side of the outer loops (docs/design.md §7-8), as values in
+// and values out: the fixed test tasks, the per-iteration random streams, the
 // value vector a new policy reports to OLS / WCPI, the box that bounds the
 // optimistic LP, and the bias summary. Internal to experiments/.
 #ifndef DSF_EXPERIMENTS_OUTER_EVAL_H_
@@ -18,7 +18,7 @@
 namespace dsf {
 
 // The test tasks of an experiment: n Dirichlet(1) draws [n][d] from
-// Rng(test_seed), independent of the run's seed (DESIGN.md §8).
+// Rng(test_seed), independent of the run's seed (docs/design.md §8).
 std::vector<std::vector<double>> TestTasks(int d, int n, uint64_t test_seed);
 
 // Every random stream of an outer run is a pure function of (seed, stream,
@@ -33,7 +33,7 @@ enum class Stream : uint64_t {
 };
 Rng StreamRng(uint64_t seed, Stream stream, uint64_t index);
 
-// The "predicted" value vector of a policy (DESIGN.md §7): at the start
+// The "predicted" value vector of a policy (docs/design.md §7): at the start
 // state, the policy's own risk-adjusted vector for its greedy action,
 // averaged over `episodes` resets of env: ψ(s0, a*) with a* = argmax_a
 // ψ(s0, a)ᵀw for an SF policy; ρ_φ = RiskAdjustedVector of the sorted

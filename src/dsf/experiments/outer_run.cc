@@ -132,7 +132,7 @@ FeatureBox Box(const OuterRun& run) {
                              run.rc.gamma);
 }
 
-// The value vector of a new policy trained for w (DESIGN.md §7).
+// The value vector of a new policy trained for w (docs/design.md §7).
 std::vector<double> ValueVector(OuterRun& run, const Policy& policy,
                                 std::span<const double> w, int k) {
   Rng rng = StreamRng(static_cast<uint64_t>(run.rc.seed), Stream::kValue, k);
@@ -147,7 +147,7 @@ std::vector<double> ValueVector(OuterRun& run, const Policy& policy,
       .discounted_return;
 }
 
-// The evaluation protocol after iteration k (DESIGN.md §8): one eval.csv
+// The evaluation protocol after iteration k (docs/design.md §8): one eval.csv
 // row per test task, the summary into metrics.csv. Returns the expected
 // return and the bias summary.
 struct IterationEval {

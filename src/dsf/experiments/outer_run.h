@@ -1,4 +1,4 @@
-// The outer loops (DESIGN.md §7-9): SFOLS / RDSFOLS (OLS, Algorithm 2) and
+// The outer loops (docs/design.md §7-9): SFOLS / RDSFOLS (OLS, Algorithm 2) and
 // WCPI / DGPI-WCPI (Algorithm 5) over one learner, with the evaluation
 // protocol and the bias report after every iteration.
 //

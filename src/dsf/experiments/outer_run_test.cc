@@ -1,7 +1,7 @@
 // The outer loops end to end on the tabular worlds with the exact learner,
 // where the answers are known: Deep Sea Treasure's convex front at γ = 0.99
-// (DESIGN.md §4.1), V* of FourRoom by value iteration, and the bias report's
-// sign and zero (Eq. 3, Theorem 4).
+// (docs/design.md §4.1), V* of FourRoom by value iteration, and the bias
+// report's sign and zero (Eq. 3, Theorem 4).
 #include "dsf/experiments/outer_run.h"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Files of a run directory (DESIGN.md §9), written so that a killed run
+// Files of a run directory (docs/design.md §9), written so that a killed run
 // loses nothing it had written: whole files are replaced atomically (temp
 // file + rename) and logs grow by whole lines, each written by one append
 // and flushed to the OS before the call returns.

@@ -1,5 +1,5 @@
 // One run: one learner trained on one task w, evaluated periodically and at
-// the end, with its outputs in a run directory (DESIGN.md §8-9). Configs
+// the end, with its outputs in a run directory (docs/design.md §8-9). Configs
 // with an outer-loop algorithm go to RunOuter (outer_run.h).
 //
 // The run reads top to bottom (RunOne): make the environment, the risk
@@ -48,7 +48,7 @@ struct RunResult {
   // (value iteration on the model), to compare the return against.
   std::optional<double> optimal_return;
   // Outer loops only (outer_run.h): iterations completed, and after the
-  // last one the expected return over the test tasks (DESIGN.md §8) and
+  // last one the expected return over the test tasks (docs/design.md §8) and
   // the value vectors with their weights (ccs.json).
   int iterations = 0;
   double expected_return = 0;

@@ -114,7 +114,7 @@ void RunConfig::Fields(FieldVisitor& v) {
   v.EndSection();
   v.BeginSection("threads",
                  "thread pools of the deep learners' linear algebra (set "
-                 "once per run, for the whole process; DESIGN.md §10)");
+                 "once per run, for the whole process; docs/design.md §10)");
   threads.Fields(v);
   v.EndSection();
 }

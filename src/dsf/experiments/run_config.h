@@ -1,6 +1,6 @@
-// RunConfig: everything one run needs (DESIGN.md §9): one learner trained
+// RunConfig: everything one run needs (docs/design.md §9): one learner trained
 // on one task w (algorithm = "single"), or an outer loop (OLS, WCPI) that
-// chooses its tasks and builds a library (DESIGN.md §7). A TOML file,
+// chooses its tasks and builds a library (docs/design.md §7). A TOML file,
 // `--set key=value` overrides and the resolved `config.toml` of a run
 // directory are all this struct through its Fields().
 //
@@ -35,7 +35,7 @@
 
 namespace dsf {
 
-// The evaluation protocol (DESIGN.md §8): of the one task of a single run,
+// The evaluation protocol (docs/design.md §8): of the one task of a single run,
 // or of a fixed set of test tasks after every outer-loop iteration.
 struct EvalConfig {
   int episodes = 5;        // greedy (D)GPI episodes per evaluation (paper: 5)
@@ -47,7 +47,7 @@ struct EvalConfig {
   void Fields(FieldVisitor& v);
 };
 
-// The algorithm names (DESIGN.md §7), "single" first.
+// The algorithm names (docs/design.md §7), "single" first.
 inline constexpr const char* kAlgorithmSingle = "single";
 std::vector<std::string> AlgorithmNames();
 // True for sfols and rdsfols (the OLS loop), false for the WCPI ones.
@@ -57,7 +57,7 @@ bool IsOlsAlgorithm(std::string_view algorithm);
 std::string ResolvedValueSource(const std::string& algorithm,
                                 const std::string& value_source);
 
-// The learner kind that learner.kind = "auto" stands for (DESIGN.md §7):
+// The learner kind that learner.kind = "auto" stands for (docs/design.md §7):
 // "sfdqn" for sfols and wcpi (SF + GPI), "dsfdqn" for rdsfols and dgpi_wcpi
 // (DSF + DGPI); any other kind is returned unchanged. REQUIRES: with
 // "auto", an outer-loop algorithm (ValidateRunConfig checks it).

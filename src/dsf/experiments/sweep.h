@@ -1,4 +1,4 @@
-// Sweeps (DESIGN.md §9): a grid over config keys expanded into independent
+// Sweeps (docs/design.md §9): a grid over config keys expanded into independent
 // runs with deterministic run-directory names, run one after another, N at
 // a time, or shared among MPI ranks, and summarised in one table.
 //

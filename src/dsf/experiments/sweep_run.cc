@@ -1,6 +1,6 @@
 // Running a sweep (sweep.h): run states, child processes, the MPI share of
 // each rank, and summary.csv. The only file of the project that includes
-// MPI (DESIGN.md §3); the single-run path never sees it.
+// MPI (docs/design.md §3); the single-run path never sees it.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>

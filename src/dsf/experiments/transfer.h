@@ -1,5 +1,5 @@
 // A trained library loaded back from a run directory, and the two things a
-// user does with it (DESIGN.md §7-8):
+// user does with it (docs/design.md §7-8):
 //
 //   Transfer          zero-shot transfer to a new task w: greedy (D)GPI
 //                     episodes of the library on w (`dsf transfer`)

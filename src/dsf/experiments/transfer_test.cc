@@ -1,6 +1,6 @@
 // Loading a trained library from a run directory, zero-shot transfer to a
 // new task and the evaluation protocol on the saved library, checked against
-// Deep Sea Treasure's known front (DESIGN.md §4.1), value iteration on the
+// Deep Sea Treasure's known front (docs/design.md §4.1), value iteration on the
 // model, and the run's own eval.csv.
 #include "dsf/experiments/transfer.h"
 
@@ -66,7 +66,7 @@ class SavedRunTest : public ::testing::Test {
 
 // max over Deep Sea Treasure's ten front points at γ = 0.99 of vᵀw, with
 // v = (T·γ^(n−1), −(1 − γ^n)/(1 − γ)) for treasure T reached in n steps:
-// the optimal value of w, since all ten are on the CCS (DESIGN.md §4.1).
+// the optimal value of w, since all ten are on the CCS (docs/design.md §4.1).
 double DstOptimalValue(const std::vector<double>& w) {
   const int steps[] = {1, 3, 5, 7, 8, 9, 13, 14, 17, 19};
   double best = -std::numeric_limits<double>::infinity();

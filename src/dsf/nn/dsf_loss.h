@@ -1,7 +1,7 @@
 // The DSFDQN losses on tensors (Section 4 and Algorithm 1 of the paper,
-// DESIGN.md §5.2): the quantile Huber loss in its marginal (per-feature) and
-// projected (scalarized with w) forms, and the FQF fraction loss that trains
-// the proposal net (Yang et al. 2019, Proposition 1).
+// docs/design.md §5.2): the quantile Huber loss in its marginal (per-feature)
+// and projected (scalarized with w) forms, and the FQF fraction loss that
+// trains the proposal net (Yang et al. 2019, Proposition 1).
 //
 // Batched counterparts of distributional/quantile_loss.h, with the same
 // semantics: ρ^κ_τ(δ) = |τ − 1{δ < 0}| · L_κ(δ) / κ (κ = 0: the pinball
@@ -50,7 +50,7 @@ torch::Tensor ProjectedQuantileLoss(const torch::Tensor& pred,
                                     const torch::Tensor& target_mass,
                                     const torch::Tensor& w, double kappa);
 
-// Which terms the DSF loss has (DESIGN.md §5.2), named as in configs.
+// Which terms the DSF loss has (docs/design.md §5.2), named as in configs.
 enum class DsfLossKind { kBoth, kMarginal, kProjected };
 StatusOr<DsfLossKind> ParseDsfLossKind(std::string_view name);
 

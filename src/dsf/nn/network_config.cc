@@ -27,7 +27,7 @@ void DsfNetworkConfig::Fields(FieldVisitor& v) {
 void FractionProposalConfig::Fields(FieldVisitor& v) {
   v.Field("hidden", hidden,
           {.help = "width of the proposal net's two hidden layers "
-                   "(DESIGN.md §5.2: 128)",
+                   "(docs/design.md §5.2: 128)",
            .min = 1,
            .max = 65536});
   v.Field("num_fractions", num_fractions,

@@ -17,7 +17,7 @@ struct SfNetworkConfig {
   void Fields(FieldVisitor& v);
 };
 
-// DsfNetwork: IQN-style quantile network over τ, DSFDQN (DESIGN.md §5.2).
+// DsfNetwork: IQN-style quantile network over τ, DSFDQN (docs/design.md §5.2).
 struct DsfNetworkConfig {
   int hidden = 256;      // H, torso, embedding and hidden layer width
   int num_cosines = 64;  // n_cos, cos(π i τ) for i = 1..n_cos (IQN)
@@ -25,11 +25,11 @@ struct DsfNetworkConfig {
 };
 
 // FractionProposalNet: the FQF fraction proposal (Yang et al. 2019;
-// DESIGN.md §5.2).
+// docs/design.md §5.2).
 struct FractionProposalConfig {
-  int hidden = 128;        // width of its two hidden layers (DESIGN.md §5.2)
-  int num_fractions = 32;  // N, fractions proposed per state
-  double lr = 1e-5;        // its own Adam step size (FQF paper)
+  int hidden = 128;  // width of its two hidden layers (docs/design.md §5.2)
+  int num_fractions = 32;     // N, fractions proposed per state
+  double lr = 1e-5;           // its own Adam step size (FQF paper)
   double entropy_coef = 0.0;  // weight of the entropy bonus; 0 turns it off
   void Fields(FieldVisitor& v);
 };

@@ -1,11 +1,12 @@
-// Neural networks of the deep learners (DESIGN.md §5.1, §5.2), in libtorch.
+// Neural networks of the deep learners (docs/design.md §5.1, §5.2), in
+// libtorch.
 //
 //   SfNetwork            MLP(obs → H → ... → H → A·D): successor features ψ.
 //   DsfNetwork           IQN-style quantile network over τ: D_τ(s, a) ∈ R^D.
 //   FractionProposalNet  FQF proposal of the fractions τ from the torso
 //                        embedding (Yang et al. 2019).
 //
-// Shapes use the axis letters of DESIGN.md §2: B batch, A actions, N
+// Shapes use the axis letters of docs/design.md §2: B batch, A actions, N
 // fractions, D feature dim, H hidden width. Every forward checks the shapes
 // (and float dtype) of its inputs on entry and aborts with the offending
 // shape when they are wrong: a wrong shape is a programming error.
@@ -20,7 +21,7 @@
 
 namespace dsf {
 
-// cos(π i τ) for i = 1..n_cos (DESIGN.md §5.2, IQN's embedding).
+// cos(π i τ) for i = 1..n_cos (docs/design.md §5.2, IQN's embedding).
 // REQUIRES: tau [B, N] float, n_cos >= 1. Returns [B, N, n_cos].
 torch::Tensor CosineEmbedding(const torch::Tensor& tau, int n_cos = 64);
 
@@ -50,7 +51,7 @@ class SfNetworkImpl : public torch::nn::Module {
 TORCH_MODULE(SfNetwork);
 
 // ---------------------------------------------------------------------------
-// DSF network (DSFDQN, DESIGN.md §5.2):
+// DSF network (DSFDQN, docs/design.md §5.2):
 //   e   = ReLU(torso(obs))                      [B, H]
 //   c   = ReLU(tau_embedding(cos(π i τ)))       [B, N, H]
 //   h   = ReLU(hidden(e ⊙ c))                   [B, N, H]
@@ -94,7 +95,7 @@ class DsfNetworkImpl : public torch::nn::Module {
 TORCH_MODULE(DsfNetwork);
 
 // ---------------------------------------------------------------------------
-// FQF fraction proposal net (Yang et al. 2019; DESIGN.md §5.2):
+// FQF fraction proposal net (Yang et al. 2019; docs/design.md §5.2):
 // MLP(H → 128 → 128 → N) → softmax → cumulative fractions. It has its own
 // optimizer and is trained only by the fraction loss, so it reads a detached
 // copy of the torso embedding: no gradient flows from it into the torso.

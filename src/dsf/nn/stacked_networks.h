@@ -1,5 +1,5 @@
 // P networks of one architecture stacked along a leading P axis, evaluated
-// for a batch of observations with one batched matmul per layer (DESIGN.md
+// for a batch of observations with one batched matmul per layer (docs/design.md
 // §7: the library is evaluated in one call, not P separate forwards).
 //
 //   StackedSfNetworks   P SfNetworks:  obs [B, O]          → ψ   [P, B, A, D]

@@ -9,7 +9,7 @@
 namespace dsf {
 namespace {
 
-// Reacher shapes (DESIGN.md §4.2) with a narrow hidden layer to stay fast.
+// Reacher shapes (docs/design.md §4.2) with a narrow hidden layer to stay fast.
 constexpr int kObs = 6;
 constexpr int kA = 9;
 constexpr int kD = 4;

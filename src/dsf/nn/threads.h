@@ -1,4 +1,4 @@
-// Thread pools of the deep learners' linear algebra (DESIGN.md §10).
+// Thread pools of the deep learners' linear algebra (docs/design.md §10).
 //
 // libtorch's intra-op pool (OpenMP) and OpenBLAS's own pthread pool are
 // separate: libtorch calls sgemm from inside its pool, so with both above 1

@@ -1,6 +1,6 @@
 // The standard normal distribution: density, CDF Φ and quantile Φ⁻¹, used by
 // Wang's distortion g(u) = Φ(Φ⁻¹(u) + β) (Appendix F.3 of the paper) and by
-// the closed-form tests of every risk operator (DESIGN.md §6).
+// the closed-form tests of every risk operator (docs/design.md §6).
 #ifndef DSF_RISK_NORMAL_H_
 #define DSF_RISK_NORMAL_H_
 

@@ -1,6 +1,6 @@
 // Risk operators φ[·] (Section 3.2 and Appendix F.3 of the paper,
-// DESIGN.md §6): maps from a quantile representation of a distribution to a
-// scalar.
+// docs/design.md §6): maps from a quantile representation of a distribution to
+// a scalar.
 //
 // A distribution is given by values z_k at points τ̂_k of bins [τ_k, τ_{k+1}].
 // Distortion operators (neutral, Wang, CPW, CVaR) return the distorted
@@ -63,7 +63,7 @@ std::vector<std::string> RiskOperatorNames();
 void SortQuantiles(std::span<double> q, int d);
 
 // The risk-adjusted SF vector ρ_φ = Σ_k c_k D_{τ̂_k} [D] of sorted quantiles
-// q [N*D] (DESIGN.md §6). For mean-variance (not linear) it is the mean
+// q [N*D] (docs/design.md §6). For mean-variance (not linear) it is the mean
 // vector.
 std::vector<double> RiskAdjustedVector(const RiskOperator& op,
                                        std::span<const double> q, int d,

@@ -1,5 +1,5 @@
 // DiscreteHopper: Gymnasium's Hopper v4 with a discrete action grid and the
-// three reward features of MO-Gymnasium's mo-hopper (DESIGN.md §4.2).
+// three reward features of MO-Gymnasium's mo-hopper (docs/design.md §4.2).
 //
 // Physics: models/hopper.xml (Gymnasium's geometry, RK4, timestep 0.002),
 // frame_skip 4, so one step lasts dt = 0.008 s. An action is an index into

@@ -12,7 +12,7 @@
 namespace dsf {
 namespace {
 
-// models/hopper.xml: timestep 0.002, frame_skip 4 (DESIGN.md §4.2)
+// models/hopper.xml: timestep 0.002, frame_skip 4 (docs/design.md §4.2)
 constexpr double kDt = 4 * 0.002;
 // rootz's ref in models/hopper.xml: the torso height of the model pose
 constexpr double kZ0 = 1.25;

@@ -123,8 +123,8 @@ StatusOr<std::shared_ptr<const mjModel>> LoadModel(const std::string& file) {
   const std::string key = fs::weakly_canonical(path, ec).string();
 
   // Process state on purpose (besides MuJoCo's own hooks, the only mutable
-  // global of dsf): DESIGN.md §4.2 asks for one shared immutable mjModel per
-  // model file, so environments made independently (by the registry, in any
+  // global of dsf): docs/design.md §4.2 asks for one shared immutable mjModel
+  // per model file, so environments made independently (by the registry, in any
   // order) must find each other's model. The cache holds weak references
   // only, so a model is freed with its last environment, and a mutex guards
   // it because environments may be made on several threads.

@@ -1,4 +1,4 @@
-// MuJoCo handles (DESIGN.md §4.2): one immutable mjModel per model file,
+// MuJoCo handles (docs/design.md §4.2): one immutable mjModel per model file,
 // shared by every environment of the process; one mjData per environment;
 // MuJoCo's warnings and errors turned into failures that carry its message.
 #ifndef DSF_ENVS_MUJOCO_MUJOCO_MODEL_H_

@@ -1,4 +1,4 @@
-// Reacher (DESIGN.md §4.2; MO-Gymnasium's mo-reacher on Gymnasium's
+// Reacher (docs/design.md §4.2; MO-Gymnasium's mo-reacher on Gymnasium's
 // reacher.xml): a planar 2-link arm and four fixed targets.
 //
 // Physics: models/reacher.xml (timestep 0.01, RK4, gear 200), frame_skip 2,

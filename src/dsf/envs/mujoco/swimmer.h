@@ -1,5 +1,5 @@
 // DiscreteSwimmer: Gymnasium's Swimmer v4 with a discrete action grid and
-// six reward features (DESIGN.md §4.2).
+// six reward features (docs/design.md §4.2).
 //
 // Physics: models/swimmer.xml (Gymnasium's geometry, viscosity 0.1, RK4,
 // timestep 0.01), frame_skip 4, so one step lasts dt = 0.04 s. An action is

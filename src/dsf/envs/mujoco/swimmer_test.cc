@@ -11,7 +11,7 @@
 namespace dsf {
 namespace {
 
-// models/swimmer.xml: timestep 0.01, frame_skip 4 (DESIGN.md §4.2)
+// models/swimmer.xml: timestep 0.01, frame_skip 4 (docs/design.md §4.2)
 constexpr double kDt = 4 * 0.01;
 
 std::unique_ptr<Swimmer> MakeTestSwimmer() {
@@ -55,7 +55,7 @@ TEST(Swimmer, FeaturesAreTheRootMotionOverTheStep) {
     const double x = d.qpos[0], y = d.qpos[1];
     env->Step(a, &ts);
     const double u0 = GridControl(a, 0), u1 = GridControl(a, 1);
-    // φ_0 · dt = φ_2 = Δx (DESIGN.md §4.2)
+    // φ_0 · dt = φ_2 = Δx (docs/design.md §4.2)
     ASSERT_NEAR(ts.phi[0] * kDt, ts.phi[2], 1e-9) << t;
     ASSERT_NEAR(ts.phi[1], -(u0 * u0 + u1 * u1), 1e-12) << t;
     ASSERT_EQ(ts.phi[2], d.qpos[0] - x) << t;

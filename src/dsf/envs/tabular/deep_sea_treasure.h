@@ -1,4 +1,4 @@
-// DeepSeaTreasure, convex map (Yang et al. 2019; DESIGN.md §4.1).
+// DeepSeaTreasure, convex map (Yang et al. 2019; docs/design.md §4.1).
 //
 // An 11×11 grid, rows downward from the start at (0, 0). Ten treasures sit
 // on a staircase; the cells below each treasure are sea floor (impassable),
@@ -32,7 +32,7 @@ struct DeepSeaTreasureCell {
   double value;  // φ_0 on arrival
 };
 
-// The ten treasures of the convex map, nearest first (DESIGN.md §4.1).
+// The ten treasures of the convex map, nearest first (docs/design.md §4.1).
 inline constexpr std::array<DeepSeaTreasureCell, 10> kDeepSeaTreasures = {{
     {1, 0, 0.7},
     {2, 1, 8.2},

@@ -1,5 +1,5 @@
 // FourRoom (Barreto et al. 2017, as in the SFOLS reference and
-// MO-Gymnasium's four-room-v0; DESIGN.md §4.1).
+// MO-Gymnasium's four-room-v0; docs/design.md §4.1).
 //
 // A 13×13 grid of four rooms (kFourRoomMap, row 0 at the top): `X` wall,
 // `_` start, `G` goal, `.` free, a digit a shape of type 1, 2 or 3 (feature

@@ -1,4 +1,4 @@
-// Exact oracles on a TabularModel (DESIGN.md §4.1): ψ^π and Q^π by dynamic
+// Exact oracles on a TabularModel (docs/design.md §4.1): ψ^π and Q^π by dynamic
 // programming, the optimal policy for any w by value iteration, and Monte
 // Carlo samples of the discounted feature sum for the return distribution.
 //

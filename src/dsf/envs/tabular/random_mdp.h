@@ -1,5 +1,5 @@
 // Random finite MDPs from a seed, with stochastic transitions and stochastic
-// features (DESIGN.md §4.1), for learner tests against the exact oracles.
+// features (docs/design.md §4.1), for learner tests against the exact oracles.
 //
 // Construction, all draws from Rng(seed) in the order (s, a):
 //   - successors: `branches` distinct next states drawn uniformly without
