@@ -12,6 +12,7 @@
 #include "dsf/agents/sfdqn.h"
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
+#include "dsf/core/check.h"
 #include "dsf/envs/tabular/tabular_model.h"
 
 namespace dsf {
@@ -177,70 +178,189 @@ void DsfdqnConfig::Fields(FieldVisitor& v) {
 
 namespace {
 
-using Factory = std::function<std::unique_ptr<Learner>(
-    const LearnerConfig&, const EnvSpec&, const TabularModel*,
-    const RiskOperator&)>;
+// "4.1 GiB", "2.1 MiB", "512 bytes".
+std::string Bytes(double bytes) {
+  char buf[48];
+  if (bytes >= (1 << 30)) {
+    std::snprintf(buf, sizeof(buf), "%.3g GiB", bytes / (1 << 30));
+  } else if (bytes >= (1 << 20)) {
+    std::snprintf(buf, sizeof(buf), "%.3g MiB", bytes / (1 << 20));
+  } else if (bytes >= 1024) {
+    std::snprintf(buf, sizeof(buf), "%.3g KiB", bytes / 1024);
+  } else {
+    std::snprintf(buf, sizeof(buf), "%.0f bytes", bytes);
+  }
+  return buf;
+}
 
+std::string Count(double n) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.4g", n);
+  return buf;
+}
+
+// Parameters of a fully connected layer in -> out.
+double Linear(double in, double out) { return in * out + out; }
+
+// The parts of a LearnerFootprint, each with its size and how it is made.
+class Footprint {
+ public:
+  explicit Footprint(const EnvSpec& spec) : spec_(spec) {}
+
+  // A table of `entries` doubles and one visit count per (s, a).
+  void Table(double entries, const std::string& shape) {
+    Add("table",
+        entries * sizeof(double) +
+            double(spec_.num_states) * spec_.num_actions * sizeof(int64_t),
+        shape + " = " + Count(entries) + " doubles");
+  }
+  // A network of `params` floats as a deep learner holds it: online and
+  // target copies, the gradient and Adam's two moments.
+  void Networks(double params, const std::string& what) {
+    constexpr double kCopies = 5;
+    Add(what, kCopies * params * sizeof(float),
+        Count(kCopies) + " x " + Count(params) + " floats");
+  }
+  void Replay(const ReplayConfig& r) {
+    Add("replay buffer",
+        ReplayBuffer::BytesFor(r, spec_.obs_dim, spec_.feature_dim),
+        Count(static_cast<double>(r.capacity)) + " transitions");
+  }
+  LearnerFootprint Done() { return std::move(f_); }
+
+ private:
+  void Add(const std::string& what, double bytes, const std::string& how) {
+    f_.bytes += bytes;
+    f_.parts += (f_.parts.empty() ? "" : ", ") + what + " " + Bytes(bytes) +
+                " (" + how + ")";
+  }
+  const EnvSpec& spec_;
+  LearnerFootprint f_;
+};
+
+// One row of the registry: a learner kind, what it needs of the
+// environment, its checks beyond each field's range, what it allocates and
+// how it is made (docs/adding_a_learner.md).
 struct LearnerEntry {
   LearnerInfo info;
-  bool needs_model;   // needs the environment's TabularModel
-  bool needs_states;  // needs tabular states (EnvSpec::num_states > 0)
-  Factory make;
+  bool needs_model = false;   // needs the environment's TabularModel
+  bool needs_states = false;  // needs tabular states (EnvSpec::num_states > 0)
+  // cross-field checks of its config section; nullptr = none
+  std::function<Status(const LearnerConfig&)> validate;
+  // its parts for EstimateLearnerFootprint
+  std::function<void(const LearnerConfig&, const EnvSpec&, Footprint&)>
+      footprint;
+  std::function<std::unique_ptr<Learner>(const LearnerConfig&, const EnvSpec&,
+                                         const TabularModel*,
+                                         const RiskOperator&)>
+      make;
 };
 
 // The one registry table of learner kinds.
 const std::vector<LearnerEntry>& Registry() {
   static const std::vector<LearnerEntry> entries = {
-      {{"exact", "value iteration on the tabular model: the ground truth",
-        false},
-       true,
-       true,
-       [](const LearnerConfig& c, const EnvSpec& spec,
-          const TabularModel* model, const RiskOperator&) {
-         return std::unique_ptr<Learner>(
-             new ExactLearner(c.exact, spec, *model));
-       }},
-      {{"tabular_sf",
-        "tabular successor features, SF Q-learning (Barreto et al. 2017)",
-        false},
-       false,
-       true,
-       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
-          const RiskOperator&) {
-         return std::unique_ptr<Learner>(
-             new TabularSfLearner(c.tabular_sf, spec));
-       }},
-      {{"tabular_dsf",
-        "tabular distributional SFs, N quantiles x D features per (s,a) "
-        "(Algorithm 1)",
-        true},
-       false,
-       true,
-       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
-          const RiskOperator& risk) {
-         return std::unique_ptr<Learner>(
-             new TabularDsfLearner(c.tabular_dsf, spec, risk));
-       }},
-      {{"sfdqn",
-        "deep successor features, SFDQN (Barreto et al. 2017), libtorch",
-        false},
-       false,
-       false,
-       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
-          const RiskOperator&) {
-         return std::unique_ptr<Learner>(new SfdqnLearner(c.sfdqn, spec));
-       }},
-      {{"dsfdqn",
-        "deep distributional SFs, DSFDQN (Algorithm 1) with "
-        "fixed/sampled/proposed fractions, libtorch",
-        true},
-       false,
-       false,
-       [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
-          const RiskOperator& risk) {
-         return std::unique_ptr<Learner>(
-             new DsfdqnLearner(c.dsfdqn, spec, risk));
-       }},
+      {.info = {.kind = "exact",
+                .help = "value iteration on the tabular model: the ground "
+                        "truth",
+                .distributional = false},
+       .needs_model = true,
+       .needs_states = true,
+       .footprint =
+           [](const LearnerConfig&, const EnvSpec& spec, Footprint& f) {
+             f.Table(
+                 double(spec.num_states) * spec.num_actions * spec.feature_dim,
+                 "states x actions x features");
+           },
+       .make =
+           [](const LearnerConfig& c, const EnvSpec& spec,
+              const TabularModel* model, const RiskOperator&) {
+             return std::unique_ptr<Learner>(
+                 new ExactLearner(c.exact, spec, *model));
+           }},
+      {.info = {.kind = "tabular_sf",
+                .help = "tabular successor features, SF Q-learning (Barreto "
+                        "et al. 2017)",
+                .distributional = false},
+       .needs_states = true,
+       .footprint =
+           [](const LearnerConfig&, const EnvSpec& spec, Footprint& f) {
+             f.Table(
+                 double(spec.num_states) * spec.num_actions * spec.feature_dim,
+                 "states x actions x features");
+           },
+       .make =
+           [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+              const RiskOperator&) {
+             return std::unique_ptr<Learner>(
+                 new TabularSfLearner(c.tabular_sf, spec));
+           }},
+      {.info = {.kind = "tabular_dsf",
+                .help = "tabular distributional SFs, N quantiles x D "
+                        "features per (s,a) (Algorithm 1)",
+                .distributional = true},
+       .needs_states = true,
+       .footprint =
+           [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
+             f.Table(double(spec.num_states) * spec.num_actions *
+                         spec.feature_dim * c.tabular_dsf.num_quantiles,
+                     "states x actions x features x quantiles");
+           },
+       .make =
+           [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+              const RiskOperator& risk) {
+             return std::unique_ptr<Learner>(
+                 new TabularDsfLearner(c.tabular_dsf, spec, risk));
+           }},
+      {.info = {.kind = "sfdqn",
+                .help = "deep successor features, SFDQN (Barreto et al. "
+                        "2017), libtorch",
+                .distributional = false},
+       .footprint =
+           [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
+             const SfNetworkConfig& n = c.sfdqn.network;
+             double params =
+                 Linear(spec.obs_dim, n.hidden) +
+                 Linear(n.hidden, spec.num_actions * spec.feature_dim);
+             for (int l = 1; l < n.hidden_layers; ++l) {
+               params += Linear(n.hidden, n.hidden);
+             }
+             f.Networks(params, "ψ networks");
+             f.Replay(c.sfdqn.train.replay);
+           },
+       .make =
+           [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+              const RiskOperator&) {
+             return std::unique_ptr<Learner>(new SfdqnLearner(c.sfdqn, spec));
+           }},
+      {.info = {.kind = "dsfdqn",
+                .help = "deep distributional SFs, DSFDQN (Algorithm 1) with "
+                        "fixed/sampled/proposed fractions, libtorch",
+                .distributional = true},
+       .validate =
+           [](const LearnerConfig& c) {
+             return ValidateDsfdqnConfig(c.dsfdqn);
+           },
+       .footprint =
+           [](const LearnerConfig& config, const EnvSpec& spec, Footprint& f) {
+             const DsfdqnConfig& c = config.dsfdqn;
+             const double h = c.network.hidden;
+             double params = Linear(spec.obs_dim, h) +
+                             Linear(c.network.num_cosines, h) + Linear(h, h) +
+                             Linear(h, spec.num_actions * spec.feature_dim);
+             if (c.fractions == "proposed") {
+               const double p = c.proposal.hidden;
+               params +=
+                   Linear(h, p) + Linear(p, p) + Linear(p, c.num_quantiles);
+             }
+             f.Networks(params, "quantile networks");
+             f.Replay(c.train.replay);
+           },
+       .make =
+           [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
+              const RiskOperator& risk) {
+             return std::unique_ptr<Learner>(
+                 new DsfdqnLearner(c.dsfdqn, spec, risk));
+           }},
   };
   return entries;
 }
@@ -267,84 +387,16 @@ const LearnerEntry* FindEntry(const std::string& kind) {
   return nullptr;
 }
 
-// "4.1 GiB", "2.1 MiB", "512 bytes".
-std::string Bytes(double bytes) {
-  char buf[48];
-  if (bytes >= (1 << 30)) {
-    std::snprintf(buf, sizeof(buf), "%.3g GiB", bytes / (1 << 30));
-  } else if (bytes >= (1 << 20)) {
-    std::snprintf(buf, sizeof(buf), "%.3g MiB", bytes / (1 << 20));
-  } else if (bytes >= 1024) {
-    std::snprintf(buf, sizeof(buf), "%.3g KiB", bytes / 1024);
-  } else {
-    std::snprintf(buf, sizeof(buf), "%.0f bytes", bytes);
-  }
-  return buf;
-}
-
-std::string Count(double n) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.4g", n);
-  return buf;
-}
-
-// Parameters of a fully connected layer in -> out.
-double Linear(double in, double out) { return in * out + out; }
-
-// A network of `params` floats as a learner holds it: online and target
-// copies, the gradient and Adam's two moments.
-constexpr double kNetworkCopies = 5;
-
 }  // namespace
 
 LearnerFootprint EstimateLearnerFootprint(const LearnerConfig& config,
                                           const EnvSpec& spec) {
-  const double s = spec.num_states, a = spec.num_actions,
-               d = spec.feature_dim, o = spec.obs_dim;
-  LearnerFootprint f;
-  const auto add = [&f](const std::string& what, double bytes,
-                        const std::string& how) {
-    f.bytes += bytes;
-    f.parts += (f.parts.empty() ? "" : ", ") + what + " " + Bytes(bytes) +
-               " (" + how + ")";
-  };
-  const auto table = [&](double entries, const std::string& shape) {
-    // the value table and one visit count per (s, a)
-    add("table", entries * sizeof(double) + s * a * sizeof(int64_t),
-        shape + " = " + Count(entries) + " doubles");
-  };
-  const auto networks = [&](double params, const std::string& what) {
-    add(what, kNetworkCopies * params * sizeof(float),
-        Count(kNetworkCopies) + " x " + Count(params) + " floats");
-  };
-  const auto replay = [&](const ReplayConfig& r) {
-    add("replay buffer", ReplayBuffer::BytesFor(r, spec.obs_dim, spec.feature_dim),
-        Count(static_cast<double>(r.capacity)) + " transitions");
-  };
-  if (config.kind == "exact" || config.kind == "tabular_sf") {
-    table(s * a * d, "states x actions x features");
-  } else if (config.kind == "tabular_dsf") {
-    table(s * a * d * config.tabular_dsf.num_quantiles,
-          "states x actions x features x quantiles");
-  } else if (config.kind == "sfdqn") {
-    const SfNetworkConfig& n = config.sfdqn.network;
-    double params = Linear(o, n.hidden) + Linear(n.hidden, a * d);
-    for (int l = 1; l < n.hidden_layers; ++l) params += Linear(n.hidden, n.hidden);
-    networks(params, "ψ networks");
-    replay(config.sfdqn.train.replay);
-  } else if (config.kind == "dsfdqn") {
-    const DsfdqnConfig& c = config.dsfdqn;
-    const double h = c.network.hidden;
-    double params = Linear(o, h) + Linear(c.network.num_cosines, h) +
-                    Linear(h, h) + Linear(h, a * d);
-    if (c.fractions == "proposed") {
-      const double p = c.proposal.hidden;
-      params += Linear(h, p) + Linear(p, p) + Linear(p, c.num_quantiles);
-    }
-    networks(params, "quantile networks");
-    replay(c.train.replay);
-  }
-  return f;
+  const LearnerEntry* entry = FindEntry(config.kind);
+  DSF_CHECK_MSG(entry != nullptr,
+                "EstimateLearnerFootprint of an unknown kind");
+  Footprint f(spec);
+  entry->footprint(config, spec, f);
+  return f.Done();
 }
 
 void LearnerConfig::Fields(FieldVisitor& v) {
@@ -398,9 +450,9 @@ Status ValidateLearner(const LearnerConfig& config, const EnvSpec& spec,
   const Status fields =
       ValidateFields([&](FieldVisitor& v) { copy.Fields(v); });
   if (!fields.ok()) return fields.WithContext("learner config");
-  if (config.kind == "dsfdqn") {
-    const Status dsfdqn = ValidateDsfdqnConfig(config.dsfdqn);
-    if (!dsfdqn.ok()) return dsfdqn.WithContext("learner config");
+  if (entry->validate) {
+    const Status checked = entry->validate(config);
+    if (!checked.ok()) return checked.WithContext("learner config");
   }
 
   // The environment can serve this kind.
@@ -449,9 +501,11 @@ Status ValidateLearner(const LearnerConfig& config, const EnvSpec& spec,
   return Status::Ok();
 }
 
-StatusOr<std::unique_ptr<Learner>> MakeLearner(
-    const LearnerConfig& config, const EnvSpec& spec, const TabularModel* model,
-    const RiskOperator& risk, double max_bytes) {
+StatusOr<std::unique_ptr<Learner>> MakeLearner(const LearnerConfig& config,
+                                               const EnvSpec& spec,
+                                               const TabularModel* model,
+                                               const RiskOperator& risk,
+                                               double max_bytes) {
   DSF_RETURN_IF_ERROR(ValidateLearner(config, spec, model, max_bytes));
   return FindEntry(config.kind)->make(config, spec, model, risk);
 }
