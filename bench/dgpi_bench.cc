@@ -69,32 +69,23 @@ struct Setup {
   std::unique_ptr<RiskOperator> risk;
 };
 
-// The thread setting of the header, once per process.
-void SetThreads() {
-  static const bool done = [] {
-    TorchThreadsConfig config;
-    if (const char* v = std::getenv("DSF_INTRA_OP"))
-      config.intra_op = std::atoi(v);
-    if (const char* v = std::getenv("DSF_OPENBLAS"))
-      config.openblas = std::atoi(v);
-    SetTorchThreads(config);
-    return true;
-  }();
-  (void)done;
-}
+// The library a benchmark evaluates: SF networks (GPI, neutral), DSF
+// networks at K midpoints or FQF networks at their proposals (DGPI,
+// CVaR(0.25)).
+enum class Library { kSf, kDsf, kFqf };
 
-Setup MakeSetup(bool distributional, int p, int b, bool fqf = false) {
-  SetThreads();
+Setup MakeSetup(Library kind, int p, int b) {
+  bench::SetBenchThreads();
   Setup s;
   for (int i = 0; i < p; ++i) {
     SeedTorchForTask(1, i);
-    if (fqf) {
+    if (kind == Library::kFqf) {
       FractionProposalConfig proposal;
       proposal.num_fractions = kK;
       s.owned.push_back(std::make_unique<DsfNetPolicy>(
           DsfNetwork(kObs, kA, kD), std::vector<double>(kD, 0.25),
           FractionProposalNet(kH, proposal)));
-    } else if (distributional) {
+    } else if (kind == Library::kDsf) {
       s.owned.push_back(std::make_unique<DsfNetPolicy>(
           DsfNetwork(kObs, kA, kD), std::vector<double>(kD, 0.25), kK));
     } else {
@@ -111,7 +102,8 @@ Setup MakeSetup(bool distributional, int p, int b, bool fqf = false) {
     s.obs_list.push_back(o);
   }
   s.risk = std::move(
-      MakeRiskOperator(distributional ? "cvar(0.25)" : "neutral").value());
+      MakeRiskOperator(kind == Library::kSf ? "neutral" : "cvar(0.25)")
+          .value());
   return s;
 }
 
@@ -137,6 +129,57 @@ double SfFlops(double b) {
   return b * 2.0 * (kObs * kH + kH * kH + kH * kA * kD);
 }
 
+// FLOPs of one policy of `kind` at batch b; `shared_embedding`: the
+// batched DSF path embeds the K midpoints once for the whole stack.
+double PolicyFlops(Library kind, double b, bool shared_embedding) {
+  switch (kind) {
+    case Library::kSf:
+      return SfFlops(b);
+    case Library::kDsf:
+      return DsfFlops(b, !shared_embedding);
+    case Library::kFqf:
+      return FqfFlops(b);
+  }
+  return 0;
+}
+
+// The batched evaluator over the whole library at batch b.
+void Batched(benchmark::State& state, Library kind) {
+  const int p = state.range(0), b = state.range(1);
+  Setup s = MakeSetup(kind, p, b);
+  BatchedGpiEvaluator gpi;
+  std::vector<GpiChoice> out(b);
+  if (!gpi.Sync(s.policies)) {
+    state.SkipWithError("the library did not stack");
+    return;
+  }
+  gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);  // warm buffers
+  for (auto _ : state) {
+    gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  bench::ReportFlops(state,
+                     p * PolicyFlops(kind, b, /*shared_embedding=*/true));
+}
+
+// GpiEvaluator's per-policy path (what a mixed library takes) at batch 1.
+void PerPolicyPath(benchmark::State& state, Library kind) {
+  const int p = state.range(0);
+  Setup s = MakeSetup(kind, p, 1);
+  GpiEvaluator gpi(kA, kD);
+  std::vector<double> values(static_cast<size_t>(p) * kA);
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      gpi.ActionValues(*s.policies[i], s.obs_list[0], s.w, *s.risk,
+                       std::span<double>(values).subspan(i * kA, kA));
+    }
+    const GpiChoice c = GpiArgmax(values, p, kA);
+    benchmark::DoNotOptimize(c.action);
+  }
+  bench::ReportFlops(state,
+                     p * PolicyFlops(kind, 1, /*shared_embedding=*/false));
+}
+
 // One policy's values one [B, 1, A] into slot i of values [B, P, A].
 void ScatterPolicy(std::span<const double> one, int i, int p, int b,
                    std::span<double> values) {
@@ -155,22 +198,11 @@ void ChooseEach(std::span<const double> values, int p, int b,
   }
 }
 
-void BM_DgpiBatched(benchmark::State& state) {
-  const int p = state.range(0), b = state.range(1);
-  Setup s = MakeSetup(true, p, b);
-  BatchedGpiEvaluator gpi;
-  std::vector<GpiChoice> out(b);
-  gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);  // sync, warm buffers
-  for (auto _ : state) {
-    gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
-    benchmark::DoNotOptimize(out.data());
-  }
-  bench::ReportFlops(state, p * DsfFlops(b, false));
-}
+void BM_DgpiBatched(benchmark::State& state) { Batched(state, Library::kDsf); }
 
 void BM_DgpiSeparate(benchmark::State& state) {
   const int p = state.range(0), b = state.range(1);
-  Setup s = MakeSetup(true, p, b);
+  Setup s = MakeSetup(Library::kDsf, p, b);
   const Fractions& f = s.policies[0]->EvalFractions();
   const BinWeightCache weights(*s.risk, f.tau, f.tau_hat);
   std::vector<double> one(static_cast<size_t>(b) * kA);         // [B, 1, A]
@@ -196,41 +228,16 @@ void BM_DgpiSeparate(benchmark::State& state) {
 }
 
 void BM_DgpiPerPolicyPath(benchmark::State& state) {
-  const int p = state.range(0);
-  Setup s = MakeSetup(true, p, 1);
-  GpiEvaluator gpi(kA, kD);
-  std::vector<double> values(static_cast<size_t>(p) * kA);
-  for (auto _ : state) {
-    for (int i = 0; i < p; ++i) {
-      gpi.ActionValues(*s.policies[i], s.obs_list[0], s.w, *s.risk,
-                       std::span<double>(values).subspan(i * kA, kA));
-    }
-    const GpiChoice c = GpiArgmax(values, p, kA);
-    benchmark::DoNotOptimize(c.action);
-  }
-  bench::ReportFlops(state, p * DsfFlops(1, true));
+  PerPolicyPath(state, Library::kDsf);
 }
 
 void BM_DgpiFqfBatched(benchmark::State& state) {
-  const int p = state.range(0), b = state.range(1);
-  Setup s = MakeSetup(true, p, b, /*fqf=*/true);
-  BatchedGpiEvaluator gpi;
-  std::vector<GpiChoice> out(b);
-  if (!gpi.Sync(s.policies)) {
-    state.SkipWithError("the FQF library did not stack");
-    return;
-  }
-  gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);  // warm buffers
-  for (auto _ : state) {
-    gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
-    benchmark::DoNotOptimize(out.data());
-  }
-  bench::ReportFlops(state, p * FqfFlops(b));
+  Batched(state, Library::kFqf);
 }
 
 void BM_DgpiFqfSeparate(benchmark::State& state) {
   const int p = state.range(0), b = state.range(1);
-  Setup s = MakeSetup(true, p, b, /*fqf=*/true);
+  Setup s = MakeSetup(Library::kFqf, p, b);
   std::vector<double> one(static_cast<size_t>(b) * kA);         // [B, 1, A]
   std::vector<double> values(static_cast<size_t>(b) * p * kA);  // [B, P, A]
   std::vector<double> tau(static_cast<size_t>(b) * (kK + 1));
@@ -258,22 +265,11 @@ void BM_DgpiFqfSeparate(benchmark::State& state) {
   bench::ReportFlops(state, p * FqfFlops(b));
 }
 
-void BM_GpiBatched(benchmark::State& state) {
-  const int p = state.range(0), b = state.range(1);
-  Setup s = MakeSetup(false, p, b);
-  BatchedGpiEvaluator gpi;
-  std::vector<GpiChoice> out(b);
-  gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
-  for (auto _ : state) {
-    gpi.Choose(s.policies, s.obs, s.w, *s.risk, out);
-    benchmark::DoNotOptimize(out.data());
-  }
-  bench::ReportFlops(state, p * SfFlops(b));
-}
+void BM_GpiBatched(benchmark::State& state) { Batched(state, Library::kSf); }
 
 void BM_GpiSeparate(benchmark::State& state) {
   const int p = state.range(0), b = state.range(1);
-  Setup s = MakeSetup(false, p, b);
+  Setup s = MakeSetup(Library::kSf, p, b);
   std::vector<double> one(static_cast<size_t>(b) * kA);
   std::vector<double> values(static_cast<size_t>(b) * p * kA);
   std::vector<GpiChoice> out(b);
@@ -293,19 +289,7 @@ void BM_GpiSeparate(benchmark::State& state) {
 }
 
 void BM_GpiPerPolicyPath(benchmark::State& state) {
-  const int p = state.range(0);
-  Setup s = MakeSetup(false, p, 1);
-  GpiEvaluator gpi(kA, kD);
-  std::vector<double> values(static_cast<size_t>(p) * kA);
-  for (auto _ : state) {
-    for (int i = 0; i < p; ++i) {
-      gpi.ActionValues(*s.policies[i], s.obs_list[0], s.w, *s.risk,
-                       std::span<double>(values).subspan(i * kA, kA));
-    }
-    const GpiChoice c = GpiArgmax(values, p, kA);
-    benchmark::DoNotOptimize(c.action);
-  }
-  bench::ReportFlops(state, p * SfFlops(1));
+  PerPolicyPath(state, Library::kSf);
 }
 
 void LibraryArgs(benchmark::internal::Benchmark* b) {

@@ -74,10 +74,7 @@ double UpdateFlops(bool proposed) {
 }
 
 void BM_DsfUpdate(benchmark::State& state, const std::string& fractions) {
-  TorchThreadsConfig threads;
-  if (const char* v = std::getenv("DSF_INTRA_OP")) threads.intra_op = std::atoi(v);
-  if (const char* v = std::getenv("DSF_OPENBLAS")) threads.openblas = std::atoi(v);
-  SetTorchThreads(threads);
+  const TorchThreadsConfig& threads = bench::SetBenchThreads();
   state.counters["intra_op"] = threads.intra_op;
   state.counters["openblas"] = threads.openblas;
   const auto risk = std::move(MakeRiskOperator("neutral").value());

@@ -1,7 +1,13 @@
-// Achieved GFLOP/s next to the machine's measured sgemm peak (docs/design.md
-// §10), for the deep-learner benchmarks.
+// What every deep-learner benchmark shares: its thread setting, and the
+// achieved GFLOP/s next to the machine's measured sgemm peak
+// (docs/design.md §10).
 //
+//   const TorchThreadsConfig& threads = SetBenchThreads();
 //   ReportFlops(state, flops_per_iteration);
+//
+// SetBenchThreads: TorchThreadsConfig's defaults, or DSF_INTRA_OP /
+// DSF_OPENBLAS from the environment, applied once per process (so that
+// every variant of a comparison runs under one setting).
 //
 // adds counters "GFLOP/s" (flops_per_iteration per iteration, as a rate)
 // and "sgemm_peak_GFLOP/s" (a 1024×1024×1024 libtorch matmul, measured once
@@ -13,8 +19,24 @@
 #include <torch/torch.h>
 
 #include <chrono>
+#include <cstdlib>
+
+#include "dsf/nn/threads.h"
 
 namespace dsf::bench {
+
+inline const TorchThreadsConfig& SetBenchThreads() {
+  static const TorchThreadsConfig threads = [] {
+    TorchThreadsConfig config;
+    if (const char* v = std::getenv("DSF_INTRA_OP"))
+      config.intra_op = std::atoi(v);
+    if (const char* v = std::getenv("DSF_OPENBLAS"))
+      config.openblas = std::atoi(v);
+    SetTorchThreads(config);
+    return config;
+  }();
+  return threads;
+}
 
 // The best of 5 timed 1024³ sgemms after a warm-up, in GFLOP/s.
 inline double SgemmPeakGflops() {
@@ -29,9 +51,9 @@ inline double SgemmPeakGflops() {
     for (int i = 0; i < 5; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       torch::mm_out(c, a, b);
-      const double s = std::chrono::duration<double>(
-                           std::chrono::steady_clock::now() - t0)
-                           .count();
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+              .count();
       if (s < best) best = s;
     }
     return 2.0 * n * n * n / best / 1e9;

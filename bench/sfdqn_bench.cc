@@ -32,19 +32,6 @@
 namespace dsf {
 namespace {
 
-void SetThreadsOnce() {
-  static const bool done = [] {
-    TorchThreadsConfig threads;
-    if (const char* s = std::getenv("DSF_INTRA_OP"))
-      threads.intra_op = std::atoi(s);
-    if (const char* s = std::getenv("DSF_OPENBLAS"))
-      threads.openblas = std::atoi(s);
-    SetTorchThreads(threads);
-    return true;
-  }();
-  (void)done;
-}
-
 // The Reacher defaults of docs/design.md §5 (all SfdqnConfig defaults).
 SfdqnConfig ReacherDefaults(int64_t capacity) {
   SfdqnConfig config;
@@ -82,7 +69,7 @@ double UpdateFlops(int b, int o, int a, int d, int h, int layers) {
 }
 
 void BM_SfdqnUpdate(benchmark::State& state) {
-  SetThreadsOnce();
+  bench::SetBenchThreads();
   EnvSpec spec;
   spec.name = "reacher";
   spec.obs_dim = 6;
@@ -149,7 +136,7 @@ GpiFixture& FourRoomFixture() {
 // One TrainTask of state.range(0) steps per iteration (BeginTask's fresh
 // network and Adam included, amortized over the steps).
 void BM_SfdqnGpiFourRoom(benchmark::State& state) {
-  SetThreadsOnce();
+  bench::SetBenchThreads();
   GpiFixture& f = FourRoomFixture();
   TrainTaskConfig train;
   train.steps = state.range(0);
