@@ -256,6 +256,12 @@ struct LearnerEntry {
       make;
 };
 
+// A ψ table: S·A·D doubles (the exact and tabular SF learners).
+void SfTableFootprint(const LearnerConfig&, const EnvSpec& spec, Footprint& f) {
+  f.Table(double(spec.num_states) * spec.num_actions * spec.feature_dim,
+          "states x actions x features");
+}
+
 // The one registry table of learner kinds.
 const std::vector<LearnerEntry>& Registry() {
   static const std::vector<LearnerEntry> entries = {
@@ -265,12 +271,7 @@ const std::vector<LearnerEntry>& Registry() {
                 .distributional = false},
        .needs_model = true,
        .needs_states = true,
-       .footprint =
-           [](const LearnerConfig&, const EnvSpec& spec, Footprint& f) {
-             f.Table(
-                 double(spec.num_states) * spec.num_actions * spec.feature_dim,
-                 "states x actions x features");
-           },
+       .footprint = SfTableFootprint,
        .make =
            [](const LearnerConfig& c, const EnvSpec& spec,
               const TabularModel* model, const RiskOperator&) {
@@ -282,12 +283,7 @@ const std::vector<LearnerEntry>& Registry() {
                         "et al. 2017)",
                 .distributional = false},
        .needs_states = true,
-       .footprint =
-           [](const LearnerConfig&, const EnvSpec& spec, Footprint& f) {
-             f.Table(
-                 double(spec.num_states) * spec.num_actions * spec.feature_dim,
-                 "states x actions x features");
-           },
+       .footprint = SfTableFootprint,
        .make =
            [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
               const RiskOperator&) {

@@ -3,37 +3,34 @@ add_executable(dsf main.cc)
 target_link_libraries(dsf PRIVATE dsf_experiments CLI11::CLI11)
 set_target_properties(dsf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
+# dsf_binary_test(NAME SOURCES ... DEPS ...): a test of the real `dsf`
+# binary (its path in DSF_BINARY, built first; binary_test.h).
+function(dsf_binary_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  dsf_test(${name} SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
+  if(TARGET ${name})
+    target_compile_definitions(${name} PRIVATE DSF_BINARY="$<TARGET_FILE:dsf>")
+    add_dependencies(${name} dsf)
+  endif()
+endfunction()
+
 # Runs the real binary: exit codes and messages for bad input, and a smoke
 # run of the main job with a tiny budget.
-dsf_test(dsf_cli_test SOURCES cli_test.cc DEPS dsf_experiments)
-if(TARGET dsf_cli_test)
-  target_compile_definitions(dsf_cli_test PRIVATE DSF_BINARY="$<TARGET_FILE:dsf>")
-  add_dependencies(dsf_cli_test dsf)
-endif()
+dsf_binary_test(dsf_cli_test SOURCES cli_test.cc DEPS dsf_experiments)
 
 # `dsf sweep` through the real binary: a tabular sweep run, re-run, killed
 # and resumed, with and without mpirun (the MPI test skips only in a build
 # without MPI).
 target_link_libraries(dsf PRIVATE dsf_sweep)
-dsf_test(dsf_sweep_cli_test SOURCES sweep_cli_test.cc DEPS dsf_sweep)
-if(TARGET dsf_sweep_cli_test)
+dsf_binary_test(dsf_sweep_cli_test SOURCES sweep_cli_test.cc DEPS dsf_sweep)
+if(TARGET dsf_sweep_cli_test AND MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
   target_compile_definitions(dsf_sweep_cli_test PRIVATE
-                             DSF_BINARY="$<TARGET_FILE:dsf>")
-  if(MPI_C_FOUND AND MPIEXEC_EXECUTABLE)
-    target_compile_definitions(dsf_sweep_cli_test PRIVATE
-                               DSF_MPIEXEC="${MPIEXEC_EXECUTABLE}")
-  endif()
-  add_dependencies(dsf_sweep_cli_test dsf)
+                             DSF_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
 
 # `dsf transfer`, `dsf eval` and `dsf plot` through the real binary
 # (plot_cli_test.cc).
-dsf_test(dsf_plot_cli_test SOURCES plot_cli_test.cc DEPS dsf_experiments)
-if(TARGET dsf_plot_cli_test)
-  target_compile_definitions(dsf_plot_cli_test PRIVATE
-                             DSF_BINARY="$<TARGET_FILE:dsf>")
-  add_dependencies(dsf_plot_cli_test dsf)
-endif()
+dsf_binary_test(dsf_plot_cli_test SOURCES plot_cli_test.cc DEPS dsf_experiments)
 
 # Hostile input through the real binary (issue 12): one case per kind of
 # bad input or fault, each refused with exit code 2 and a message that
@@ -57,9 +54,5 @@ endif()
 # The reliability guarantees through the real binary (README): locks,
 # resuming a finished run, verified checkpoints, the memory limit, config
 # files that are not regular or too large, command-line words.
-dsf_test(dsf_reliability_test SOURCES reliability_test.cc DEPS dsf_experiments)
-if(TARGET dsf_reliability_test)
-  target_compile_definitions(dsf_reliability_test PRIVATE
-                             DSF_BINARY="$<TARGET_FILE:dsf>")
-  add_dependencies(dsf_reliability_test dsf)
-endif()
+dsf_binary_test(dsf_reliability_test SOURCES reliability_test.cc
+                DEPS dsf_experiments)
