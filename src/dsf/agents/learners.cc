@@ -247,6 +247,8 @@ struct LearnerEntry {
   bool needs_states = false;  // needs tabular states (EnvSpec::num_states > 0)
   // cross-field checks of its config section; nullptr = none
   std::function<Status(const LearnerConfig&)> validate;
+  // N of the policies it hands over (Policy::NumQuantiles); nullptr = 0
+  std::function<int(const LearnerConfig&)> policy_quantiles;
   // its parts for EstimateLearnerFootprint
   std::function<void(const LearnerConfig&, const EnvSpec&, Footprint&)>
       footprint;
@@ -295,6 +297,8 @@ const std::vector<LearnerEntry>& Registry() {
                         "features per (s,a) (Algorithm 1)",
                 .distributional = true},
        .needs_states = true,
+       .policy_quantiles =
+           [](const LearnerConfig& c) { return c.tabular_dsf.num_quantiles; },
        .footprint =
            [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
              f.Table(double(spec.num_states) * spec.num_actions *
@@ -336,6 +340,8 @@ const std::vector<LearnerEntry>& Registry() {
            [](const LearnerConfig& c) {
              return ValidateDsfdqnConfig(c.dsfdqn);
            },
+       .policy_quantiles =
+           [](const LearnerConfig& c) { return c.dsfdqn.eval_quantiles; },
        .footprint =
            [](const LearnerConfig& config, const EnvSpec& spec, Footprint& f) {
              const DsfdqnConfig& c = config.dsfdqn;
@@ -384,6 +390,12 @@ const LearnerEntry* FindEntry(const std::string& kind) {
 }
 
 }  // namespace
+
+int PolicyQuantiles(const LearnerConfig& config) {
+  const LearnerEntry* entry = FindEntry(config.kind);
+  DSF_CHECK_MSG(entry != nullptr, "PolicyQuantiles of an unknown kind");
+  return entry->policy_quantiles ? entry->policy_quantiles(config) : 0;
+}
 
 LearnerFootprint EstimateLearnerFootprint(const LearnerConfig& config,
                                           const EnvSpec& spec) {

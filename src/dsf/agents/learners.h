@@ -143,6 +143,12 @@ struct LearnerFootprint {
 LearnerFootprint EstimateLearnerFootprint(const LearnerConfig& config,
                                           const EnvSpec& spec);
 
+// N, the quantiles per feature of the policies a learner of config.kind
+// hands over (Policy::NumQuantiles): 0 for the SF kinds, the evaluation
+// quantiles for the distributional ones; a policy file of the run is
+// checked against it. REQUIRES: config.kind is a known kind.
+int PolicyQuantiles(const LearnerConfig& config);
+
 // The memory limit of MakeLearner when none is given: 8 GiB.
 inline constexpr double kDefaultLearnerBytesLimit = 8.0 * (1 << 30);
 

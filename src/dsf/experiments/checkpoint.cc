@@ -308,7 +308,7 @@ Status CheckConfigUnchanged(const std::string& config_path,
 }
 
 Status CheckPolicyFits(const Policy& policy, const EnvSpec& spec,
-                       const std::string& what) {
+                       int num_quantiles, const std::string& what) {
   const auto mismatch = [&](const std::string& name, int has, int wants) {
     return Status::InvalidArgument(
         what + ": the policy has " + std::to_string(has) + " " + name +
@@ -328,12 +328,21 @@ Status CheckPolicyFits(const Policy& policy, const EnvSpec& spec,
   if (policy.ObsDim() != 0 && policy.ObsDim() != spec.obs_dim) {
     return mismatch("observation entries", policy.ObsDim(), spec.obs_dim);
   }
+  if (policy.NumQuantiles() != num_quantiles) {
+    return Status::InvalidArgument(
+        what + ": the policy has " + std::to_string(policy.NumQuantiles()) +
+        " quantiles per feature but the run's learner makes policies with " +
+        std::to_string(num_quantiles) +
+        " (0: an SF learner); the file belongs to another run or was "
+        "damaged");
+  }
   return Status::Ok();
 }
 
 StatusOr<Library> RestoreLibrary(const std::string& run_dir,
                                  const OuterCheckpoint& checkpoint,
-                                 Learner& learner, const EnvSpec& spec) {
+                                 Learner& learner, const EnvSpec& spec,
+                                 int num_quantiles) {
   Library library;
   for (size_t i = 0; i < checkpoint.policy_files.size(); ++i) {
     const std::string& file = checkpoint.policy_files[i];
@@ -352,7 +361,7 @@ StatusOr<Library> RestoreLibrary(const std::string& run_dir,
     const std::string path = CheckpointDir(run_dir) + "/" + file;
     DSF_ASSIGN_OR_RETURN(std::unique_ptr<Policy> policy,
                          ReadPolicyFile(path, checkpoint.policy_checksums[i]));
-    DSF_RETURN_IF_ERROR(CheckPolicyFits(*policy, spec, path));
+    DSF_RETURN_IF_ERROR(CheckPolicyFits(*policy, spec, num_quantiles, path));
     library.Add(std::move(policy));
   }
   return library;

@@ -121,14 +121,17 @@ Status CheckConfigUnchanged(const std::string& config_path,
                             const OuterCheckpoint& checkpoint,
                             const RunConfig& resolved);
 
-// Whether a policy read from a file fits the environment: its actions,
-// features and, where it has them, states and observation length.
+// Whether a policy read from a file fits the environment and the run's
+// learner: its actions, features and, where it has them, states and
+// observation length; its quantiles per feature against num_quantiles
+// (PolicyQuantiles of the run's learner config: 0 for SF learners).
 Status CheckPolicyFits(const Policy& policy, const EnvSpec& spec,
-                       const std::string& what);
+                       int num_quantiles, const std::string& what);
 
 // The library a checkpoint lists, in order (for a resumed run, `dsf
 // transfer` and `dsf eval`): a member with a policy file is read from
-// checkpoint/ and verified (checksum, CheckPolicyFits against `spec`); one
+// checkpoint/ and verified (checksum, CheckPolicyFits against `spec` and
+// num_quantiles); one
 // without (the exact learner's) is solved again for its task with
 // `learner` (BeginTask + FinishTask: bit-identical, as the solve is a pure
 // function of the model and w). Errors: an unreadable, changed or unfitting
@@ -136,7 +139,8 @@ Status CheckPolicyFits(const Policy& policy, const EnvSpec& spec,
 // experience (the checkpoint belongs to another config).
 StatusOr<Library> RestoreLibrary(const std::string& run_dir,
                                  const OuterCheckpoint& checkpoint,
-                                 Learner& learner, const EnvSpec& spec);
+                                 Learner& learner, const EnvSpec& spec,
+                                 int num_quantiles);
 
 // ccs.json text: the value vectors and the weight each was found for.
 std::string CcsJson(const std::vector<std::vector<double>>& vectors,

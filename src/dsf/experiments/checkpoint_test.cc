@@ -196,21 +196,28 @@ TEST(CheckPolicyFits, RefusesAPolicyOfAnotherEnvironmentShape) {
   const EnvSpec& spec = (*env)->Spec();
   ASSERT_EQ(spec.num_states, 72);  // its exact model (deep_sea_treasure.h)
   const TabularSfPolicy fits(72, spec.num_actions, 2, {0.5, 0.5}, 0.0);
-  EXPECT_TRUE(CheckPolicyFits(fits, spec, "p").ok());
+  EXPECT_TRUE(CheckPolicyFits(fits, spec, 0, "p").ok());
   // the file: a header claiming 88 states
   const TabularSfPolicy states(88, spec.num_actions, 2, {0.5, 0.5}, 0.0);
-  const Status s = CheckPolicyFits(states, spec, "policy_0.bin");
+  const Status s = CheckPolicyFits(states, spec, 0, "policy_0.bin");
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("policy_0.bin: the policy has 88 states but "
                              "environment \"deep_sea_treasure\" has 72"),
             std::string::npos)
       << s.message();
   const TabularSfPolicy actions(72, spec.num_actions + 1, 2, {0.5, 0.5}, 0.0);
-  EXPECT_NE(CheckPolicyFits(actions, spec, "p").message().find("actions"),
+  EXPECT_NE(CheckPolicyFits(actions, spec, 0, "p").message().find("actions"),
             std::string::npos);
   const TabularSfPolicy features(72, spec.num_actions, 3, {0.2, 0.3, 0.5}, 0.0);
-  EXPECT_NE(CheckPolicyFits(features, spec, "p").message().find("features"),
+  EXPECT_NE(CheckPolicyFits(features, spec, 0, "p").message().find("features"),
             std::string::npos);
+  // an SF policy where the run's learner makes 32 quantiles (tabular_dsf)
+  const Status q = CheckPolicyFits(fits, spec, 32, "policy_1.bin");
+  EXPECT_NE(q.message().find("policy_1.bin: the policy has 0 quantiles per "
+                             "feature but the run's learner makes policies "
+                             "with 32"),
+            std::string::npos)
+      << q.message();
 }
 
 TEST(CcsJson, HoldsVectorsAndWeights) {

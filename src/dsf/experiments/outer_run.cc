@@ -534,8 +534,9 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
 
   // The library, the loop and the φ range as they were.
   DSF_ASSIGN_OR_RETURN(
-      run->library, RestoreLibrary(run_dir, checkpoint, *run->c.learner,
-                                   run->c.env->Spec()));
+      run->library,
+      RestoreLibrary(run_dir, checkpoint, *run->c.learner, run->c.env->Spec(),
+                     PolicyQuantiles(run->rc.learner)));
   // the learner's own state (deep learners: replay buffer, task counter)
   if (!checkpoint.learner_file.empty()) {
     DSF_RETURN_IF_ERROR(ReadLearnerFile(

@@ -64,7 +64,8 @@ StatusOr<SavedRun> LoadSavedRun(const std::string& run_dir) {
   run.learner = std::move(c.learner);
   DSF_ASSIGN_OR_RETURN(run.library,
                        RestoreLibrary(run_dir, checkpoint, *run.learner,
-                                      run.env->Spec()));
+                                      run.env->Spec(),
+                                      PolicyQuantiles(run.config.learner)));
   if (run.library.empty()) {
     return Status::FailedPrecondition(
         "'" + run_dir + "' has no policy yet (checkpoint after iteration " +
