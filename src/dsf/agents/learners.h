@@ -137,8 +137,8 @@ std::vector<LearnerInfo> ListLearners();
 // known kind.
 struct LearnerFootprint {
   double bytes = 0;
-  std::string parts;  // e.g. "replay buffer 4.1 GiB (1e+09 transitions x
-                      // 44 bytes), networks 2.1 MiB (5 x 107k floats)"
+  std::string parts;  // e.g. "ψ networks 1.47 MiB (5 x 7.684e+04 floats),
+                      // replay buffer 64.3 GiB (1e+09 transitions)"
 };
 LearnerFootprint EstimateLearnerFootprint(const LearnerConfig& config,
                                           const EnvSpec& spec);

@@ -117,6 +117,16 @@ WcpiState ToWcpi(const json& j) {
   return s;
 }
 
+// A checkpoint file whose bytes are not those dsf wrote.
+Status ChecksumMismatch(const std::string& path, const std::string& of,
+                        const std::string& actual, const std::string& recorded) {
+  return Status::InvalidArgument(
+      path + ": checksum mismatch (CRC-32C of " + of + " " + actual + ", " +
+      recorded +
+      "): the file was changed or damaged after dsf wrote it; restore it, or "
+      "start the run again with --overwrite");
+}
+
 }  // namespace
 
 std::string CheckpointDir(const std::string& run_dir) {
@@ -144,7 +154,6 @@ Status WriteCheckpoint(const std::string& run_dir, const OuterCheckpoint& c) {
                 {"policy_checksums", c.policy_checksums},
                 {"learner_checksum", c.learner_checksum},
                 {"config", c.config},
-                {"config_checksum", Crc32cHex(c.config)},
                 {"finished", c.finished},
                 {"expected_return", Number(c.expected_return)},
                 {"file_bytes",
@@ -184,11 +193,8 @@ StatusOr<OuterCheckpoint> ReadCheckpoint(const std::string& run_dir) {
       state.erase("checksum");
       const std::string actual = Crc32cHex(state.dump(1));
       if (actual != recorded) {
-        return Status::InvalidArgument(
-            path + ": checksum mismatch (CRC-32C of its contents " + actual +
-            ", recorded " + recorded +
-            "): the file was changed or damaged after dsf wrote it; restore "
-            "it, or start the run again with --overwrite");
+        return ChecksumMismatch(path, "its contents", actual,
+                                "recorded " + recorded);
       }
     }
     c.iteration = state.at("iteration").get<int>();
@@ -245,12 +251,8 @@ StatusOr<std::string> ReadVerifiedFile(const std::string& path,
   if (checksum.empty()) return bytes;
   const std::string actual = Crc32cHex(bytes);
   if (actual != checksum) {
-    return Status::InvalidArgument(
-        path + ": checksum mismatch (CRC-32C of its " +
-        std::to_string(bytes.size()) + " bytes " + actual +
-        ", state.json records " + checksum +
-        "): the file was changed or damaged after dsf wrote it; restore "
-        "it, or start the run again with --overwrite");
+    return ChecksumMismatch(path, "its " + std::to_string(bytes.size()) + " bytes",
+                            actual, "state.json records " + checksum);
   }
   return bytes;
 }

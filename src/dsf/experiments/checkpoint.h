@@ -72,7 +72,7 @@ struct OuterCheckpoint {
   std::vector<std::string> policy_checksums;
   std::string learner_checksum;
   // The resolved config as TOML (WriteToml of every key) when the run
-  // started, and its CRC-32C; "" in a version 1 checkpoint.
+  // started (covered by state.json's own checksum); "" in version 1.
   std::string config;
   // The loop had no task left and summary.json was written: resuming
   // changes nothing. expected_return: of the last completed iteration.
