@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "dsf/experiments/config_io.h"
+#include "dsf/experiments/field_text.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {
@@ -65,33 +66,23 @@ std::vector<Leaf> Leaves(const toml::table& table) {
   return out;
 }
 
-// A dotted key with blanks around each part removed: "train. steps" and
-// "train.steps" name the same config key.
+// A dotted key with each part trimmed, as ApplyOverride reads it:
+// "train. steps" and "train.steps" name the same config key.
 std::string NormalizedKey(std::string_view key) {
-  std::string out, part;
-  const auto flush = [&] {
-    const size_t a = part.find_first_not_of(" \t");
-    const size_t b = part.find_last_not_of(" \t");
-    out += a == std::string::npos ? "" : part.substr(a, b - a + 1);
-    part.clear();
-  };
-  for (const char c : key) {
-    if (c == '.') {
-      flush();
-      out += '.';
-    } else {
-      part += c;
-    }
+  std::string out;
+  for (size_t start = 0; start <= key.size();) {
+    const size_t dot = std::min(key.find('.', start), key.size());
+    out += (start > 0 ? "." : "") +
+           field_text::Trim(key.substr(start, dot - start));
+    start = dot + 1;
   }
-  flush();
   return out;
 }
 
 // Refuses two leaves that name one key: a quoted dotted key ("train.steps"
 // = ...) beside the same key as a table entry ([train] steps = ...), which
 // TOML keeps apart but a config has once.
-Status CheckDistinct(const std::vector<Leaf>& leaves, const std::string& path,
-                     const std::string& prefix) {
+Status CheckDistinct(const std::vector<Leaf>& leaves, const std::string& path) {
   for (size_t i = 0; i < leaves.size(); ++i) {
     for (size_t j = 0; j < i; ++j) {
       if (NormalizedKey(leaves[i].key) != NormalizedKey(leaves[j].key)) {
@@ -99,9 +90,9 @@ Status CheckDistinct(const std::vector<Leaf>& leaves, const std::string& path,
       }
       const auto& first = leaves[j].node->source().begin;
       return Status::InvalidArgument(
-          Where(path, *leaves[i].node) + "key '" + prefix + leaves[i].key +
+          Where(path, *leaves[i].node) + "key '" + leaves[i].key +
           "' is given twice (also at line " + std::to_string(first.line) +
-          " as '" + prefix + leaves[j].key +
+          " as '" + leaves[j].key +
           "'); a quoted dotted key and a table entry name the same key: "
           "keep one of them");
     }
@@ -191,9 +182,7 @@ StatusOr<std::vector<SweepGridKey>> ReadGrid(const toml::table& grid,
                                              const RunConfig& base,
                                              const std::string& path) {
   std::vector<SweepGridKey> out;
-  const std::vector<Leaf> leaves = Leaves(grid);
-  DSF_RETURN_IF_ERROR(CheckDistinct(leaves, path, "grid."));
-  for (const Leaf& leaf : leaves) {
+  for (const Leaf& leaf : Leaves(grid)) {
     const std::string where = Where(path, *leaf.node);
     const std::string what = "grid key '" + leaf.key + "'";
     if (leaf.key == "name" || leaf.key == "out_dir") {
@@ -312,8 +301,9 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
           k.substr(k.find('.') + 1) + " = ...");
     }
   }
+  // every key of the file once, the grid's ("grid.<key>") included
   const std::vector<Leaf> root_leaves = Leaves(root);
-  DSF_RETURN_IF_ERROR(CheckDistinct(root_leaves, path, ""));
+  DSF_RETURN_IF_ERROR(CheckDistinct(root_leaves, path));
   for (const Leaf& leaf : root_leaves) {
     const std::string top = leaf.key.substr(0, leaf.key.find('.'));
     if (std::find(std::begin(kSweepKeys), std::end(kSweepKeys), top) !=
