@@ -15,6 +15,7 @@ dsf_library(dsf_envs_mujoco
   SOURCES
     action_discretizer.cc
     mujoco/mujoco_model.cc
+    mujoco/mujoco_env.cc
     mujoco/reacher.cc
     mujoco/hopper.cc
     mujoco/swimmer.cc

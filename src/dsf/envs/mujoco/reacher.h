@@ -12,6 +12,9 @@
 // [−0.4, 1].
 // Episodes: reset to θ = (0, π/2) exactly with θ̇ ~ U(±0.005) per joint;
 // never terminate; truncate after 50 steps. γ = 0.9.
+//
+// Episodes, stepping and the action grid are MujocoEnv's (mujoco_env.h); a
+// Step does not allocate once its TimeStep's vectors have their sizes.
 #ifndef DSF_ENVS_MUJOCO_REACHER_H_
 #define DSF_ENVS_MUJOCO_REACHER_H_
 
@@ -22,9 +25,7 @@
 
 #include "dsf/core/rng.h"
 #include "dsf/core/status.h"
-#include "dsf/envs/action_discretizer.h"
-#include "dsf/envs/environment.h"
-#include "dsf/envs/mujoco/mujoco_model.h"
+#include "dsf/envs/mujoco/mujoco_env.h"
 
 namespace dsf {
 
@@ -38,7 +39,7 @@ inline constexpr double kReacherVelocityNoise = 0.005;
 inline constexpr std::array<std::array<double, 2>, kReacherFeatures>
     kReacherTargets = {{{0.14, 0.0}, {-0.14, 0.0}, {0.0, 0.14}, {0.0, -0.14}}};
 
-class Reacher : public Environment {
+class Reacher final : public MujocoEnv {
  public:
   // Loads reacher.xml from ModelsDir() (shared with every other Reacher of
   // the process). `name` becomes Spec().name. Errors: the model file is
@@ -46,33 +47,14 @@ class Reacher : public Environment {
   // fingertip site this environment reads.
   static StatusOr<std::unique_ptr<Reacher>> Make(std::string name = "reacher");
 
-  const EnvSpec& Spec() const override { return spec_; }
-  // Draws one generator from rng (rng.Split()) for the episode's noise.
-  void Reset(Rng& rng, TimeStep* out) override;
-  // Allocates nothing once out's vectors have their sizes (any Reset or
-  // Step has filled them). Aborts with MuJoCo's message on a MuJoCo error or
-  // warning.
-  void Step(int action, TimeStep* out) override;
-  std::span<const double> ControlOf(int action) const override;
-
-  // The simulation, for tests and tools that inspect the physics.
-  const mjModel& model() const { return *model_; }
-  const mjData& data() const { return *data_; }
-
  private:
-  Reacher(std::string name, std::shared_ptr<const mjModel> model,
-          ActionDiscretizer actions, int tip_site);
-  // obs and φ of the current mjData
-  void Observe(TimeStep* out) const;
+  Reacher(std::string name, Parts parts, int tip_site);
+  void ResetState(Rng& rng, mjData* d) override;
+  void Features(std::span<const double> control,
+                std::span<double> phi) override;
+  void WriteObservation(std::span<float> x) const override;
 
-  EnvSpec spec_;
-  std::shared_ptr<const mjModel> model_;
-  MjDataPtr data_;
-  ActionDiscretizer actions_;
-  int tip_site_;         // the "fingertip" site's id
-  Rng rng_{0};           // the episode's generator, from Reset's rng
-  int t_ = 0;            // steps taken in this episode
-  bool active_ = false;  // Reset was called and the episode has not ended
+  int tip_site_;  // the "fingertip" site's id
 };
 
 }  // namespace dsf

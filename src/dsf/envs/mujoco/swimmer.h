@@ -22,6 +22,9 @@
 //
 // Reset: qpos = qpos0 + U(±0.1) per entry, then qvel = U(±0.1) per entry,
 // drawn from the episode's generator rng.Split().
+//
+// Episodes, stepping and the action grid are MujocoEnv's (mujoco_env.h); a
+// Step does not allocate once its TimeStep's vectors have their sizes.
 #ifndef DSF_ENVS_MUJOCO_SWIMMER_H_
 #define DSF_ENVS_MUJOCO_SWIMMER_H_
 
@@ -30,9 +33,8 @@
 #include <string>
 
 #include "dsf/core/status.h"
-#include "dsf/envs/action_discretizer.h"
 #include "dsf/envs/environment.h"
-#include "dsf/envs/mujoco/mujoco_model.h"
+#include "dsf/envs/mujoco/mujoco_env.h"
 
 namespace dsf {
 
@@ -47,51 +49,18 @@ inline constexpr int kSwimmerMaxSteps = 1000;
 inline constexpr double kSwimmerGamma = 0.99;
 inline constexpr double kSwimmerResetNoise = 0.1;
 
-class Swimmer final : public Environment {
+class Swimmer final : public MujocoEnv {
  public:
   // Errors: levels < 2 (or too many actions), swimmer.xml missing or
   // invalid.
   static StatusOr<std::unique_ptr<Swimmer>> Make(const SwimmerConfig& config,
                                                  std::string name = "swimmer");
 
-  const EnvSpec& Spec() const override { return spec_; }
-
-  // Stores rng.Split() as the episode's generator (one draw from rng), then
-  // resets the state with noise as above.
-  void Reset(Rng& rng, TimeStep* out) override;
-
-  // Holds the action's controls for frame_skip substeps, then writes the
-  // observation, φ and the flags. Does not allocate once out's vectors have
-  // their sizes. REQUIRES (checked): Reset was called, the episode has not
-  // ended, 0 <= action < num_actions, and MuJoCo raised no error or warning
-  // during the step (either aborts with MuJoCo's message).
-  void Step(int action, TimeStep* out) override;
-
-  // The control vector of an action: actions().Control(action).
-  std::span<const double> ControlOf(int action) const override {
-    return actions_.Control(action);
-  }
-
-  const ActionDiscretizer& actions() const { return actions_; }
-  // The simulation state (tests and tools read qpos and qvel here).
-  const mjModel& model() const { return *model_; }
-  const mjData& data() const { return *data_; }
-  // Seconds per step: frame_skip · timestep.
-  double dt() const { return dt_; }
-
  private:
-  Swimmer(std::shared_ptr<const mjModel> model, ActionDiscretizer actions,
-          EnvSpec spec);
-  void WriteObservation(TimeStep* out) const;
-
-  std::shared_ptr<const mjModel> model_;
-  MjDataPtr data_;
-  ActionDiscretizer actions_;
-  EnvSpec spec_;
-  double dt_ = 0.0;
-  Rng rng_{0};
-  int steps_ = 0;
-  bool ended_ = true;
+  Swimmer(std::string name, Parts parts);
+  void Features(std::span<const double> control,
+                std::span<double> phi) override;
+  void WriteObservation(std::span<float> x) const override;
 };
 
 // The registry's factory: a Swimmer as an Environment.
