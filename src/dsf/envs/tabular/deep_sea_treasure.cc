@@ -152,10 +152,7 @@ std::unique_ptr<Environment> MakeDeepSeaTreasure(
   spec.gamma = kDeepSeaTreasureGamma;
   StateEncoder encoder;
   if (observation.one_hot) {
-    encoder = [](int state, std::span<float> x) {
-      std::fill(x.begin(), x.end(), 0.0f);
-      x[state] = 1.0f;
-    };
+    encoder = OneHotEncoder();
   } else {
     const float scale = static_cast<float>(observation.scale);
     encoder = [cells, scale](int state, std::span<float> x) {

@@ -122,12 +122,8 @@ StatusOr<std::unique_ptr<Environment>> MakeRandomMdp(
   spec.num_states = config.states;
   spec.max_steps = kRandomMdpMaxSteps;
   spec.gamma = kRandomMdpGamma;
-  StateEncoder encoder = [](int state, std::span<float> x) {
-    std::fill(x.begin(), x.end(), 0.0f);
-    x[state] = 1.0f;
-  };
   std::unique_ptr<Environment> env = std::make_unique<TabularEnv>(
-      std::move(model), std::move(spec), std::move(encoder));
+      std::move(model), std::move(spec), OneHotEncoder());
   return env;
 }
 

@@ -7,6 +7,13 @@
 
 namespace dsf {
 
+StateEncoder OneHotEncoder() {
+  return [](int state, std::span<float> x) {
+    std::fill(x.begin(), x.end(), 0.0f);
+    x[state] = 1.0f;
+  };
+}
+
 TabularEnv::TabularEnv(std::shared_ptr<const TabularModel> model, EnvSpec spec,
                        StateEncoder encoder)
     : model_(std::move(model)),

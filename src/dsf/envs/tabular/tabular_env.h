@@ -21,6 +21,9 @@ namespace dsf {
 // written). Called once per Reset and Step, so it must not allocate.
 using StateEncoder = std::function<void(int state, std::span<float> x)>;
 
+// The one-hot encoder: x[state] = 1 and every other entry 0 (obs_dim = S).
+StateEncoder OneHotEncoder();
+
 class TabularEnv final : public Environment {
  public:
   // REQUIRES: model->Validate() is OK; spec.num_states, num_actions and
