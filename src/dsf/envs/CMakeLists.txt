@@ -10,6 +10,7 @@ dsf_library(dsf_envs_tabular
     tabular/four_room.cc
     tabular/random_mdp.cc
     tabular/oracles.cc
+    tabular/chain.cc
   DEPS dsf_core)
 dsf_library(dsf_envs_mujoco
   SOURCES
@@ -33,6 +34,7 @@ dsf_test(dsf_envs_tabular_test
     tabular/four_room_test.cc
     tabular/random_mdp_test.cc
     tabular/oracles_test.cc
+    tabular/chain_test.cc
   DEPS dsf_envs_tabular)
 dsf_test(dsf_envs_mujoco_test
   SOURCES

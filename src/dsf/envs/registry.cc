@@ -9,6 +9,7 @@
 #include "dsf/envs/mujoco/hopper.h"
 #include "dsf/envs/mujoco/reacher.h"
 #include "dsf/envs/mujoco/swimmer.h"
+#include "dsf/envs/tabular/chain.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/envs/tabular/four_room.h"
 #include "dsf/envs/tabular/random_mdp.h"
@@ -153,6 +154,16 @@ const std::vector<EnvEntry>& Table() {
                    SwimmerConfig config;
                    config.levels = args.Int("levels");
                    return MakeSwimmer(config, std::move(name));
+                 }});
+    t.push_back({"chain",
+                 "deterministic chain of `states` states from the left end, "
+                 "actions left/right, an exit at each end terminates, phi = "
+                 "[left exit, right exit], one-hot observations, 10 * states "
+                 "steps (hand-checkable known answers)",
+                 {{"states", ParamKind::kInt, double(ChainConfig{}.states)}},
+                 [](const EnvArgs& args, std::string name) {
+                   return MakeChain({.states = args.Int("states")},
+                                    std::move(name));
                  }});
     return t;
   }();
