@@ -1,5 +1,5 @@
-// (D)GPI action selection over a library of network policies (issue 4 item
-// 8, docs/design.md §10) at the Reacher defaults: obs 6, A = 9, D = 4, H = 256,
+// (D)GPI action selection over a library of network policies (docs/design.md
+// §10) at the Reacher defaults: obs 6, A = 9, D = 4, H = 256,
 // K = 32 evaluation quantiles, n_cos = 64; P = 1, 4, 16 policies; a batch of
 // 1 or 256 observations per call.
 //
@@ -43,8 +43,8 @@
 #include <vector>
 
 #include "bench/flops.h"
-#include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/deep_training.h"
 #include "dsf/algorithms/batched_gpi.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/nn/threads.h"

@@ -1,4 +1,4 @@
-// MuJoCo environment throughput next to the raw simulator (issue 5): how
+// MuJoCo environment throughput next to the raw simulator: how
 // much the Environment wrapper (action lookup, observation, φ, warning
 // checks, resets) costs on top of MuJoCo's own mj_step.
 //

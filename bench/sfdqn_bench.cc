@@ -1,4 +1,4 @@
-// SFDQN benchmarks (issue 4, items 8 and 10; docs/design.md §10).
+// SFDQN benchmarks (docs/design.md §10).
 //
 //   BM_SfdqnUpdate     one gradient update at the Reacher defaults: obs 6,
 //                      A 9, D 4, two hidden layers of H 256, batch 256

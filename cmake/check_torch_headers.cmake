@@ -1,11 +1,11 @@
 # cmake -DSOURCE_DIR=<repo> -P cmake/check_torch_headers.cmake
 #
 # Fails when a header under src/dsf outside nn/ and the deep learners
-# includes libtorch (issue 13): a <torch/...>, <ATen/...>, <c10/...> or
+# includes libtorch: a <torch/...>, <ATen/...>, <c10/...> or
 # <caffe2/...> header, or a dsf header that includes one (directly or
 # through another dsf header). libtorch's headers are ~200k preprocessed
-# lines; a translation unit that includes them compiles ~10x slower
-# (issue 12), so they stay in the headers whose interface is tensors.
+# lines; a translation unit that includes them compiles ~10x slower,
+# so they stay in the headers whose interface is tensors.
 cmake_minimum_required(VERSION 3.20)
 if(NOT SOURCE_DIR)
   message(FATAL_ERROR "usage: cmake -DSOURCE_DIR=<repo> -P ${CMAKE_CURRENT_LIST_FILE}")

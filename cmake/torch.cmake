@@ -1,4 +1,4 @@
-# libtorch's share of the compile time (issue 12). <torch/torch.h> is ~260k
+# libtorch's share of the compile time. <torch/torch.h> is ~260k
 # preprocessed lines, ~10 s of each translation unit that includes it on
 # the 2-core dev machine, against ~2 s for one without it. So libtorch
 # stays in nn/ and the deep learners' headers (checked below), and the
@@ -37,7 +37,7 @@ function(dsf_torch_sources target)
   endforeach()
 endfunction()
 
-# No header outside nn/ and the deep learners includes libtorch (issue 13).
+# No header outside nn/ and the deep learners includes libtorch.
 if(DSF_BUILD_TESTS)
   add_test(NAME dsf_torch_headers_test
            COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}

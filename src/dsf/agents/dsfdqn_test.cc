@@ -11,8 +11,8 @@
 #include <utility>
 #include <vector>
 
-#include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_test_util.h"
+#include "dsf/agents/deep_training.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/distributional/distance.h"
 #include "dsf/envs/tabular/oracles.h"

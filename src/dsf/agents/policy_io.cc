@@ -13,8 +13,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/deep_training.h"
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <utility>
 
-#include "dsf/agents/deep_common.h"
+#include "dsf/agents/deep_training.h"
 #include "dsf/core/check.h"
 #include "dsf/nn/threads.h"
 

@@ -18,8 +18,8 @@
 #include <span>
 #include <vector>
 
-#include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/deep_training.h"
 #include "dsf/agents/learner.h"
 #include "dsf/agents/learners.h"
 #include "dsf/agents/replay_buffer.h"

@@ -1,6 +1,6 @@
-// Batched (D)GPI over a library of network policies (docs/design.md §7, issue 4
-// item 5): the P policies are evaluated for a batch of B observations in
-// one stacked forward (nn/stacked_networks.h) instead of P·B separate ones.
+// Batched (D)GPI over a library of network policies (docs/design.md §7):
+// the P policies are evaluated for a batch of B observations in one stacked
+// forward (nn/stacked_networks.h) instead of P·B separate ones.
 //
 // The evaluator keeps the stacked parameters of the last library it saw and
 // copies a policy's parameters again only when its slot's pointer or

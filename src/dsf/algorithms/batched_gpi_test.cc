@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/deep_training.h"
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/algorithms/gpi.h"
@@ -29,7 +29,8 @@ constexpr int kH = 32;
 constexpr int kK = 8;
 constexpr int kB = 6;
 // Batched and separate forwards round differently in float; values are of
-// order 1, so they agree to ~1e-6. The bound is 1e-5.
+// order 1, so they agree to ~1e-6. The test allows
+// 1e-5, 10x that.
 constexpr double kTol = 1e-5;
 
 using testing::Risk;

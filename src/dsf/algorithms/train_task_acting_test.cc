@@ -11,8 +11,8 @@
 #include <utility>
 #include <vector>
 
-#include "dsf/agents/deep_common.h"
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/deep_training.h"
 #include "dsf/agents/dsfdqn.h"
 #include "dsf/agents/learners.h"
 #include "dsf/agents/test_util.h"

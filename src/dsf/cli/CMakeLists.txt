@@ -1,5 +1,5 @@
 # The `dsf` binary, placed at <build>/dsf so that `build/dsf` works.
-add_executable(dsf main.cc)
+add_executable(dsf main.cc commands.cc exit_status.cc)
 target_link_libraries(dsf PRIVATE dsf_experiments CLI11::CLI11)
 set_target_properties(dsf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
@@ -32,7 +32,7 @@ endif()
 # (plot_cli_test.cc).
 dsf_binary_test(dsf_plot_cli_test SOURCES plot_cli_test.cc DEPS dsf_experiments)
 
-# Hostile input through the real binary (issue 12): one case per kind of
+# Hostile input through the real binary: one case per kind of
 # bad input or fault, each refused with exit code 2 and a message that
 # names the problem, leaving the files of two finished runs unchanged.
 # One ctest test for the whole binary, not one per case as dsf_test

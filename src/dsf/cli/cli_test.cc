@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "dsf/cli/binary_test.h"
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
+#include "dsf/experiments/config/run_config.h"
 #include "dsf/experiments/outputs.h"
-#include "dsf/experiments/run_config.h"
 
 namespace dsf {
 namespace {

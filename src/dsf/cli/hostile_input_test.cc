@@ -1,4 +1,4 @@
-// Hostile input through the real `dsf` binary (DSF_BINARY), issue 12: one
+// Hostile input through the real `dsf` binary (DSF_BINARY): one
 // case per kind of bad input or fault, each expecting exit code 2 (a user
 // error), a message on stderr that starts with "error: " and names the
 // problem (the key, the value, the file), and every file of two finished

@@ -1,6 +1,6 @@
-// The `dsf` command line (docs/design.md §3, §9): option definitions and the
-// dispatch to the experiments layer, which does the work and writes the
-// text printed here.
+// The `dsf` command line (docs/design.md §3, §9): the options of every
+// command and the dispatch to its function (commands.h); the experiment
+// layer does the work and writes the text printed.
 //
 //   dsf envs                       environments: dims, γ, limits, parameters
 //   dsf risks                      risk operators and their parameters
@@ -21,299 +21,36 @@
 //                                  every run of a grid not yet finished;
 //                                  under mpirun the ranks share the runs
 //
-// Exit codes: 0 success, 2 any user error (bad arguments, config, name or
-// file; the message on stderr starts with "error: "), 1 an internal failure
-// or, for sweep, any of its runs failed.
-// This is the only place a Status becomes an exit code.
+// Exit codes (exit_status.h): 0 success, 2 any user error (bad arguments,
+// config, name or file; the message on stderr starts with "error: "), 1 an
+// internal failure or, for sweep, any of its runs failed.
 #include <CLI/CLI.hpp>
-#include <charconv>
+#include <cstdint>
 #include <exception>
 #include <iostream>
 #include <limits>
 #include <new>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include "dsf/agents/learners.h"
-#include "dsf/core/status.h"
-#include "dsf/core/weights.h"
-#include "dsf/envs/registry.h"
-#include "dsf/experiments/config_io.h"
-#include "dsf/experiments/outer_run.h"
-#include "dsf/experiments/outputs.h"
-#include "dsf/experiments/plot_launcher.h"
+#include "dsf/cli/commands.h"
+#include "dsf/cli/exit_status.h"
+#include "dsf/cli/option_checks.h"
 #include "dsf/experiments/rollout.h"
-#include "dsf/experiments/run.h"
-#include "dsf/experiments/run_config.h"
-#include "dsf/experiments/sweep.h"
-#include "dsf/experiments/text_table.h"
-#include "dsf/experiments/transfer.h"
-#include "dsf/experiments/transfer_report.h"
+#include "dsf/experiments/run_options.h"
 #include "dsf/risk/risk_operator.h"
 
-namespace dsf {
+namespace dsf::cli {
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitInternal = 1;
-constexpr int kExitUser = 2;
-
-// Longest message printed whole; a longer one (it quotes a huge value from
-// the input) keeps its start and its end, where the advice is.
-constexpr size_t kMaxMessage = 2000;
-
-std::string Capped(const std::string& message) {
-  if (message.size() <= kMaxMessage) return message;
-  const size_t head = kMaxMessage * 3 / 4, tail = kMaxMessage / 4;
-  return message.substr(0, head) + " [... " +
-         std::to_string(message.size() - head - tail) +
-         " characters left out ...] " + message.substr(message.size() - tail);
-}
-
-int Fail(const Status& status) {
-  std::cerr << "error: " << Capped(status.message()) << "\n";
-  return status.code() == StatusCode::kInternal ? kExitInternal : kExitUser;
-}
-
-// The text of an integer option within the range of T: CLI11 alone clamps
-// a number past int64 ("--steps 99999999999999999999" ran for ever).
-template <typename T>
-CLI::Validator IntegerText() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        T value{};
-        const char* end = text.data() + text.size();
-        const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-        if (ec == std::errc::result_out_of_range) {
-          return "Value " + text + " is out of range (" +
-                 std::to_string(std::numeric_limits<T>::min()) + " to " +
-                 std::to_string(std::numeric_limits<T>::max()) + ")";
-        }
-        if (ec != std::errc() || ptr != end) {
-          return "Value " + text + " is not an integer";
-        }
-        return "";
-      },
-      "INTEGER");
-}
-
-// An option given with an empty value ("--out ''") is refused rather than
-// taken as absent.
-Status NotEmpty(const CLI::Option* option, const std::string& value,
-                const std::string& meaning) {
-  if (option->count() > 0 && value.empty()) {
-    return Status::InvalidArgument(option->get_name() +
-                                   " was given an empty value; give " +
-                                   meaning);
-  }
-  return Status::Ok();
-}
-
-int ListEnvs() {
-  std::vector<std::vector<std::string>> rows = {
-      {"name", "obs", "actions", "features", "states", "gamma", "max steps",
-       "parameters (defaults)"}};
-  std::string help;
-  for (const EnvInfo& info : ListEnvironments()) {
-    auto env = MakeEnvironment(info.name);
-    if (!env.ok()) return Fail(env.status().WithContext(info.name));
-    const EnvSpec& s = (*env)->Spec();
-    rows.push_back({info.name, std::to_string(s.obs_dim),
-                    std::to_string(s.num_actions),
-                    std::to_string(s.feature_dim),
-                    s.num_states > 0 ? std::to_string(s.num_states) : "-",
-                    ShortNumber(s.gamma), std::to_string(s.max_steps),
-                    info.parameters.empty() ? "-" : info.parameters});
-    help += "  " + info.name + ": " + info.help + "\n";
-  }
-  std::cout << TextTable(rows) << "\n"
-            << help
-            << "\nUse in a config as env = \"name\" or "
-               "env = \"name(key=value,...)\".\n";
-  return kExitOk;
-}
-
-int ListRisks() {
-  std::cout
-      << RiskOperatorHelp()
-      << "\nUse in a config as risk = \"name\" or risk = \"name(beta)\".\n";
-  return kExitOk;
-}
-
-int ListLearnerKinds() {
-  std::vector<std::vector<std::string>> rows = {
-      {"kind", "distributional", "meaning"}};
-  for (const LearnerInfo& info : ListLearners()) {
-    rows.push_back({info.kind, info.distributional ? "yes" : "no", info.help});
-  }
-  std::cout << TextTable(rows)
-            << "\nUse in a config as [learner] kind = \"...\"; each kind's "
-               "settings are in [learner.<kind>] (see `dsf config`).\n";
-  return kExitOk;
-}
-
-std::string ConfigKeysHelp() {
-  RunConfig defaults;
-  return "Config keys (in the file, or --set section.key=value):\n" +
-         DescribeFields(FieldsOf(defaults));
-}
-
-// The config file with overrides and --out applied, validated.
-StatusOr<RunConfig> Load(const std::string& path,
-                         const std::vector<std::string>& sets,
-                         const std::string& out_dir) {
-  std::vector<std::string> all = sets;
-  if (!out_dir.empty()) all.push_back("out_dir=" + out_dir);
-  return LoadRunConfig(path, all);
-}
-
-int ShowConfig(const std::string& path, const std::vector<std::string>& sets,
-               const std::string& out_dir) {
-  if (path.empty()) {
-    if (!sets.empty() || !out_dir.empty()) {
-      return Fail(Status::InvalidArgument(
-          "--set and --out need a CONFIG file to apply to"));
-    }
-    std::cout << ConfigKeysHelp();
-    return kExitOk;
-  }
-  auto config = Load(path, sets, out_dir);
-  if (!config.ok()) return Fail(config.status());
-  auto resolved = ResolveRunConfig(*config);
-  if (!resolved.ok()) return Fail(resolved.status().WithContext(path));
-  std::cout << WriteToml(
-      FieldsOf(*resolved),
-      "Resolved config of " + path + " (run " + RunName(*resolved) + ")");
-  return kExitOk;
-}
-
-int Train(const std::string& path, const std::vector<std::string>& sets,
-          const std::string& out_dir, bool overwrite,
-          const std::string& progress, const std::string& resume) {
-  RunOptions options;
-  options.overwrite = overwrite;
-  if (progress == "tty") options.progress = ProgressStyle::kTty;
-  if (progress == "plain") options.progress = ProgressStyle::kPlain;
-  if (progress == "none") options.progress = ProgressStyle::kNone;
-
-  // --resume: the run directory's own config and checkpoint, nothing else.
-  if (!resume.empty()) {
-    if (!path.empty() || !sets.empty() || !out_dir.empty() || overwrite) {
-      return Fail(Status::InvalidArgument(
-          "--resume RUN_DIR takes no CONFIG, --set, --out or --overwrite: "
-          "the run continues with the config.toml in RUN_DIR"));
-    }
-    auto result = ResumeRun(resume, options);
-    if (!result.ok()) return Fail(result.status().WithContext(resume));
-    return kExitOk;
-  }
-  if (path.empty()) {
-    return Fail(Status::InvalidArgument(
-        "train needs a CONFIG file (see configs/), or --resume RUN_DIR"));
-  }
-  auto config = Load(path, sets, out_dir);
-  if (!config.ok()) return Fail(config.status());
-  auto result = RunOne(*config, options);
-  if (!result.ok()) return Fail(result.status().WithContext(path));
-  return kExitOk;
-}
-
-int Rollout(const RolloutOptions& options, const std::string& out_path) {
-  const Status status = out_path.empty() ? WriteRollout(options, std::cout)
-                                         : WriteRolloutFile(options, out_path);
-  if (!status.ok()) return Fail(status.WithContext("rollout " + options.env));
-  return kExitOk;
-}
-
-// `dsf plot`: runs tools/dsf_plot.py, whose exit status it returns (its
-// errors are on stderr, starting with "error: ").
-int PlotCmd(const std::vector<std::string>& dirs, const std::string& out,
-            const std::string& kind, const std::string& title) {
-  const Status writable = CheckWritablePath(out);
-  if (!writable.ok()) return Fail(writable.WithContext("--out"));
-  auto exit_code = RunPlotScript(dirs, out, kind, title);
-  if (!exit_code.ok()) return Fail(exit_code.status());
-  return *exit_code;
-}
-
-// `dsf sweep`: the plan (validated whole before anything runs), then the
-// runs not yet finished; exit 1 when any run failed on any rank. Rank 0
-// then prints the results table and, with --plot, draws the figure.
-int Sweep(const std::string& path, const std::string& out_dir, int jobs,
-          const std::string& progress, bool list, const std::string& plot,
-          const std::string& plot_kind) {
-  auto plan = LoadSweep(path, out_dir);
-  if (!plan.ok()) return Fail(plan.status());
-  if (list) {
-    for (const SweepRun& run : plan->runs) {
-      std::cout << run.name << "\n";
-    }
-    std::cout << plan->runs.size() << " runs in " << plan->dir << "\n";
-    return kExitOk;
-  }
-  SweepOptions options;
-  options.jobs = jobs;
-  if (progress == "none") options.progress = ProgressStyle::kNone;
-  auto outcome = RunSweep(*plan, options);
-  if (!outcome.ok()) return Fail(outcome.status().WithContext(path));
-  if (outcome->failed_all_ranks > 0) {
-    std::cerr << "error: " << outcome->failed_all_ranks
-              << " run(s) of the sweep failed (reported above); run the "
-                 "same command again to retry only the unfinished runs\n";
-    return kExitInternal;
-  }
-  if (outcome->summary_csv.empty()) return kExitOk;  // not rank 0
-  auto table = SweepResultsTable(outcome->summary_csv, plan->grid);
-  if (!table.ok()) return Fail(table.status());
-  if (!table->empty()) std::cout << "\n" << *table;
-  std::cout << "\n  summary    " << outcome->summary_csv << "\n";
-  if (!plot.empty()) {
-    const int drawn = PlotCmd({plan->dir}, plot, plot_kind, "");
-    if (drawn != kExitOk) return drawn;
-    std::cout << "  figure     " << plot << "\n";
-  }
-  return kExitOk;
-}
-
-// `dsf transfer`: the saved library acting on a new task.
-int TransferCmd(const std::string& run_dir, const std::string& w_text,
-                const std::string& risk, int episodes,
-                const std::optional<int64_t>& seed) {
-  auto w = ParseWeights(w_text);
-  if (!w.ok()) return Fail(w.status().WithContext("--w"));
-  auto run = LoadSavedRun(run_dir);
-  if (!run.ok()) return Fail(run.status());
-  TransferOptions options;
-  options.w = *w;
-  options.risk = risk;
-  options.episodes = episodes;
-  options.seed = seed;
-  auto t = Transfer(*run, options);
-  if (!t.ok()) return Fail(t.status().WithContext(run_dir));
-  std::cout << TransferReport(*run, *t);
-  return kExitOk;
-}
-
-// `dsf eval`: the run's evaluation protocol on its saved library.
-int EvalCmd(const std::string& run_dir, int episodes,
-            const std::string& out_path) {
-  // a bad --out is refused before the evaluation, not after it
-  if (!out_path.empty()) {
-    const Status writable = CheckWritablePath(out_path);
-    if (!writable.ok()) return Fail(writable.WithContext("--out"));
-  }
-  auto run = LoadSavedRun(run_dir);
-  if (!run.ok()) return Fail(run.status());
-  auto e = EvaluateSavedRun(*run, episodes);
-  if (!e.ok()) return Fail(e.status().WithContext(run_dir));
-  std::cout << EvalReport(*run, *e);
-  if (!out_path.empty()) {
-    const Status written = WriteFileAtomic(out_path, EvaluationCsv(*e));
-    if (!written.ok()) return Fail(written);
-    std::cout << ReportRow("rows", out_path + " (eval.csv's columns)");
-  }
-  return kExitOk;
+// "auto" | "tty" | "plain" | "none", as the --progress options check.
+ProgressStyle ParseProgress(const std::string& text) {
+  if (text == "tty") return ProgressStyle::kTty;
+  if (text == "plain") return ProgressStyle::kPlain;
+  if (text == "none") return ProgressStyle::kNone;
+  return ProgressStyle::kAuto;
 }
 
 int Main(int argc, char** argv) {
@@ -569,28 +306,34 @@ int Main(int argc, char** argv) {
   if (config->parsed()) return ShowConfig(config_path, sets, out_dir);
   if (rollout->parsed()) return Rollout(rollout_options, rollout_out);
   if (sweep->parsed()) {
-    return Sweep(sweep_path, sweep_out, sweep_jobs, sweep_progress, sweep_list,
-                 sweep_plot, sweep_plot_kind);
+    // a sweep prints a line per run start and finish in every style but none
+    return Sweep({.path = sweep_path,
+                  .out_dir = sweep_out,
+                  .jobs = sweep_jobs,
+                  .progress = sweep_progress == "none" ? ProgressStyle::kNone
+                                                       : ProgressStyle::kAuto,
+                  .list = sweep_list,
+                  .plot = sweep_plot,
+                  .plot_kind = sweep_plot_kind});
   }
   if (transfer->parsed()) {
     std::optional<int64_t> seed;
     if (transfer_seed_option->count() > 0) seed = transfer_seed;
-    return TransferCmd(transfer_dir, transfer_w, transfer_risk,
-                       transfer_episodes, seed);
+    return Transfer(transfer_dir, transfer_w, transfer_risk,
+                    transfer_episodes, seed);
   }
-  if (eval->parsed()) return EvalCmd(eval_dir, eval_episodes, eval_out);
-  if (plot->parsed()) {
-    return PlotCmd(plot_dirs, plot_out, plot_kind, plot_title);
-  }
-  return Train(config_path, sets, out_dir, overwrite, progress, resume);
+  if (eval->parsed()) return Eval(eval_dir, eval_episodes, eval_out);
+  if (plot->parsed()) return Plot(plot_dirs, plot_out, plot_kind, plot_title);
+  return Train(config_path, sets, out_dir, overwrite, ParseProgress(progress),
+               resume);
 }
 
 }  // namespace
-}  // namespace dsf
+}  // namespace dsf::cli
 
 int main(int argc, char** argv) {
   try {
-    return dsf::Main(argc, argv);
+    return dsf::cli::Main(argc, argv);
   } catch (const std::bad_alloc&) {
     std::cerr << "error: out of memory; use a smaller environment, fewer "
                  "quantiles or a smaller budget\n";

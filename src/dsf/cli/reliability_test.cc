@@ -127,8 +127,8 @@ TEST_F(Reliability, TwoResumesAtOnceRunTheRestOnce) {
   // take the lock resumes it, the other is refused while it runs (or, if
   // it came only after the end, finds the run complete). Either way
   // eval.csv has every row once, as the uninterrupted run's (without the
-  // lock both appended: 270,001 lines against 150,001 at the issue's
-  // scale).
+  // lock both appended: 270,001 lines against 150,001 at a larger
+  // budget).
   const std::string budget = "--set train.steps=300000";
   const Outcome killed =
       RunDsf("DSF_TEST_KILL_IN_ITERATION=1", TabularRun("b", budget));

@@ -8,7 +8,7 @@
 
 #include "dsf/agents/policy_io.h"
 #include "dsf/core/crc32c.h"
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {

@@ -39,7 +39,7 @@
 #include "dsf/algorithms/wcpi.h"
 #include "dsf/core/status.h"
 #include "dsf/envs/environment.h"
-#include "dsf/experiments/run_config.h"
+#include "dsf/experiments/config/run_config.h"
 
 namespace dsf {
 

@@ -197,7 +197,7 @@ TEST(CheckPolicyFits, RefusesAPolicyOfAnotherEnvironmentShape) {
   ASSERT_EQ(spec.num_states, 72);  // its exact model (deep_sea_treasure.h)
   const TabularSfPolicy fits(72, spec.num_actions, 2, {0.5, 0.5}, 0.0);
   EXPECT_TRUE(CheckPolicyFits(fits, spec, 0, "p").ok());
-  // the file: a header claiming 88 states
+  // a policy file whose header claims 88 states
   const TabularSfPolicy states(88, spec.num_actions, 2, {0.5, 0.5}, 0.0);
   const Status s = CheckPolicyFits(states, spec, 0, "policy_0.bin");
   ASSERT_FALSE(s.ok());

@@ -19,10 +19,11 @@
 #include "dsf/core/weights.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/experiments/checkpoint.h"
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
+#include "dsf/experiments/console.h"
 #include "dsf/experiments/outer_eval.h"
 #include "dsf/experiments/outputs.h"
-#include "dsf/experiments/run_parts.h"
+#include "dsf/experiments/run_setup.h"
 #include "dsf/experiments/task_loop.h"
 
 namespace dsf {
@@ -30,11 +31,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-using run_parts::Components;
-using run_parts::Console;
-using run_parts::FormatDuration;
-using run_parts::Printf;
-using run_parts::ShortWeights;
 
 double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -49,7 +45,7 @@ int KillIteration() {
 // The appended files of an outer run.
 struct OuterFiles {
   static StatusOr<OuterFiles> Open(const std::string& dir, int d) {
-    const std::string header = run_parts::EvalCsvHeader("iteration,task", d);
+    const std::string header = EvalCsvHeader("iteration,task", d);
     DSF_ASSIGN_OR_RETURN(MetricsWriter metrics,
                          MetricsWriter::Open(dir + "/metrics.csv"));
     DSF_ASSIGN_OR_RETURN(LineAppender eval,
@@ -219,7 +215,7 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   // Algorithm 1 for w, acting with (D)GPI over the library.
   Rng train_rng = StreamRng(static_cast<uint64_t>(rc.seed), Stream::kTrain, k);
   const auto on_progress = [&](const TrainProgress& p) {
-    console.Progress("iteration " + of + "  " + run_parts::ProgressLine(p));
+    console.Progress("iteration " + of + "  " + ProgressLine(p));
   };
   const TrainTaskResult trained =
       TrainTask(*run.train_env, *run.c.learner, run.library, w, *run.c.risk,
@@ -409,7 +405,7 @@ StatusOr<RunResult> Continue(OuterRun& run, OuterFiles& files,
 StatusOr<std::unique_ptr<OuterRun>> Prepare(const RunConfig& config,
                                             std::string run_dir) {
   auto run = std::make_unique<OuterRun>();
-  DSF_ASSIGN_OR_RETURN(run->c, run_parts::MakeComponents(config));
+  DSF_ASSIGN_OR_RETURN(run->c, MakeComponents(config));
   run->rc = run->c.resolved;
   run->name = RunName(run->rc);
   run->run_dir = run_dir.empty()
@@ -473,7 +469,7 @@ StatusOr<RunResult> RunOuter(const RunConfig& config,
   // The run directory, its resolved config and its appended files.
   DSF_ASSIGN_OR_RETURN(
       const RunLock lock,
-      run_parts::PrepareRunDir(run->run_dir, options.overwrite));
+      PrepareRunDir(run->run_dir, options.overwrite));
   RunConfig written = run->rc;
   DSF_RETURN_IF_ERROR(WriteFileAtomic(
       run->run_dir + "/config.toml",
@@ -485,7 +481,7 @@ StatusOr<RunResult> RunOuter(const RunConfig& config,
   const int d = run->c.env->Spec().feature_dim;
   DSF_ASSIGN_OR_RETURN(OuterFiles files, OuterFiles::Open(run->run_dir, d));
   std::ostream& out = options.console ? *options.console : std::cout;
-  Console console(out, run_parts::ResolveStyle(options), &files.log);
+  Console console(out, ResolveStyle(options), &files.log);
   console.Line(StartLine(*run));
 
   // The loop, and the checkpoint of iteration 0 (so that a kill in the
@@ -556,7 +552,7 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   DSF_RETURN_IF_ERROR(OuterFiles::Truncate(run_dir, run->done));
   DSF_ASSIGN_OR_RETURN(OuterFiles files, OuterFiles::Open(run_dir, d));
   std::ostream& out = options.console ? *options.console : std::cout;
-  Console console(out, run_parts::ResolveStyle(options), &files.log);
+  Console console(out, ResolveStyle(options), &files.log);
   console.Line(StartLine(*run));
   console.Line("resumed after iteration " +
                std::to_string(run->done.iteration) + " from " +

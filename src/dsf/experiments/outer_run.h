@@ -33,8 +33,8 @@
 #include <string>
 
 #include "dsf/core/status.h"
-#include "dsf/experiments/run.h"
-#include "dsf/experiments/run_config.h"
+#include "dsf/experiments/config/run_config.h"
+#include "dsf/experiments/run_options.h"
 
 namespace dsf {
 

@@ -25,6 +25,7 @@
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/experiments/checkpoint.h"
 #include "dsf/experiments/outputs.h"
+#include "dsf/experiments/run.h"
 
 namespace dsf {
 namespace {
@@ -207,7 +208,7 @@ std::string TrainSeed() {
 }
 
 // How many of the ten front points some vector matches within 1% in every
-// component (the tolerance for learned SFs).
+// component (the acceptance tolerance for learned SFs).
 int FrontPointsWithinOnePercent(const std::vector<std::vector<double>>& ccs) {
   return DeepSeaTreasureFrontPointsWithin(ccs, 0.99, 0.01);
 }

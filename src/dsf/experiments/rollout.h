@@ -1,6 +1,6 @@
 // `dsf rollout`: runs one environment under a fixed behaviour and writes what
 // it does as CSV, one row per time point, so anyone can inspect an
-// environment without a learner (issue 5).
+// environment without a learner.
 //
 // Columns, for J actuators (0 for environments without control vectors),
 // an observation of length n and d features:

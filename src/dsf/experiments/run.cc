@@ -20,31 +20,24 @@
 #include "dsf/envs/registry.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/tabular_model.h"
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
+#include "dsf/experiments/console.h"
 #include "dsf/experiments/outer_run.h"
 #include "dsf/experiments/outputs.h"
-#include "dsf/experiments/run_parts.h"
+#include "dsf/experiments/run_setup.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
 namespace {
 
 namespace fs = std::filesystem;
-using run_parts::Components;
-using run_parts::Console;
-using run_parts::FormatDuration;
-using run_parts::MakeComponents;
-using run_parts::PrepareRunDir;
-using run_parts::Printf;
-using run_parts::ProgressLine;
-using run_parts::ShortWeights;
 
 // The run directory's appended files and the first write error.
 class RunFiles {
  public:
   static StatusOr<RunFiles> Open(const std::string& dir, int d) {
     const std::string eval_header =
-        run_parts::EvalCsvHeader("iteration,step", d);
+        EvalCsvHeader("iteration,step", d);
     DSF_ASSIGN_OR_RETURN(MetricsWriter metrics,
                          MetricsWriter::Open(dir + "/metrics.csv"));
     DSF_ASSIGN_OR_RETURN(LineAppender eval,
@@ -207,7 +200,7 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
   DSF_ASSIGN_OR_RETURN(RunFiles files,
                        RunFiles::Open(result.run_dir, spec.feature_dim));
   std::ostream& out = options.console ? *options.console : std::cout;
-  Console console(out, run_parts::ResolveStyle(options), files.log());
+  Console console(out, ResolveStyle(options), files.log());
   console.Line("run " + name + ": " + rc.learner.kind + " on " + rc.env +
                " (γ = " + Printf("%g", spec.gamma) +
                "), w = " + ShortWeights(rc.w) + ", risk " + rc.risk + ", " +

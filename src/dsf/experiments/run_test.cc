@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {

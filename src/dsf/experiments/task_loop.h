@@ -13,8 +13,8 @@
 
 #include "dsf/core/status.h"
 #include "dsf/experiments/checkpoint.h"
+#include "dsf/experiments/config/run_config.h"
 #include "dsf/experiments/outer_eval.h"
-#include "dsf/experiments/run_config.h"
 
 namespace dsf {
 

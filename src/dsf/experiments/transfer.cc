@@ -6,8 +6,9 @@
 #include "dsf/core/weights.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/experiments/checkpoint.h"
+#include "dsf/experiments/console.h"
 #include "dsf/experiments/outputs.h"
-#include "dsf/experiments/run_parts.h"
+#include "dsf/experiments/run_setup.h"
 
 namespace dsf {
 namespace {
@@ -52,8 +53,8 @@ StatusOr<SavedRun> LoadSavedRun(const std::string& run_dir) {
   DSF_ASSIGN_OR_RETURN(OuterCheckpoint checkpoint, ReadCheckpoint(run_dir));
 
   // the run's parts, and its library as of the checkpoint
-  DSF_ASSIGN_OR_RETURN(run_parts::Components c,
-                       run_parts::MakeComponents(config));
+  DSF_ASSIGN_OR_RETURN(Components c,
+                       MakeComponents(config));
   DSF_RETURN_IF_ERROR(CheckConfigUnchanged(config_path, checkpoint, c.resolved));
   SavedRun run;
   run.run_dir = run_dir;
@@ -161,7 +162,7 @@ StatusOr<SavedRunEvaluation> EvaluateSavedRun(SavedRun& run, int episodes) {
 
 std::string EvaluationCsv(const SavedRunEvaluation& e) {
   const int d = e.tasks.empty() ? 0 : static_cast<int>(e.tasks[0].size());
-  std::string text = run_parts::EvalCsvHeader("iteration,task", d) + "\n";
+  std::string text = EvalCsvHeader("iteration,task", d) + "\n";
   for (size_t j = 0; j < e.tasks.size(); ++j) {
     const TaskEvaluation& t = e.evals[j];
     std::string row = std::to_string(e.iteration) + "," + std::to_string(j);

@@ -25,8 +25,8 @@
 #include "dsf/algorithms/gpi.h"
 #include "dsf/core/status.h"
 #include "dsf/envs/environment.h"
+#include "dsf/experiments/config/run_config.h"
 #include "dsf/experiments/outer_eval.h"
-#include "dsf/experiments/run_config.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {

@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <vector>
 
+#include "dsf/core/text_table.h"
 #include "dsf/core/weights.h"
-#include "dsf/experiments/text_table.h"
 
 namespace dsf {
 namespace {

@@ -1,24 +1,24 @@
 // ApplyOverride: one `--set section.key=value` through the field list.
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 
 #include <map>
 #include <utility>
 #include <vector>
 
-#include "dsf/experiments/field_text.h"
+#include "dsf/experiments/config/value_text.h"
 
 namespace dsf {
 namespace {
 
-using field_text::Trim;
-using field_text::Join;
-using field_text::JoinPath;
-using field_text::CheckNumber;
-using field_text::CheckNumbers;
-using field_text::CheckString;
-using field_text::CheckInt32;
-using field_text::ParseDouble;
-using field_text::ParseInteger;
+using value_text::Trim;
+using value_text::Join;
+using value_text::JoinPath;
+using value_text::CheckNumber;
+using value_text::CheckNumbers;
+using value_text::CheckString;
+using value_text::CheckInt32;
+using value_text::ParseDouble;
+using value_text::ParseInteger;
 
 class Overrider final : public FieldVisitor {
  public:

@@ -47,8 +47,8 @@
 //                                   iteration 1, leaving a checkpoint)
 //   DSF_TEST_SWEEP_STOP_AFTER=<n>   the sweep process sends itself SIGKILL
 //                                   once n of its runs have finished
-#ifndef DSF_EXPERIMENTS_SWEEP_H_
-#define DSF_EXPERIMENTS_SWEEP_H_
+#ifndef DSF_EXPERIMENTS_SWEEP_SWEEP_H_
+#define DSF_EXPERIMENTS_SWEEP_SWEEP_H_
 
 #include <iosfwd>
 #include <string>
@@ -56,8 +56,8 @@
 #include <vector>
 
 #include "dsf/core/status.h"
+#include "dsf/experiments/config/run_config.h"
 #include "dsf/experiments/run.h"
-#include "dsf/experiments/run_config.h"
 
 namespace dsf {
 
@@ -157,4 +157,4 @@ StatusOr<std::string> SweepResultsTable(const std::string& summary_csv,
 
 }  // namespace dsf
 
-#endif  // DSF_EXPERIMENTS_SWEEP_H_
+#endif  // DSF_EXPERIMENTS_SWEEP_SWEEP_H_

@@ -1,11 +1,11 @@
-#include "dsf/experiments/run_config.h"
+#include "dsf/experiments/config/run_config.h"
 
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <string>
 
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 
 namespace dsf {
 namespace {

@@ -21,13 +21,13 @@
 #include <utility>
 
 #include "dsf/core/check.h"
+#include "dsf/core/text_table.h"
 #include "dsf/experiments/checkpoint.h"
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
+#include "dsf/experiments/console.h"
 #include "dsf/experiments/outputs.h"
 #include "dsf/experiments/run_lock.h"
-#include "dsf/experiments/run_parts.h"
-#include "dsf/experiments/sweep.h"
-#include "dsf/experiments/text_table.h"
+#include "dsf/experiments/sweep/sweep.h"
 
 #ifdef DSF_HAVE_MPI
 // the C API only: OpenMPI's and MPICH's C++ bindings need libmpi_cxx
@@ -43,8 +43,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
-using run_parts::FormatDuration;
-using run_parts::Printf;
 
 // Lines of a failed run's console.log shown in its report.
 constexpr int kTailLines = 12;

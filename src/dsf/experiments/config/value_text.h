@@ -1,8 +1,8 @@
 // Value text and value checks shared by the config visitors of
 // config_io.h (reading, overriding, validating, writing). Internal to
 // experiments/.
-#ifndef DSF_EXPERIMENTS_FIELD_TEXT_H_
-#define DSF_EXPERIMENTS_FIELD_TEXT_H_
+#ifndef DSF_EXPERIMENTS_CONFIG_VALUE_TEXT_H_
+#define DSF_EXPERIMENTS_CONFIG_VALUE_TEXT_H_
 
 #include <cstdint>
 #include <optional>
@@ -12,7 +12,7 @@
 
 #include "dsf/core/fields.h"
 
-namespace dsf::field_text {
+namespace dsf::value_text {
 
 // s without leading and trailing blanks.
 std::string Trim(std::string_view s);
@@ -50,6 +50,6 @@ std::optional<double> ParseDouble(std::string_view text);
 // An integer, or a number with an integral value ("1e5").
 std::optional<int64_t> ParseInteger(std::string_view text);
 
-}  // namespace dsf::field_text
+}  // namespace dsf::value_text
 
-#endif  // DSF_EXPERIMENTS_FIELD_TEXT_H_
+#endif  // DSF_EXPERIMENTS_CONFIG_VALUE_TEXT_H_

@@ -1,11 +1,11 @@
-#include "dsf/experiments/field_text.h"
+#include "dsf/experiments/config/value_text.h"
 
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 
-namespace dsf::field_text {
+namespace dsf::value_text {
 
 std::string Trim(std::string_view s) {
   const size_t a = s.find_first_not_of(" \t\r\n");
@@ -124,4 +124,4 @@ std::optional<int64_t> ParseInteger(std::string_view text) {
   return IntegralValue(*d);
 }
 
-}  // namespace dsf::field_text
+}  // namespace dsf::value_text

@@ -1,4 +1,4 @@
-#include "dsf/agents/deep_common.h"
+#include "dsf/agents/deep_training.h"
 
 #include <algorithm>
 #include <sstream>

@@ -1,4 +1,4 @@
-#include "dsf/experiments/sweep.h"
+#include "dsf/experiments/sweep/sweep.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {

@@ -1,24 +1,24 @@
 // WriteToml and DescribeFields: the field list as TOML text and as a table.
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 
 #include <memory>
 #include <sstream>
 #include <utility>
 #include <vector>
 
-#include "dsf/experiments/field_text.h"
-#include "dsf/experiments/text_table.h"
+#include "dsf/core/text_table.h"
+#include "dsf/experiments/config/value_text.h"
 
 namespace dsf {
 namespace {
 
-using field_text::Join;
-using field_text::JoinPath;
-using field_text::FormatDouble;
-using field_text::FormatList;
-using field_text::QuoteToml;
-using field_text::TomlKey;
-using field_text::AllowedText;
+using value_text::Join;
+using value_text::JoinPath;
+using value_text::FormatDouble;
+using value_text::FormatList;
+using value_text::QuoteToml;
+using value_text::TomlKey;
+using value_text::AllowedText;
 
 struct Entry {
   std::string key;

@@ -1,4 +1,4 @@
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 
 #include <cerrno>
 #include <cstring>
@@ -10,19 +10,19 @@
 
 #include <toml++/toml.h>
 
-#include "dsf/experiments/field_text.h"
+#include "dsf/experiments/config/value_text.h"
 
 namespace dsf {
 namespace {
 
-using field_text::Join;
-using field_text::JoinPath;
-using field_text::NumberText;
-using field_text::CheckNumber;
-using field_text::CheckNumbers;
-using field_text::CheckString;
-using field_text::CheckInt32;
-using field_text::IntegralValue;
+using value_text::Join;
+using value_text::JoinPath;
+using value_text::NumberText;
+using value_text::CheckNumber;
+using value_text::CheckNumbers;
+using value_text::CheckString;
+using value_text::CheckInt32;
+using value_text::IntegralValue;
 
 // ---------------------------------------------------------------------------
 // Reading a TOML table.

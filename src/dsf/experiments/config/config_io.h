@@ -17,8 +17,8 @@
 // field takes either), the range and the choices of its FieldInfo, and
 // finiteness. Keys the field list does not name are errors at every level;
 // the message names the key and lists the valid keys of its section.
-#ifndef DSF_EXPERIMENTS_CONFIG_IO_H_
-#define DSF_EXPERIMENTS_CONFIG_IO_H_
+#ifndef DSF_EXPERIMENTS_CONFIG_CONFIG_IO_H_
+#define DSF_EXPERIMENTS_CONFIG_CONFIG_IO_H_
 
 #include <cstdint>
 #include <functional>
@@ -92,4 +92,4 @@ std::string DescribeFields(const FieldList& fields);
 
 }  // namespace dsf
 
-#endif  // DSF_EXPERIMENTS_CONFIG_IO_H_
+#endif  // DSF_EXPERIMENTS_CONFIG_CONFIG_IO_H_

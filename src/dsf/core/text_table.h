@@ -1,8 +1,8 @@
 // Plain-text tables and numbers of the `dsf` listings and reports: the
 // config keys (DescribeFields), the environments and learner kinds, a
 // sweep's results (SweepResultsTable).
-#ifndef DSF_EXPERIMENTS_TEXT_TABLE_H_
-#define DSF_EXPERIMENTS_TEXT_TABLE_H_
+#ifndef DSF_CORE_TEXT_TABLE_H_
+#define DSF_CORE_TEXT_TABLE_H_
 
 #include <string>
 #include <vector>
@@ -21,4 +21,4 @@ std::string ShortNumber(double x);
 
 }  // namespace dsf
 
-#endif  // DSF_EXPERIMENTS_TEXT_TABLE_H_
+#endif  // DSF_CORE_TEXT_TABLE_H_

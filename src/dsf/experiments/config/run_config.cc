@@ -1,11 +1,11 @@
-#include "dsf/experiments/run_config.h"
+#include "dsf/experiments/config/run_config.h"
 
 #include <algorithm>
 #include <sstream>
 
 #include "dsf/core/check.h"
 #include "dsf/core/weights.h"
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 
 // FieldInfo is written with designated initializers that leave the other
 // members at their defaults; GCC 12 warns about that under -Wextra.

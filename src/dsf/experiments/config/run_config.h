@@ -15,8 +15,8 @@
 //   [wcpi]                       # WcpiConfig (wcpi, dgpi_wcpi)
 //   [eval]                       # episodes, eval_every, test_tasks, test_seed
 //   [threads]                    # intra_op, openblas (deep learners)
-#ifndef DSF_EXPERIMENTS_RUN_CONFIG_H_
-#define DSF_EXPERIMENTS_RUN_CONFIG_H_
+#ifndef DSF_EXPERIMENTS_CONFIG_RUN_CONFIG_H_
+#define DSF_EXPERIMENTS_CONFIG_RUN_CONFIG_H_
 
 #include <cstdint>
 #include <span>
@@ -119,4 +119,4 @@ std::string SanitizeName(std::string_view text);
 
 }  // namespace dsf
 
-#endif  // DSF_EXPERIMENTS_RUN_CONFIG_H_
+#endif  // DSF_EXPERIMENTS_CONFIG_RUN_CONFIG_H_

@@ -1,4 +1,4 @@
-#include "dsf/experiments/config_io.h"
+#include "dsf/experiments/config/config_io.h"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "dsf/experiments/text_table.h"
+#include "dsf/core/text_table.h"
 
 namespace dsf {
 namespace {

@@ -1,6 +1,6 @@
 // Sweep files: reading, grid expansion, validation and run names
 // (sweep.h). Running and the summary table are in sweep_run.cc.
-#include "dsf/experiments/sweep.h"
+#include "dsf/experiments/sweep/sweep.h"
 
 #include <toml++/toml.h>
 
@@ -10,8 +10,8 @@
 #include <set>
 #include <utility>
 
-#include "dsf/experiments/config_io.h"
-#include "dsf/experiments/field_text.h"
+#include "dsf/experiments/config/config_io.h"
+#include "dsf/experiments/config/value_text.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {
@@ -73,7 +73,7 @@ std::string NormalizedKey(std::string_view key) {
   for (size_t start = 0; start <= key.size();) {
     const size_t dot = std::min(key.find('.', start), key.size());
     out += (start > 0 ? "." : "") +
-           field_text::Trim(key.substr(start, dot - start));
+           value_text::Trim(key.substr(start, dot - start));
     start = dot + 1;
   }
   return out;

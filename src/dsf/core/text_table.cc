@@ -1,4 +1,4 @@
-#include "dsf/experiments/text_table.h"
+#include "dsf/core/text_table.h"
 
 #include <algorithm>
 #include <cstdio>

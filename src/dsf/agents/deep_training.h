@@ -1,7 +1,7 @@
 // What the deep learners (SFDQN, DSFDQN) share: minibatch tensors, target
 // network updates, seeding and (de)serialising modules and optimizers.
-#ifndef DSF_AGENTS_DEEP_COMMON_H_
-#define DSF_AGENTS_DEEP_COMMON_H_
+#ifndef DSF_AGENTS_DEEP_TRAINING_H_
+#define DSF_AGENTS_DEEP_TRAINING_H_
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <torch/torch.h>
@@ -93,4 +93,4 @@ Status ReadOptimizer(std::istream& in, torch::optim::Optimizer& optimizer);
 
 }  // namespace dsf
 
-#endif  // DSF_AGENTS_DEEP_COMMON_H_
+#endif  // DSF_AGENTS_DEEP_TRAINING_H_
