@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.20)
-project(dsf LANGUAGES CXX)
+# The one project version: `dsf --version`, summary.json and CITATION.cff
+# report it.
+project(dsf VERSION 0.1.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
