@@ -20,6 +20,7 @@
 //   dsf sweep FILE [--jobs N] [--out DIR] [--progress ...] [--list]
 //                                  every run of a grid not yet finished;
 //                                  under mpirun the ranks share the runs
+//   dsf --version                  version, git commit, compiler, BLAS
 //
 // Exit codes (exit_status.h): 0 success, 2 any user error (bad arguments,
 // config, name or file; the message on stderr starts with "error: "), 1 an
@@ -38,6 +39,7 @@
 #include "dsf/cli/commands.h"
 #include "dsf/cli/exit_status.h"
 #include "dsf/cli/option_checks.h"
+#include "dsf/experiments/provenance.h"
 #include "dsf/experiments/rollout.h"
 #include "dsf/experiments/run_options.h"
 #include "dsf/risk/risk_operator.h"
@@ -59,6 +61,9 @@ int Main(int argc, char** argv) {
       "act with (D)GPI under risk operators, measure the underestimation "
       "bias of the predicted values."};
   app.require_subcommand(1);
+  // version, commit and build (experiments/provenance.h)
+  app.set_version_flag("--version", VersionText(),
+                       "Print dsf's version, git commit, compiler and BLAS");
 
   CLI::App* envs = app.add_subcommand("envs", "List the environments");
   CLI::App* risks = app.add_subcommand("risks", "List the risk operators");

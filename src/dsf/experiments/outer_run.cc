@@ -23,6 +23,7 @@
 #include "dsf/experiments/console.h"
 #include "dsf/experiments/outer_eval.h"
 #include "dsf/experiments/outputs.h"
+#include "dsf/experiments/provenance.h"
 #include "dsf/experiments/run_setup.h"
 #include "dsf/experiments/task_loop.h"
 
@@ -355,6 +356,7 @@ nlohmann::json SummaryJson(const OuterRun& run) {
     summary["front_points_within_1pct"] = front->within_1pct;
     summary["front_points_within_2pct"] = front->within_2pct;
   }
+  summary["provenance"] = ProvenanceJson(CurrentProvenance(), c.threads);
   return summary;
 }
 
@@ -477,7 +479,8 @@ StatusOr<RunResult> RunOuter(const RunConfig& config,
                 "Resolved config of run " + run->name +
                     ", written by `dsf train`.\nContinue a killed run with: "
                     "dsf train --resume " +
-                    run->run_dir)));
+                    run->run_dir + "\n\n" +
+                    ProvenanceComment(CurrentProvenance(), run->rc.threads))));
   const int d = run->c.env->Spec().feature_dim;
   DSF_ASSIGN_OR_RETURN(OuterFiles files, OuterFiles::Open(run->run_dir, d));
   std::ostream& out = options.console ? *options.console : std::cout;

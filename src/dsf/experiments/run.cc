@@ -24,6 +24,7 @@
 #include "dsf/experiments/console.h"
 #include "dsf/experiments/outer_run.h"
 #include "dsf/experiments/outputs.h"
+#include "dsf/experiments/provenance.h"
 #include "dsf/experiments/run_setup.h"
 #include "dsf/risk/risk_operator.h"
 
@@ -131,6 +132,7 @@ nlohmann::json SummaryJson(const RunResult& r, const std::string& name) {
       {"wall_seconds", r.wall_seconds},
   };
   if (r.optimal_return) summary["eval"]["optimal_return"] = *r.optimal_return;
+  summary["provenance"] = ProvenanceJson(CurrentProvenance(), c.threads);
   return summary;
 }
 
@@ -195,7 +197,8 @@ StatusOr<RunResult> RunOne(const RunConfig& config, const RunOptions& options) {
       WriteToml(FieldsOf(written),
                 "Resolved config of run " + name +
                     ", written by `dsf train`.\nRe-run it with: dsf train " +
-                    result.run_dir + "/config.toml --overwrite")));
+                    result.run_dir + "/config.toml --overwrite\n\n" +
+                    ProvenanceComment(CurrentProvenance(), rc.threads))));
   const EnvSpec& spec = c.env->Spec();
   DSF_ASSIGN_OR_RETURN(RunFiles files,
                        RunFiles::Open(result.run_dir, spec.feature_dim));
