@@ -1,8 +1,12 @@
 #include "dsf/agents/deep_policy.h"
 
 #include <algorithm>
+#include <limits>
+#include <string>
 #include <utility>
 
+#include "dsf/agents/deep_training.h"
+#include "dsf/agents/policy_io.h"
 #include "dsf/core/check.h"
 
 namespace dsf {
@@ -144,6 +148,154 @@ void DsfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
           .contiguous();  // [A, D]
   const float* p = mean.data_ptr<float>();
   for (int i = 0; i < a * d; ++i) out[i] = p[i];
+}
+
+// Policy files: kinds 3, 4 and 5 (agents/policy_io.h, the layouts in
+// deep_policy.h).
+
+namespace {
+
+// Networks of more parameters than this (8 GiB of floats) are refused.
+constexpr double kMaxNetworkParameters = double(uint64_t{1} << 31);
+
+// The shape and config of a network body, then the task w.
+Status WriteNetworkHead(PolicyWriter& out, std::span<const uint64_t> dims,
+                        std::span<const double> w) {
+  for (uint64_t x : dims) out.U64(x);
+  out.Doubles(w);
+  if (!out.stream()) {
+    return Status::IoError("writing the policy failed (stream error)");
+  }
+  return Status::Ok();
+}
+
+// A u64 field of a network header, in [lo, hi].
+Status ReadBounded(PolicyReader& rd, const char* name, uint64_t lo, uint64_t hi,
+                   uint64_t& x) {
+  if (!rd.U64(x)) return PolicyTruncated(std::string("the size ") + name);
+  if (x < lo || x > hi) {
+    return Status::InvalidArgument(std::string("policy network size ") + name +
+                                   " = " + std::to_string(x) +
+                                   " is out of range [" + std::to_string(lo) +
+                                   ", " + std::to_string(hi) + "]");
+  }
+  return Status::Ok();
+}
+
+enum class NetworkBody { kSf, kDsfMidpoints, kDsfProposed };
+
+StatusOr<std::unique_ptr<Policy>> ReadNetworkBody(NetworkBody body,
+                                                  PolicyReader& rd) {
+  // Shape and network config, each within the range its config allows.
+  const uint64_t int_max = std::numeric_limits<int>::max();
+  uint64_t o = 0, a = 0, d = 0, hidden = 0, second = 0, k = 0;
+  uint64_t proposal_hidden = 0;
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "O", 1, int_max, o));
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "A", 1, int_max, a));
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "D", 1, int_max, d));
+  DSF_RETURN_IF_ERROR(ReadBounded(rd, "hidden", 1, 65536, hidden));
+  if (body == NetworkBody::kSf) {
+    DSF_RETURN_IF_ERROR(ReadBounded(rd, "hidden_layers", 1, 16, second));
+  } else {
+    DSF_RETURN_IF_ERROR(ReadBounded(rd, "num_cosines", 1, 4096, second));
+    DSF_RETURN_IF_ERROR(ReadBounded(rd, "K", 1, 1024, k));
+    if (body == NetworkBody::kDsfProposed) {
+      DSF_RETURN_IF_ERROR(
+          ReadBounded(rd, "proposal hidden", 1, 65536, proposal_hidden));
+    }
+  }
+  const double h = double(hidden);
+  const double params = body == NetworkBody::kSf
+                            ? double(o) * h + double(second - 1) * h * h +
+                                  h * double(a) * double(d)
+                            : double(o) * h + double(second) * h + h * h +
+                                  h * double(a) * double(d);
+  if (params > kMaxNetworkParameters) {
+    return Status::InvalidArgument(
+        "policy network of O = " + std::to_string(o) +
+        ", A = " + std::to_string(a) + ", D = " + std::to_string(d) +
+        ", hidden = " + std::to_string(hidden) +
+        " is too large (more than 2^31 parameters)");
+  }
+  std::vector<double> w(d);
+  if (!rd.Doubles(w)) return PolicyTruncated("the task w");
+
+  // The network, built with the config's shape, then its saved tensors.
+  // Construction draws initial weights from libtorch's global generator;
+  // reading leaves it where it was.
+  PreserveTorchRng preserve_rng;
+  std::istream& in = rd.stream();
+  if (body == NetworkBody::kSf) {
+    SfNetworkConfig config;
+    config.hidden = static_cast<int>(hidden);
+    config.hidden_layers = static_cast<int>(second);
+    SfNetwork net(static_cast<int>(o), static_cast<int>(a), static_cast<int>(d),
+                  config);
+    DSF_RETURN_IF_ERROR(ReadModule(in, *net).WithContext("policy network"));
+    return std::unique_ptr<Policy>(
+        std::make_unique<SfNetPolicy>(std::move(net), std::move(w)));
+  }
+  DsfNetworkConfig config;
+  config.hidden = static_cast<int>(hidden);
+  config.num_cosines = static_cast<int>(second);
+  DsfNetwork net(static_cast<int>(o), static_cast<int>(a), static_cast<int>(d),
+                 config);
+  DSF_RETURN_IF_ERROR(ReadModule(in, *net).WithContext("policy network"));
+  if (body == NetworkBody::kDsfMidpoints) {
+    return std::unique_ptr<Policy>(std::make_unique<DsfNetPolicy>(
+        std::move(net), std::move(w), static_cast<int>(k)));
+  }
+  FractionProposalConfig proposal_config;
+  proposal_config.hidden = static_cast<int>(proposal_hidden);
+  proposal_config.num_fractions = static_cast<int>(k);
+  FractionProposalNet proposal(static_cast<int>(hidden), proposal_config);
+  DSF_RETURN_IF_ERROR(
+      ReadModule(in, *proposal).WithContext("policy fraction proposal net"));
+  return std::unique_ptr<Policy>(std::make_unique<DsfNetPolicy>(
+      std::move(net), std::move(w), std::move(proposal)));
+}
+
+}  // namespace
+
+Status SfNetPolicy::WriteFileBody(PolicyWriter& out) const {
+  const SfNetworkImpl& n = *network_;
+  const uint64_t dims[5] = {uint64_t(n.obs_dim()), uint64_t(n.num_actions()),
+                            uint64_t(n.feature_dim()),
+                            uint64_t(n.config().hidden),
+                            uint64_t(n.config().hidden_layers)};
+  DSF_RETURN_IF_ERROR(WriteNetworkHead(out, dims, task_));
+  return WriteModule(n, out.stream());
+}
+
+StatusOr<std::unique_ptr<Policy>> SfNetPolicy::ReadFileBody(PolicyReader& in) {
+  return ReadNetworkBody(NetworkBody::kSf, in);
+}
+
+Status DsfNetPolicy::WriteFileBody(PolicyWriter& out) const {
+  const DsfNetworkImpl& n = *network_;
+  const uint64_t dims[7] = {
+      uint64_t(n.obs_dim()),
+      uint64_t(n.num_actions()),
+      uint64_t(n.feature_dim()),
+      uint64_t(n.config().hidden),
+      uint64_t(n.config().num_cosines),
+      uint64_t(NumQuantiles()),
+      FractionsDependOnState() ? uint64_t(proposal_->hidden()) : uint64_t{0}};
+  const size_t num_dims = FractionsDependOnState() ? 7 : 6;
+  DSF_RETURN_IF_ERROR(WriteNetworkHead(out, std::span(dims, num_dims), task_));
+  DSF_RETURN_IF_ERROR(WriteModule(n, out.stream()));
+  if (!FractionsDependOnState()) return Status::Ok();
+  return WriteModule(*proposal_, out.stream());
+}
+
+StatusOr<std::unique_ptr<Policy>> DsfNetPolicy::ReadMidpointsFileBody(
+    PolicyReader& in) {
+  return ReadNetworkBody(NetworkBody::kDsfMidpoints, in);
+}
+
+StatusOr<std::unique_ptr<Policy>> DsfNetPolicy::ReadProposedFileBody(
+    PolicyReader& in) {
+  return ReadNetworkBody(NetworkBody::kDsfProposed, in);
 }
 
 }  // namespace dsf

@@ -13,15 +13,19 @@
 #define DSF_AGENTS_DEEP_POLICY_H_
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
 #include "dsf/agents/policy.h"
 #include "dsf/core/rng.h"
+#include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/nn/networks.h"
 
 namespace dsf {
+
+class PolicyReader;  // agents/policy_io.h
 
 // Observation x as a [1, obs_dim] float tensor viewing obs.x (no copy; valid
 // while obs lives and is not resized).
@@ -42,6 +46,14 @@ class SfNetPolicy final : public Policy {
   // An SF policy has no quantiles: both abort.
   void Quantiles(const Observation& s, std::span<double> out) const override;
   const Fractions& EvalFractions() const override;
+
+  // Policy file kind 3 (agents/policy_io.h): u64 × 5 O, A, D, hidden,
+  // hidden_layers; f64 × D task w; the network's parameters and buffers as
+  // one length-prefixed libtorch archive (WriteModule), float32 bit for bit.
+  static constexpr uint32_t kFileKind = 3;
+  uint32_t FileKind() const override { return kFileKind; }
+  Status WriteFileBody(PolicyWriter& out) const override;
+  static StatusOr<std::unique_ptr<Policy>> ReadFileBody(PolicyReader& in);
 
   const SfNetwork& network() const { return network_; }
   uint64_t version() const { return version_; }
@@ -99,6 +111,22 @@ class DsfNetPolicy final : public Policy {
   }
   void QuantilesAt(const Observation& s, std::span<double> out,
                    Fractions* fractions) const override;
+
+  // Policy file kinds (agents/policy_io.h): 4 at K midpoints, u64 × 6 O, A,
+  // D, hidden, num_cosines, K; 5 with a proposal net, u64 × 7 O, A, D,
+  // hidden, num_cosines, K proposed fractions, proposal hidden. Then f64 × D
+  // task w and the network's libtorch archive (as kind 3); kind 5 then the
+  // proposal net's archive.
+  static constexpr uint32_t kFileKindMidpoints = 4;
+  static constexpr uint32_t kFileKindProposed = 5;
+  uint32_t FileKind() const override {
+    return FractionsDependOnState() ? kFileKindProposed : kFileKindMidpoints;
+  }
+  Status WriteFileBody(PolicyWriter& out) const override;
+  static StatusOr<std::unique_ptr<Policy>> ReadMidpointsFileBody(
+      PolicyReader& in);
+  static StatusOr<std::unique_ptr<Policy>> ReadProposedFileBody(
+      PolicyReader& in);
 
   // Replaces the evaluation fractions by K fresh sorted τ̂ ~ U(0,1) with
   // edges k/K (SampledFractions(K, rng)), so that risk operators apply

@@ -9,8 +9,8 @@
 #include <span>
 #include <vector>
 
+#include "dsf/agents/exact_config.h"
 #include "dsf/agents/learner.h"
-#include "dsf/agents/learners.h"
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/envs/tabular/oracles.h"
 #include "dsf/envs/tabular/tabular_model.h"

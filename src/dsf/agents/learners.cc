@@ -17,165 +17,6 @@
 
 namespace dsf {
 
-void TabularSfConfig::Fields(FieldVisitor& v) {
-  v.Field("lr", lr,
-          {.help = "base step size α of the ψ TD update (SFOLS reference: 0.3)",
-           .min = 0.0,
-           .min_exclusive = true,
-           .max = 1.0});
-  v.Field("lr_power", lr_power,
-          {.help = "step size decay: α_n = lr·(1+n)^(−lr_power), n = earlier "
-                   "updates of (s,a); 0 = constant, (0.5,1] = Robbins-Monro",
-           .min = 0.0,
-           .max = 1.0});
-  v.Field("init", init, {.help = "initial value of every ψ entry"});
-}
-
-void TabularDsfConfig::Fields(FieldVisitor& v) {
-  v.Field("num_quantiles", num_quantiles,
-          {.help = "N quantiles per feature and (s,a), at fixed fractions "
-                   "(2k+1)/2N; also the target count M",
-           .min = 1.0,
-           .max = 1024.0});
-  v.Field("lr", lr,
-          {.help = "base step size α of the quantile regression step, in "
-                   "feature units per unit gradient",
-           .min = 0.0,
-           .min_exclusive = true});
-  v.Field("lr_power", lr_power,
-          {.help = "step size decay: α_n = lr·(1+n)^(−lr_power), n = earlier "
-                   "updates of (s,a)",
-           .min = 0.0,
-           .max = 1.0});
-  v.Field("kappa", kappa,
-          {.help = "Huber threshold κ of the quantile loss (paper: 1); 0 = "
-                   "exact quantile (pinball) loss",
-           .min = 0.0});
-  v.Field("loss", loss,
-          {.help = "marginal: per-feature quantile loss; projected: the "
-                   "paper's J_Z on Dᵀw; both: their sum (docs/design.md §5.2)",
-           .choices = {"marginal", "projected", "both"}});
-  v.Field("init", init, {.help = "initial value of every quantile"});
-}
-
-void ExactConfig::Fields(FieldVisitor& v) {
-  v.Field("tol", tol,
-          {.help = "value iteration stops when the max-norm change is below "
-                   "this",
-           .min = 0.0,
-           .min_exclusive = true,
-           .max = 1.0});
-}
-
-void DeepTrainConfig::Fields(FieldVisitor& v) {
-  v.Field("lr", lr,
-          {.help = "Adam step size of the network (SFOLS reference: 1e-3)",
-           .min = 0.0,
-           .min_exclusive = true});
-  v.Field("lr_decay_updates", lr_decay_updates,
-          {.help = "updates of each task over which the step size falls "
-                   "linearly from lr to lr_end (then stays there); 0 = a "
-                   "constant lr",
-           .min = 0.0});
-  v.Field("lr_end", lr_end,
-          {.help = "step size after lr_decay_updates updates of a task",
-           .min = 0.0,
-           .min_exclusive = true});
-  v.Field("batch_size", batch_size,
-          {.help = "transitions per gradient update (SFOLS reference: 256)",
-           .min = 1.0,
-           .max = 65536.0});
-  v.Field("learning_starts", learning_starts,
-          {.help = "transitions in the replay buffer before the first update",
-           .min = 1.0});
-  v.Field("updates_per_step", updates_per_step,
-          {.help = "gradient updates per update round, one round every "
-                   "update_every environment steps (SFOLS: 1)",
-           .min = 0.0,
-           .max = 64.0});
-  v.Field("update_every", update_every,
-          {.help = "environment steps between update rounds (SFOLS: 1; "
-                   "DQN on Atari: 4); counted by the replay buffer's ring "
-                   "position, so make the capacity a multiple of it for an "
-                   "exact period after the buffer wraps",
-           .min = 1.0,
-           .max = 1000000.0});
-  v.Field("target_update", target_update,
-          {.help = "hard: copy the online network every target_every "
-                   "updates; polyak: θ' ← (1−polyak)θ' + polyak·θ each update",
-           .choices = {"hard", "polyak"}});
-  v.Field(
-      "target_every", target_every,
-      {.help = "updates between hard target copies (SFOLS: 500)", .min = 1.0});
-  v.Field("polyak", polyak,
-          {.help = "Polyak averaging rate of the target network",
-           .min = 0.0,
-           .min_exclusive = true,
-           .max = 1.0});
-  v.Field(
-      "grad_clip", grad_clip,
-      {.help = "largest L2 norm of the gradient; 0 = no clipping", .min = 0.0});
-  v.Field("target_action", target_action,
-          {.help = "own: a' from this policy's online network (Algorithm 1, "
-                   "line 15); gpi: the (D)GPI action over the library (SFOLS)",
-           .choices = {"own", "gpi"}});
-  v.Field("seed", seed,
-          {.help = "seed of the network initialisation (mixed with the task "
-                   "index); minibatches use the run's random stream",
-           .min = 0.0});
-  v.BeginSection("replay", "replay buffer shared by every policy");
-  replay.Fields(v);
-  v.EndSection();
-}
-
-void SfdqnConfig::Fields(FieldVisitor& v) {
-  v.BeginSection("network", "ψ network MLP(obs → H → ... → A·D)");
-  network.Fields(v);
-  v.EndSection();
-  train.Fields(v);
-  v.Field("huber", huber,
-          {.help = "Huber threshold of the per-feature TD loss; 0 = squared "
-                   "error",
-           .min = 0.0});
-}
-
-void DsfdqnConfig::Fields(FieldVisitor& v) {
-  v.BeginSection("network", "quantile network (torso, cosine τ-embedding)");
-  network.Fields(v);
-  v.EndSection();
-  train.Fields(v);
-  v.Field("fractions", fractions,
-          {.help = "training fractions: fixed (QR-DQN midpoints), sampled "
-                   "(IQN, U(0,1) each update), proposed (FQF proposal net)",
-           .choices = {"fixed", "sampled", "proposed"}});
-  v.Field("loss", loss,
-          {.help = "both: marginal + projected; marginal: per-feature "
-                   "quantile loss; projected: J_Z on Dᵀw (docs/design.md §5.2)",
-           .choices = {"both", "marginal", "projected"}});
-  v.Field("num_quantiles", num_quantiles,
-          {.help = "N, online fractions per update (paper: 32)",
-           .min = 1.0,
-           .max = 1024.0});
-  v.Field("target_quantiles", target_quantiles,
-          {.help = "M, target fractions per update (paper: 32)",
-           .min = 1.0,
-           .max = 1024.0});
-  v.Field("eval_quantiles", eval_quantiles,
-          {.help = "K, quantiles for acting and evaluation (paper: 32): "
-                   "evaluation at the K fixed midpoints; IQN (sampled) acts "
-                   "during training at K fresh U(0, 1) draws",
-           .min = 1.0,
-           .max = 1024.0});
-  v.Field("kappa", kappa,
-          {.help = "Huber threshold κ of the quantile loss (paper: 1); 0 = "
-                   "pinball loss",
-           .min = 0.0});
-  v.BeginSection("proposal",
-                 "FQF fraction proposal net (fractions = \"proposed\")");
-  proposal.Fields(v);
-  v.EndSection();
-}
-
 namespace {
 
 // "4.1 GiB", "2.1 MiB", "512 bytes".
@@ -243,6 +84,10 @@ class Footprint {
 // how it is made (docs/adding_a_learner.md).
 struct LearnerEntry {
   LearnerInfo info;
+  // its config section [learner.<kind>]: the one-line help and the member
+  // of LearnerConfig it visits (LearnerConfig::Fields, in table order)
+  std::string_view section_help;
+  std::function<void(LearnerConfig&, FieldVisitor&)> fields;
   bool needs_model = false;   // needs the environment's TabularModel
   bool needs_states = false;  // needs tabular states (EnvSpec::num_states > 0)
   // cross-field checks of its config section; nullptr = none
@@ -271,6 +116,8 @@ const std::vector<LearnerEntry>& Registry() {
                 .help = "value iteration on the tabular model: the ground "
                         "truth",
                 .distributional = false},
+       .section_help = "exact learner (value iteration on the model)",
+       .fields = [](LearnerConfig& c, FieldVisitor& v) { c.exact.Fields(v); },
        .needs_model = true,
        .needs_states = true,
        .footprint = SfTableFootprint,
@@ -284,6 +131,9 @@ const std::vector<LearnerEntry>& Registry() {
                 .help = "tabular successor features, SF Q-learning (Barreto "
                         "et al. 2017)",
                 .distributional = false},
+       .section_help = "tabular SF learner",
+       .fields = [](LearnerConfig& c,
+                    FieldVisitor& v) { c.tabular_sf.Fields(v); },
        .needs_states = true,
        .footprint = SfTableFootprint,
        .make =
@@ -296,6 +146,9 @@ const std::vector<LearnerEntry>& Registry() {
                 .help = "tabular distributional SFs, N quantiles x D "
                         "features per (s,a) (Algorithm 1)",
                 .distributional = true},
+       .section_help = "tabular DSF learner",
+       .fields = [](LearnerConfig& c,
+                    FieldVisitor& v) { c.tabular_dsf.Fields(v); },
        .needs_states = true,
        .policy_quantiles =
            [](const LearnerConfig& c) { return c.tabular_dsf.num_quantiles; },
@@ -315,6 +168,8 @@ const std::vector<LearnerEntry>& Registry() {
                 .help = "deep successor features, SFDQN (Barreto et al. "
                         "2017), libtorch",
                 .distributional = false},
+       .section_help = "deep SF learner (SFDQN)",
+       .fields = [](LearnerConfig& c, FieldVisitor& v) { c.sfdqn.Fields(v); },
        .footprint =
            [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
              const SfNetworkConfig& n = c.sfdqn.network;
@@ -336,6 +191,8 @@ const std::vector<LearnerEntry>& Registry() {
                 .help = "deep distributional SFs, DSFDQN (Algorithm 1) with "
                         "fixed/sampled/proposed fractions, libtorch",
                 .distributional = true},
+       .section_help = "deep DSF learner (DSFDQN, Algorithm 1)",
+       .fields = [](LearnerConfig& c, FieldVisitor& v) { c.dsfdqn.Fields(v); },
        .validate =
            [](const LearnerConfig& c) {
              return ValidateDsfdqnConfig(c.dsfdqn);
@@ -414,21 +271,11 @@ void LearnerConfig::Fields(FieldVisitor& v) {
           {.help = "learner kind (see `dsf learners`); auto: sfdqn for sfols "
                    "and wcpi, dsfdqn for rdsfols and dgpi_wcpi",
            .choices = kinds});
-  v.BeginSection("exact", "exact learner (value iteration on the model)");
-  exact.Fields(v);
-  v.EndSection();
-  v.BeginSection("tabular_sf", "tabular SF learner");
-  tabular_sf.Fields(v);
-  v.EndSection();
-  v.BeginSection("tabular_dsf", "tabular DSF learner");
-  tabular_dsf.Fields(v);
-  v.EndSection();
-  v.BeginSection("sfdqn", "deep SF learner (SFDQN)");
-  sfdqn.Fields(v);
-  v.EndSection();
-  v.BeginSection("dsfdqn", "deep DSF learner (DSFDQN, Algorithm 1)");
-  dsfdqn.Fields(v);
-  v.EndSection();
+  for (const LearnerEntry& e : Registry()) {
+    v.BeginSection(e.info.kind, e.section_help);
+    e.fields(*this, v);
+    v.EndSection();
+  }
 }
 
 std::vector<LearnerInfo> ListLearners() {

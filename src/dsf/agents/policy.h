@@ -7,13 +7,17 @@
 #ifndef DSF_AGENTS_POLICY_H_
 #define DSF_AGENTS_POLICY_H_
 
+#include <cstdint>
 #include <span>
 #include <vector>
 
+#include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/envs/environment.h"
 
 namespace dsf {
+
+class PolicyWriter;  // agents/policy_io.h
 
 // What a policy is made of, so that (D)GPI can evaluate a whole library of
 // network policies in one batched call (algorithms/batched_gpi.h).
@@ -82,6 +86,16 @@ class Policy {
     const Fractions& f = EvalFractions();
     fractions->tau.assign(f.tau.begin(), f.tau.end());
     fractions->tau_hat.assign(f.tau_hat.begin(), f.tau_hat.end());
+  }
+
+  // Policy files (agents/policy_io.h). FileKind() is the tag this policy is
+  // written under, one row of the table of kinds in policy_io.cc that names
+  // the class's reader; 0: it cannot be written. WriteFileBody writes
+  // everything after the common header (magic, version, tag).
+  // REQUIRES (WriteFileBody): FileKind() > 0.
+  virtual uint32_t FileKind() const { return 0; }
+  virtual Status WriteFileBody(PolicyWriter& out) const {
+    return Status::InvalidArgument("this policy has no policy file kind");
   }
 };
 

@@ -15,6 +15,7 @@
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
+#include "dsf/agents/test_util.h"
 #include "dsf/core/rng.h"
 
 namespace dsf {
@@ -69,6 +70,39 @@ TEST(PolicyIo, TabularSfRoundTripIsBitExact) {
   EXPECT_EQ(back->NumQuantiles(), 0);
   ExpectBitsEqual(back->Task(), policy.Task());
   ExpectBitsEqual(back->psi_table(), policy.psi_table());
+}
+
+// The bytes of a little-endian u32, u64 or f64.
+std::string Le32(uint32_t x) {
+  std::string out(4, '\0');
+  for (int i = 0; i < 4; ++i) out[i] = static_cast<char>((x >> (8 * i)) & 0xff);
+  return out;
+}
+std::string Le64(uint64_t x) {
+  std::string out(8, '\0');
+  for (int i = 0; i < 8; ++i) out[i] = static_cast<char>((x >> (8 * i)) & 0xff);
+  return out;
+}
+std::string LeDouble(double x) { return Le64(std::bit_cast<uint64_t>(x)); }
+
+// The layout of policy_io.h, byte by byte, for S = 2, A = 1, D = 1 and
+// ψ = (0, 2.5): both one-entry rows are constant, 0 and 2.5 tie once each,
+// so the default entry is the smaller bit pattern, 0, and only state 1 is
+// stored, as one run.
+TEST(PolicyIo, TabularSfFileHasTheDocumentedBytes) {
+  const std::vector<double> psi = {0.0, 2.5};
+  const TabularSfPolicy policy(2, 1, 1, {1.0}, psi);
+  const std::string expected =
+      std::string("DSFPOLCY") + Le32(1) + Le32(1) +  // version, kind
+      Le64(2) + Le64(1) + Le64(1) + Le64(0) +        // S, A, D, N
+      LeDouble(1.0) + LeDouble(0.0) +                // w, default entry
+      Le64(1) + Le64(1) + Le64(1) + LeDouble(2.5);   // 1 run: state 1, 1 row
+  EXPECT_EQ(Write(policy), expected);
+  StatusOr<std::unique_ptr<Policy>> read = Read(expected);
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  std::vector<double> row(1);
+  (*read)->Psi(testing::State(1), row);
+  EXPECT_EQ(row[0], 2.5);
 }
 
 TEST(PolicyIo, TabularDsfRoundTripIsBitExact) {

@@ -21,8 +21,8 @@
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/deep_training.h"
 #include "dsf/agents/learner.h"
-#include "dsf/agents/learners.h"
 #include "dsf/agents/replay_buffer.h"
+#include "dsf/agents/sfdqn_config.h"
 #include "dsf/nn/networks.h"
 
 namespace dsf {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <utility>
 
+#include "dsf/agents/policy_io.h"
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/core/check.h"
 #include "dsf/distributional/quantile_loss.h"
@@ -96,6 +97,28 @@ void TabularDsfPolicy::Quantiles(const Observation& s,
     SortQuantileColumns(out.subspan(a * block_size_, block_size_),
                         num_quantiles_, feature_dim_);
   }
+}
+
+Status TabularDsfPolicy::WriteFileBody(PolicyWriter& out) const {
+  return WritePolicyTable(out,
+                          {.s = static_cast<uint64_t>(num_states_),
+                           .a = static_cast<uint64_t>(num_actions_),
+                           .d = static_cast<uint64_t>(feature_dim_),
+                           .n = static_cast<uint64_t>(num_quantiles_)},
+                          w_, quantile_table());
+}
+
+StatusOr<std::unique_ptr<Policy>> TabularDsfPolicy::ReadFileBody(
+    PolicyReader& in) {
+  DSF_ASSIGN_OR_RETURN(PolicyTableHead head,
+                       ReadPolicyTableHead(in, /*quantiles=*/true));
+  auto policy = std::make_unique<TabularDsfPolicy>(
+      static_cast<int>(head.shape.s), static_cast<int>(head.shape.a),
+      static_cast<int>(head.shape.d), static_cast<int>(head.shape.n),
+      std::move(head.w), head.fill);
+  DSF_RETURN_IF_ERROR(
+      ReadPolicyTableRows(in, head.shape, policy->mutable_quantile_table()));
+  return std::unique_ptr<Policy>(std::move(policy));
 }
 
 TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,

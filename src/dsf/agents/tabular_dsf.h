@@ -12,14 +12,17 @@
 #include <vector>
 
 #include "dsf/agents/learner.h"
-#include "dsf/agents/learners.h"
 #include "dsf/agents/policy.h"
 #include "dsf/agents/table_buffer.h"
+#include "dsf/agents/tabular_dsf_config.h"
+#include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/risk/bin_weight_cache.h"
 #include "dsf/risk/risk_operator.h"
 
 namespace dsf {
+
+class PolicyReader;  // agents/policy_io.h
 
 // Sorts each of the D columns of a row-major [N*D] block along N in place
 // (the monotone rearrangement of SortQuantiles); insertion sort, since
@@ -49,6 +52,12 @@ class TabularDsfPolicy final : public Policy {
   // Per-feature sorted quantiles [A*N*D].
   void Quantiles(const Observation& s, std::span<double> out) const override;
   const Fractions& EvalFractions() const override { return fractions_; }
+
+  // Policy file kind 2: a table body (agents/policy_io.h) with N quantiles.
+  static constexpr uint32_t kFileKind = 2;
+  uint32_t FileKind() const override { return kFileKind; }
+  Status WriteFileBody(PolicyWriter& out) const override;
+  static StatusOr<std::unique_ptr<Policy>> ReadFileBody(PolicyReader& in);
 
   int num_states() const { return num_states_; }
   // The raw learned table [S*A*N*D] (quantiles of one (s, a, feature) are

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <utility>
 
+#include "dsf/agents/policy_io.h"
 #include "dsf/core/check.h"
 
 namespace dsf {
@@ -55,6 +56,27 @@ void TabularSfPolicy::Quantiles(const Observation& s,
 const Fractions& TabularSfPolicy::EvalFractions() const {
   DSF_CHECK_MSG(false, "an SF policy has no fractions (NumQuantiles() == 0)");
   std::abort();
+}
+
+Status TabularSfPolicy::WriteFileBody(PolicyWriter& out) const {
+  return WritePolicyTable(out,
+                          {.s = static_cast<uint64_t>(num_states_),
+                           .a = static_cast<uint64_t>(num_actions_),
+                           .d = static_cast<uint64_t>(feature_dim_),
+                           .n = 0},
+                          w_, psi_table());
+}
+
+StatusOr<std::unique_ptr<Policy>> TabularSfPolicy::ReadFileBody(
+    PolicyReader& in) {
+  DSF_ASSIGN_OR_RETURN(PolicyTableHead head,
+                       ReadPolicyTableHead(in, /*quantiles=*/false));
+  auto policy = std::make_unique<TabularSfPolicy>(
+      static_cast<int>(head.shape.s), static_cast<int>(head.shape.a),
+      static_cast<int>(head.shape.d), std::move(head.w), head.fill);
+  DSF_RETURN_IF_ERROR(
+      ReadPolicyTableRows(in, head.shape, policy->mutable_psi_table()));
+  return std::unique_ptr<Policy>(std::move(policy));
 }
 
 double StepSize(double lr, double lr_power, int64_t n) {

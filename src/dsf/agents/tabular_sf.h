@@ -13,11 +13,14 @@
 #include <vector>
 
 #include "dsf/agents/learner.h"
-#include "dsf/agents/learners.h"
 #include "dsf/agents/policy.h"
 #include "dsf/agents/table_buffer.h"
+#include "dsf/agents/tabular_sf_config.h"
+#include "dsf/core/status.h"
 
 namespace dsf {
+
+class PolicyReader;  // agents/policy_io.h
 
 // A policy given by a ψ table [S*A*D] (state, action, feature) over the
 // tabular states of an environment. Observations are looked up by
@@ -42,6 +45,12 @@ class TabularSfPolicy final : public Policy {
   // An SF policy has no quantiles: aborts.
   void Quantiles(const Observation& s, std::span<double> out) const override;
   const Fractions& EvalFractions() const override;
+
+  // Policy file kind 1: a table body (agents/policy_io.h) with N = 0.
+  static constexpr uint32_t kFileKind = 1;
+  uint32_t FileKind() const override { return kFileKind; }
+  Status WriteFileBody(PolicyWriter& out) const override;
+  static StatusOr<std::unique_ptr<Policy>> ReadFileBody(PolicyReader& in);
 
   int num_states() const { return num_states_; }
   // The whole table [S*A*D], and the rows ψ(s, ·) [A*D] of one state.

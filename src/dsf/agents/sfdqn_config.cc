@@ -1,0 +1,16 @@
+#include "dsf/agents/sfdqn_config.h"
+
+namespace dsf {
+
+void SfdqnConfig::Fields(FieldVisitor& v) {
+  v.BeginSection("network", "ψ network MLP(obs → H → ... → A·D)");
+  network.Fields(v);
+  v.EndSection();
+  train.Fields(v);
+  v.Field("huber", huber,
+          {.help = "Huber threshold of the per-feature TD loss; 0 = squared "
+                   "error",
+           .min = 0.0});
+}
+
+}  // namespace dsf

@@ -1,0 +1,23 @@
+// The SFDQN learner's config (agents/sfdqn.h), without libtorch: the
+// registry (agents/learners.h) and the run config include it.
+#ifndef DSF_AGENTS_SFDQN_CONFIG_H_
+#define DSF_AGENTS_SFDQN_CONFIG_H_
+
+#include "dsf/agents/deep_train_config.h"
+#include "dsf/core/fields.h"
+#include "dsf/nn/network_config.h"
+
+namespace dsf {
+
+// SFDQN (Barreto et al. 2017; docs/design.md §5.1): ψ network, vector TD target
+// φ + γ(1 − terminated) ψ_target(s', a'), Huber loss per feature.
+struct SfdqnConfig {
+  SfNetworkConfig network;
+  DeepTrainConfig train;
+  double huber = 1.0;  // Huber threshold of the per-feature TD loss
+  void Fields(FieldVisitor& v);
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_SFDQN_CONFIG_H_

@@ -1,0 +1,32 @@
+#include "dsf/agents/tabular_dsf_config.h"
+
+namespace dsf {
+
+void TabularDsfConfig::Fields(FieldVisitor& v) {
+  v.Field("num_quantiles", num_quantiles,
+          {.help = "N quantiles per feature and (s,a), at fixed fractions "
+                   "(2k+1)/2N; also the target count M",
+           .min = 1.0,
+           .max = 1024.0});
+  v.Field("lr", lr,
+          {.help = "base step size α of the quantile regression step, in "
+                   "feature units per unit gradient",
+           .min = 0.0,
+           .min_exclusive = true});
+  v.Field("lr_power", lr_power,
+          {.help = "step size decay: α_n = lr·(1+n)^(−lr_power), n = earlier "
+                   "updates of (s,a)",
+           .min = 0.0,
+           .max = 1.0});
+  v.Field("kappa", kappa,
+          {.help = "Huber threshold κ of the quantile loss (paper: 1); 0 = "
+                   "exact quantile (pinball) loss",
+           .min = 0.0});
+  v.Field("loss", loss,
+          {.help = "marginal: per-feature quantile loss; projected: the "
+                   "paper's J_Z on Dᵀw; both: their sum (docs/design.md §5.2)",
+           .choices = {"marginal", "projected", "both"}});
+  v.Field("init", init, {.help = "initial value of every quantile"});
+}
+
+}  // namespace dsf

@@ -1,0 +1,19 @@
+#include "dsf/agents/tabular_sf_config.h"
+
+namespace dsf {
+
+void TabularSfConfig::Fields(FieldVisitor& v) {
+  v.Field("lr", lr,
+          {.help = "base step size α of the ψ TD update (SFOLS reference: 0.3)",
+           .min = 0.0,
+           .min_exclusive = true,
+           .max = 1.0});
+  v.Field("lr_power", lr_power,
+          {.help = "step size decay: α_n = lr·(1+n)^(−lr_power), n = earlier "
+                   "updates of (s,a); 0 = constant, (0.5,1] = Robbins-Monro",
+           .min = 0.0,
+           .max = 1.0});
+  v.Field("init", init, {.help = "initial value of every ψ entry"});
+}
+
+}  // namespace dsf

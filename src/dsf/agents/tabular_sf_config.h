@@ -1,0 +1,22 @@
+// The tabular SF learner's config (agents/tabular_sf.h), without the
+// learner: the registry (agents/learners.h) and the run config include it.
+#ifndef DSF_AGENTS_TABULAR_SF_CONFIG_H_
+#define DSF_AGENTS_TABULAR_SF_CONFIG_H_
+
+#include "dsf/core/fields.h"
+
+namespace dsf {
+
+// Tabular SF (Barreto et al. 2017): ψ(s,a) ← ψ(s,a) + α_n [φ + γ(1−term)
+// ψ(s', a') − ψ(s,a)], a' = argmax_b ψ(s', b)ᵀw.
+struct TabularSfConfig {
+  // α_n = lr · (1 + n)^(−lr_power), n = earlier updates of this (s, a).
+  double lr = 0.3;        // base step size α (SFOLS reference uses 0.3)
+  double lr_power = 0.0;  // 0: constant α; in (0.5, 1]: Robbins-Monro decay
+  double init = 0.0;      // initial value of every ψ entry
+  void Fields(FieldVisitor& v);
+};
+
+}  // namespace dsf
+
+#endif  // DSF_AGENTS_TABULAR_SF_CONFIG_H_
