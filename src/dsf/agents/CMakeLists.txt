@@ -1,10 +1,12 @@
 dsf_library(dsf_agents
-  SOURCES deep_training.cc deep_policy.cc dsfdqn.cc exact_learner.cc learners.cc
+  SOURCES deep_training.cc deep_policy.cc dsfdqn.cc dsfdqn_fractions.cc
+          dsfdqn_state.cc exact_learner.cc learners.cc
           policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_sf.cc
           deep_train_config.cc dsfdqn_config.cc exact_config.cc sfdqn_config.cc
           tabular_dsf_config.cc tabular_sf_config.cc
   DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn)
 dsf_torch_sources(dsf_agents deep_training.cc deep_policy.cc dsfdqn.cc
+                  dsfdqn_fractions.cc dsfdqn_state.cc
                   learners.cc policy_io.cc sfdqn.cc)
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc

@@ -47,14 +47,7 @@ void ForEachPair(torch::nn::Module& target, const torch::nn::Module& online,
   for (size_t i = 0; i < tb.size(); ++i) f(tb[i], ob[i]);
 }
 
-}  // namespace
-
-void HardUpdate(torch::nn::Module& target, const torch::nn::Module& online) {
-  torch::NoGradGuard no_grad;
-  ForEachPair(target, online,
-              [](torch::Tensor t, const torch::Tensor& o) { t.copy_(o); });
-}
-
+// θ' ← (1 − rate) θ' + rate θ. REQUIRES: same architecture.
 void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& online,
                   double rate) {
   torch::NoGradGuard no_grad;
@@ -63,6 +56,8 @@ void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& online,
   });
 }
 
+// The target update after the `updates`-th update (1-based): Polyak every
+// update, or a hard copy when updates % target_every == 0.
 void UpdateTarget(const DeepTrainConfig& config, int64_t updates,
                   torch::nn::Module& target, const torch::nn::Module& online) {
   if (config.target_update == "polyak") {
@@ -70,6 +65,14 @@ void UpdateTarget(const DeepTrainConfig& config, int64_t updates,
   } else if (updates % config.target_every == 0) {
     HardUpdate(target, online);
   }
+}
+
+}  // namespace
+
+void HardUpdate(torch::nn::Module& target, const torch::nn::Module& online) {
+  torch::NoGradGuard no_grad;
+  ForEachPair(target, online,
+              [](torch::Tensor t, const torch::Tensor& o) { t.copy_(o); });
 }
 
 double ScheduledLearningRate(const DeepTrainConfig& config, int64_t updates) {
@@ -84,6 +87,24 @@ void SetLearningRate(torch::optim::Adam& optimizer, double lr) {
   for (torch::optim::OptimizerParamGroup& group : optimizer.param_groups()) {
     static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
   }
+}
+
+void OptimizerStep(const DeepTrainConfig& config, int64_t updates,
+                   const torch::Tensor& loss, torch::optim::Adam& optimizer,
+                   torch::optim::Optimizer* extra, torch::nn::Module& online,
+                   torch::nn::Module& target) {
+  optimizer.zero_grad();
+  if (extra != nullptr) extra->zero_grad();
+  loss.backward();
+  if (config.grad_clip > 0.0) {
+    torch::nn::utils::clip_grad_norm_(online.parameters(), config.grad_clip);
+  }
+  if (config.lr_decay_updates > 0) {
+    SetLearningRate(optimizer, ScheduledLearningRate(config, updates));
+  }
+  optimizer.step();
+  if (extra != nullptr) extra->step();
+  UpdateTarget(config, updates + 1, target, online);
 }
 
 void SeedTorchForTask(int64_t seed, int64_t task_index) {

@@ -1,5 +1,6 @@
-// What the deep learners (SFDQN, DSFDQN) share: minibatch tensors, target
-// network updates, seeding and (de)serialising modules and optimizers.
+// What the deep learners (SFDQN, DSFDQN) share: minibatch tensors, the
+// optimizer step with its learning-rate schedule and target network
+// updates, seeding and (de)serialising modules and optimizers.
 #ifndef DSF_AGENTS_DEEP_TRAINING_H_
 #define DSF_AGENTS_DEEP_TRAINING_H_
 
@@ -12,7 +13,7 @@
 #include <mutex>
 #include <ostream>
 
-#include "dsf/agents/learners.h"
+#include "dsf/agents/deep_train_config.h"
 #include "dsf/agents/replay_buffer.h"
 #include "dsf/core/rng.h"
 #include "dsf/core/status.h"
@@ -32,15 +33,9 @@ struct BatchTensors {
 BatchTensors ViewBatch(const ReplayBuffer::Batch& batch, int obs_dim,
                        int feature_dim);
 
-// θ' ← θ for every parameter and buffer. REQUIRES: same architecture.
+// θ' ← θ for every parameter and buffer (a fresh target network, and the
+// hard target update). REQUIRES: same architecture.
 void HardUpdate(torch::nn::Module& target, const torch::nn::Module& online);
-// θ' ← (1 − rate) θ' + rate θ. REQUIRES: same architecture.
-void PolyakUpdate(torch::nn::Module& target, const torch::nn::Module& online,
-                  double rate);
-// The target update of config after the `updates`-th update (1-based):
-// Polyak every update, or a hard copy when updates % target_every == 0.
-void UpdateTarget(const DeepTrainConfig& config, int64_t updates,
-                  torch::nn::Module& target, const torch::nn::Module& online);
 
 // The step size of config for the update after `updates` updates of a task
 // (0-based): lr falling linearly to lr_end over lr_decay_updates, then
@@ -48,6 +43,20 @@ void UpdateTarget(const DeepTrainConfig& config, int64_t updates,
 double ScheduledLearningRate(const DeepTrainConfig& config, int64_t updates);
 // Sets the step size of every parameter group of an Adam optimizer.
 void SetLearningRate(torch::optim::Adam& optimizer, double lr);
+
+// The optimizer step of an update of a deep learner on its objective `loss`
+// [], after `updates` earlier updates in the task (docs/design.md §5.2
+// "Schedule"): zero the gradients of `optimizer` and `extra`, backpropagate
+// `loss`, clip the gradient norm of online's parameters to config.grad_clip
+// (when > 0), set optimizer's step size to ScheduledLearningRate(config,
+// updates) (when lr_decay_updates > 0), step `optimizer`, then `extra` (the
+// optimizer of modules beside the online network, as FQF's proposal net, at
+// its own step size and unclipped; null when there are none), and last the
+// target update of UpdateTarget(config, updates + 1, target, online).
+void OptimizerStep(const DeepTrainConfig& config, int64_t updates,
+                   const torch::Tensor& loss, torch::optim::Adam& optimizer,
+                   torch::optim::Optimizer* extra, torch::nn::Module& online,
+                   torch::nn::Module& target);
 
 // Puts libtorch's global CPU generator back as it was when it goes out of
 // scope: building a network to read or restore into draws initial weights,

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <iterator>
 #include <string>
 #include <utility>
 
@@ -15,38 +13,12 @@
 namespace dsf {
 namespace {
 
-// [rows, n] float tensor whose every row is the midpoints (2k+1)/2n.
-torch::Tensor MidpointRows(int64_t rows, int n) {
-  torch::Tensor t = torch::empty({rows, n}, torch::kFloat32);
-  float* p = t.data_ptr<float>();
-  for (int64_t r = 0; r < rows; ++r) {
-    for (int k = 0; k < n; ++k) p[r * n + k] = (2.0f * k + 1.0f) / (2.0f * n);
-  }
-  return t;
-}
-
 torch::Tensor Param(DsfNetworkImpl& net, const char* name) {
   const auto params = net.named_parameters();
   const torch::Tensor* t = params.find(name);
   DSF_CHECK_MSG(t != nullptr, "DsfNetwork has no parameter " << name);
   return *t;
 }
-
-// Stream helpers for the state header (native byte order, as the replay
-// buffer's own format).
-template <typename T>
-void Put(std::ostream& out, const T& v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-template <typename T>
-bool Get(std::istream& in, T* v) {
-  in.read(reinterpret_cast<char*>(v), sizeof(T));
-  return static_cast<bool>(in);
-}
-
-constexpr char kMagic[8] = {'D', 'S', 'F', 'D', 'Q', 'N', 'S', 'T'};
-// Version 2 added the finished networks' proposal nets ("proposed").
-constexpr uint32_t kVersion = 2;
 
 }  // namespace
 
@@ -255,10 +227,7 @@ DsfdqnLearner::DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
       num_actions_(spec.num_actions),
       feature_dim_(spec.feature_dim),
       gamma_(spec.gamma),
-      fraction_kind_(ParseFractionKind(config.fractions).value()),
       loss_kind_(ParseDsfLossKind(config.loss).value()),
-      eval_risk_(risk, FixedFractions(config.eval_quantiles).tau,
-                 FixedFractions(config.eval_quantiles).tau_hat),
       replay_(config.train.replay, spec.obs_dim, spec.feature_dim) {
   KeepTensorBuffersInHeap();
   const Status valid = ValidateDsfdqnConfig(config);
@@ -266,44 +235,23 @@ DsfdqnLearner::DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
   DSF_CHECK_GE(obs_dim_, 1);
   DSF_CHECK_GE(num_actions_, 1);
   DSF_CHECK_GE(feature_dim_, 1);
-  const int64_t b = config.train.batch_size;
-  const int n = config.num_quantiles, m = config.target_quantiles;
-  fixed_tau_hat_ = MidpointRows(b, n);
-  fixed_target_tau_ = MidpointRows(b, m);
-  uniform_mass_ = torch::full({b, m}, 1.0f / m);
-  sampled_tau_ = torch::empty({b, n}, torch::kFloat32);
-  sampled_target_tau_ = torch::empty({b, m}, torch::kFloat32);
-  eval_tau_ = MidpointRows(b, config.eval_quantiles);
+  fractions_ = MakeFractionStrategy(config, risk);
 }
 
-void DsfdqnLearner::MakeNetworks() {
+void DsfdqnLearner::MakeNetworks(FractionStrategy& fractions) {
   online_ = DsfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
   target_ = DsfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
   HardUpdate(*target_, *online_);
   optimizer_ = std::make_unique<torch::optim::Adam>(
       online_->parameters(), torch::optim::AdamOptions(config_.train.lr));
-  proposal_ = FractionProposalNet(nullptr);
-  proposal_optimizer_.reset();
-  if (fraction_kind_ == FractionKind::kProposed) {
-    proposal_ = FractionProposalNet(online_->hidden(), config_.proposal);
-    proposal_optimizer_ = std::make_unique<torch::optim::Adam>(
-        proposal_->parameters(),
-        torch::optim::AdamOptions(config_.proposal.lr));
-  }
+  fractions.BeginTask(online_);
 }
 
 void DsfdqnLearner::CacheParams() {
   online_params_ = ParamsOf(*online_);
   target_params_ = ParamsOf(*target_);
-  current_ =
-      fraction_kind_ == FractionKind::kProposed
-          ? std::make_unique<DsfNetPolicy>(online_, w_, proposal_)
-          : std::make_unique<DsfNetPolicy>(online_, w_, config_.eval_quantiles);
-  acting_.reset();
-  if (fraction_kind_ == FractionKind::kSampled) {
-    acting_ =
-        std::make_unique<DsfNetPolicy>(online_, w_, config_.eval_quantiles);
-  }
+  current_ = fractions_->MakePolicy(online_, w_);
+  acting_ = fractions_->MakeActingPolicy(online_, w_);
 }
 
 void DsfdqnLearner::BeginTask(std::span<const double> w) {
@@ -312,7 +260,7 @@ void DsfdqnLearner::BeginTask(std::span<const double> w) {
   w_tensor_ = torch::tensor(w_, torch::kFloat64).to(torch::kFloat32);
   SeedTorchForTask(config_.train.seed, tasks_);
   ++tasks_;
-  MakeNetworks();
+  MakeNetworks(*fractions_);
   CacheParams();
   updates_ = 0;
   in_task_ = true;
@@ -326,7 +274,7 @@ const Policy& DsfdqnLearner::Current() const {
 const Policy& DsfdqnLearner::ActingPolicy(Rng& rng) {
   DSF_CHECK_MSG(in_task_, "no task in progress: call BeginTask");
   if (acting_ == nullptr) return *current_;
-  // fresh τ for this action (IQN); the midpoint policy is left as it is
+  // fresh τ for this action (IQN); Current() is left as it is
   acting_->ResampleFractions(rng);
   return *acting_;
 }
@@ -342,60 +290,29 @@ void DsfdqnLearner::Observe(const Transition& t, Rng& rng) {
   for (int u = 0; u < config_.train.updates_per_step; ++u) Update(rng);
 }
 
-void DsfdqnLearner::FillUniform(Rng& rng, torch::Tensor& t) {
-  float* p = t.data_ptr<float>();
-  const int64_t n = t.numel();
-  for (int64_t i = 0; i < n; ++i) p[i] = static_cast<float>(rng.Uniform());
-}
-
-torch::Tensor DsfdqnLearner::NextValues(const DsfNetParams& params,
-                                        DsfNetwork& net, const torch::Tensor& e,
-                                        const ProposedFractions* proposed,
-                                        const torch::Tensor& eval_tau) {
-  if (proposed == nullptr) {
-    return ActionRiskValues(params, e, eval_tau, w_tensor_,
-                            eval_risk_);  // [B, A]
-  }
-  // FQF: the quantiles at this network's proposal for s'
-  return RiskValuesAt(net->Quantiles(e, proposed->tau_hat), proposed->tau,
-                      w_tensor_, risk_);  // [B, A]
-}
-
 torch::Tensor DsfdqnLearner::TargetActions(const torch::Tensor& next_obs) {
   DSF_CHECK_MSG(in_task_, "TargetActions outside a task");
   torch::NoGradGuard no_grad;
   const torch::Tensor e = online_->Embed(next_obs);  // [B, H]
-  if (fraction_kind_ != FractionKind::kProposed) {
-    return TargetActions(next_obs, e, nullptr);
-  }
-  const ProposedFractions proposed = proposal_->forward(e);
-  return TargetActions(next_obs, e, &proposed);
+  return TargetActions(next_obs, e, fractions_->EvalFractions(e));
 }
 
 torch::Tensor DsfdqnLearner::TargetActions(
     const torch::Tensor& next_obs, const torch::Tensor& online_embedding,
-    const ProposedFractions* online_proposed) {
-  const int64_t b = next_obs.size(0);
-  const torch::Tensor eval_tau = b == eval_tau_.size(0)
-                                     ? eval_tau_
-                                     : MidpointRows(b, config_.eval_quantiles);
+    const ProposedFractions& online_fractions) {
   // this policy's φ[D(s', b)ᵀw] [B, A] (Algorithm 1, line 15)
-  torch::Tensor values = NextValues(online_params_, online_, online_embedding,
-                                    online_proposed, eval_tau);
+  torch::Tensor values = fractions_->EvalValues(
+      online_params_, online_, online_embedding, online_fractions, w_tensor_);
   if (config_.train.target_action == "gpi") {
     // DGPI: the best over the finished networks too (Definition 2), each
-    // at its own fractions for s'
+    // at its own evaluation fractions for s'
     for (size_t i = 0; i < finished_.size(); ++i) {
       const torch::Tensor e = finished_[i]->Embed(next_obs);  // [B, H]
-      ProposedFractions proposed;
-      if (!finished_proposals_[i].is_empty()) {
-        proposed = finished_proposals_[i]->forward(e);
-      }
       values = torch::maximum(
           values,
-          NextValues(finished_params_[i], finished_[i], e,
-                     finished_proposals_[i].is_empty() ? nullptr : &proposed,
-                     eval_tau));  // [B, A]
+          fractions_->EvalValues(finished_params_[i], finished_[i], e,
+                                 fractions_->FinishedEvalFractions(i, e),
+                                 w_tensor_));  // [B, A]
     }
   }
   return values.argmax(1);  // [B]
@@ -404,65 +321,33 @@ torch::Tensor DsfdqnLearner::TargetActions(
 void DsfdqnLearner::Update(Rng& rng) {
   DSF_CHECK_MSG(in_task_, "Update outside a task");
   const int64_t b = config_.train.batch_size;
-  const int n = config_.num_quantiles;
   replay_.Sample(static_cast<int>(b), rng, &batch_);
   const BatchTensors t = ViewBatch(batch_, obs_dim_, feature_dim_);
 
-  // Online fractions τ̂ [B, N] (Appendix F.2).
+  // D_τ̂(s, a) of the taken actions [B, N, D] at the training fractions
+  // (Appendix F.2).
   const torch::Tensor e = online_->Embed(t.obs);  // [B, H]
-  torch::Tensor tau_hat;                          // [B, N]
-  ProposedFractions proposed;
-  switch (fraction_kind_) {
-    case FractionKind::kFixed:
-      tau_hat = fixed_tau_hat_;
-      break;
-    case FractionKind::kSampled:
-      FillUniform(rng, sampled_tau_);
-      tau_hat = sampled_tau_;
-      break;
-    case FractionKind::kProposed:
-      proposed = proposal_->forward(e);  // reads e detached
-      tau_hat = proposed.tau_hat.detach();
-      break;
-  }
-  // D_τ̂(s, a) of the taken actions [B, N, D]
+  const FractionStrategy::Training train =
+      fractions_->TrainingFractions(e, rng);
   const torch::Tensor pred =
-      TakenActionQuantiles(online_params_, e, tau_hat, t.action);
+      TakenActionQuantiles(online_params_, e, train.tau_hat, t.action);
 
   // Target φ + γ(1 − term) D_target,τ'(s', a') [B, M, D] (lines 14-15).
   torch::Tensor target;
   torch::Tensor target_mass;  // [B, M]
   {
     torch::NoGradGuard no_grad;
-    // the online torso and, for FQF, its proposal for s': shared by the
+    // the online torso and its evaluation fractions for s': shared by the
     // target action and the target fractions
     const torch::Tensor next_e = online_->Embed(t.next_obs);  // [B, H]
-    ProposedFractions next;
-    if (fraction_kind_ == FractionKind::kProposed) {
-      next = proposal_->forward(next_e);
-    }
-    const torch::Tensor next_action = TargetActions(
-        t.next_obs, next_e,
-        fraction_kind_ == FractionKind::kProposed ? &next : nullptr);  // [B]
-    torch::Tensor target_tau;                                          // [B, M]
-    switch (fraction_kind_) {
-      case FractionKind::kFixed:
-        target_tau = fixed_target_tau_;
-        target_mass = uniform_mass_;
-        break;
-      case FractionKind::kSampled:
-        FillUniform(rng, sampled_target_tau_);
-        target_tau = sampled_target_tau_;
-        target_mass = uniform_mass_;
-        break;
-      case FractionKind::kProposed:
-        // the proposal for s', with its bin masses τ_{j+1} − τ_j
-        target_tau = next.tau_hat;          // [B, M]
-        target_mass = next.tau.diff(1, 1);  // [B, M]
-        break;
-    }
+    const ProposedFractions next = fractions_->EvalFractions(next_e);
+    const torch::Tensor next_action =
+        TargetActions(t.next_obs, next_e, next);  // [B]
+    const FractionStrategy::Target fractions =
+        fractions_->TargetFractions(next, rng);
+    target_mass = fractions.mass;
     const torch::Tensor next_q = TakenActionQuantiles(
-        target_params_, target_->Embed(t.next_obs), target_tau,
+        target_params_, target_->Embed(t.next_obs), fractions.tau,
         next_action);  // [B, M, D]
     const torch::Tensor bootstrap =
         (gamma_ * (1.0f - t.terminated)).view({b, 1, 1});  // [B, 1, 1]
@@ -470,45 +355,17 @@ void DsfdqnLearner::Update(Rng& rng) {
         torch::addcmul(t.phi.unsqueeze(1), bootstrap, next_q);  // [B, M, D]
   }
 
-  // The quantile loss of config.loss with importance weights (line 16).
+  // The quantile loss of config.loss with importance weights (line 16),
+  // and the strategy's own term (FQF's fraction loss).
   const torch::Tensor sample_loss =
-      DsfSampleLoss(loss_kind_, pred, tau_hat, target, target_mass, w_tensor_,
-                    config_.kappa);                               // [B]
-  torch::Tensor loss = WeightedMeanLoss(sample_loss, t.weights);  // []
-
-  // FQF fraction loss on Z = Dᵀw of the taken action, with the quantile
-  // net queried at the interior edges (no gradient into it).
-  optimizer_->zero_grad();
-  if (fraction_kind_ == FractionKind::kProposed) {
-    torch::Tensor z_edges;  // [B, N−1]
-    {
-      torch::NoGradGuard no_grad;
-      z_edges = torch::matmul(
-          TakenActionQuantiles(online_params_, e.detach(),
-                               proposed.tau.narrow(1, 1, n - 1).detach(),
-                               t.action),
-          w_tensor_);
-    }
-    const torch::Tensor z_hat =
-        torch::matmul(pred.detach(), w_tensor_);  // [B, N]
-    const torch::Tensor fraction_loss =
-        FractionLoss(proposed.tau, z_edges, z_hat, proposed.entropy,
-                     config_.proposal.entropy_coef);  // []
-    proposal_optimizer_->zero_grad();
-    (loss + fraction_loss).backward();
-  } else {
-    loss.backward();
-  }
-  if (config_.train.grad_clip > 0.0) {
-    torch::nn::utils::clip_grad_norm_(online_->parameters(),
-                                      config_.train.grad_clip);
-  }
-  if (config_.train.lr_decay_updates > 0) {
-    SetLearningRate(*optimizer_,
-                    ScheduledLearningRate(config_.train, updates_));
-  }
-  optimizer_->step();
-  if (proposal_optimizer_) proposal_optimizer_->step();
+      DsfSampleLoss(loss_kind_, pred, train.tau_hat, target, target_mass,
+                    w_tensor_, config_.kappa);                          // [B]
+  const torch::Tensor loss = WeightedMeanLoss(sample_loss, t.weights);  // []
+  const torch::Tensor objective = fractions_->Objective(
+      loss, train, online_params_, e, t.action, pred, w_tensor_);
+  OptimizerStep(config_.train, updates_, objective, *optimizer_,
+                fractions_->optimizer(), *online_, *target_);
+  ++updates_;
   last_loss_ = loss.item<double>();
 
   // Priorities from each sample's loss.
@@ -519,8 +376,6 @@ void DsfdqnLearner::Update(Rng& rng) {
         std::span<const float>(p.data_ptr<float>(), static_cast<size_t>(b)));
   }
 
-  ++updates_;
-  UpdateTarget(config_.train, updates_, *target_, *online_);
   current_->MarkChanged();
   if (acting_ != nullptr) acting_->MarkChanged();
 }
@@ -535,175 +390,12 @@ std::unique_ptr<Policy> DsfdqnLearner::FinishTask() {
   DSF_CHECK_MSG(in_task_, "FinishTask without BeginTask");
   in_task_ = false;
   finished_.push_back(online_);
-  finished_proposals_.push_back(proposal_);
+  fractions_->FinishTask();
   finished_params_.push_back(online_params_);
   finished_w_.push_back(w_);
   current_->MarkChanged();
   acting_.reset();
   return std::move(current_);
-}
-
-// ---------------------------------------------------------------------------
-// State: header, counters, finished networks, the task in progress, replay.
-
-Status DsfdqnLearner::SaveState(std::ostream& out) const {
-  out.write(kMagic, sizeof(kMagic));
-  Put(out, kVersion);
-  // the shape a restoring learner must have
-  const int32_t shape[] = {obs_dim_,
-                           num_actions_,
-                           feature_dim_,
-                           config_.network.hidden,
-                           config_.network.num_cosines,
-                           config_.num_quantiles,
-                           config_.target_quantiles,
-                           config_.eval_quantiles,
-                           static_cast<int32_t>(fraction_kind_),
-                           config_.proposal.hidden};
-  for (int32_t s : shape) Put(out, s);
-  Put(out, tasks_);
-  Put(out, updates_);
-  Put(out, steps_);
-  Put(out, last_loss_);
-  Put(out, static_cast<uint8_t>(in_task_));
-  Put(out, static_cast<uint64_t>(finished_.size()));
-  for (size_t i = 0; i < finished_.size(); ++i) {
-    for (double x : finished_w_[i]) Put(out, x);
-    if (Status s = WriteModule(*finished_[i], out); !s.ok()) return s;
-    if (fraction_kind_ == FractionKind::kProposed) {
-      if (Status s = WriteModule(*finished_proposals_[i], out); !s.ok()) {
-        return s;
-      }
-    }
-  }
-  if (in_task_) {
-    for (double x : w_) Put(out, x);
-    for (const Status& s :
-         {WriteModule(*online_, out), WriteModule(*target_, out),
-          WriteOptimizer(*optimizer_, out)}) {
-      if (!s.ok()) return s;
-    }
-    if (fraction_kind_ == FractionKind::kProposed) {
-      if (Status s = WriteModule(*proposal_, out); !s.ok()) return s;
-      if (Status s = WriteOptimizer(*proposal_optimizer_, out); !s.ok()) {
-        return s;
-      }
-    }
-  }
-  if (!out) return Status::IoError("stream failure writing the DSFDQN state");
-  return replay_.Save(out);
-}
-
-Status DsfdqnLearner::RestoreState(std::istream& in) {
-  char magic[sizeof(kMagic)];
-  in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
-    return Status::InvalidArgument("not a DSFDQN learner state");
-  }
-  uint32_t version = 0;
-  if (!Get(in, &version) || version != kVersion) {
-    return Status::InvalidArgument(
-        "DSFDQN learner state version " + std::to_string(version) +
-        ", this build reads version " + std::to_string(kVersion));
-  }
-  const char* names[] = {
-      "obs_dim",          "num_actions",         "feature_dim",
-      "network.hidden",   "network.num_cosines", "num_quantiles",
-      "target_quantiles", "eval_quantiles",      "fractions",
-      "proposal.hidden"};
-  const int32_t want[] = {obs_dim_,
-                          num_actions_,
-                          feature_dim_,
-                          config_.network.hidden,
-                          config_.network.num_cosines,
-                          config_.num_quantiles,
-                          config_.target_quantiles,
-                          config_.eval_quantiles,
-                          static_cast<int32_t>(fraction_kind_),
-                          config_.proposal.hidden};
-  for (size_t i = 0; i < std::size(want); ++i) {
-    int32_t got = 0;
-    if (!Get(in, &got))
-      return Status::InvalidArgument("truncated DSFDQN state");
-    if (got != want[i]) {
-      return Status::InvalidArgument(
-          std::string("DSFDQN state has ") + names[i] + " = " +
-          std::to_string(got) + ", this learner " + std::to_string(want[i]) +
-          ": restore into a learner made from the same config and "
-          "environment");
-    }
-  }
-  int64_t tasks = 0, updates = 0, steps = 0;
-  double last_loss = 0.0;
-  uint8_t in_task = 0;
-  uint64_t finished = 0;
-  if (!Get(in, &tasks) || !Get(in, &updates) || !Get(in, &steps) ||
-      !Get(in, &last_loss) || !Get(in, &in_task) || !Get(in, &finished) ||
-      finished > (1u << 20)) {
-    return Status::InvalidArgument("truncated or corrupt DSFDQN state");
-  }
-  auto read_w = [&](std::vector<double>* w) {
-    w->assign(feature_dim_, 0.0);
-    for (double& x : *w) {
-      if (!Get(in, &x)) return false;
-    }
-    return true;
-  };
-  // finished networks
-  std::vector<DsfNetwork> nets;
-  std::vector<FractionProposalNet> proposals;
-  std::vector<std::vector<double>> ws;
-  for (uint64_t i = 0; i < finished; ++i) {
-    std::vector<double> w;
-    if (!read_w(&w)) return Status::InvalidArgument("truncated DSFDQN state");
-    DsfNetwork net(obs_dim_, num_actions_, feature_dim_, config_.network);
-    if (Status s = ReadModule(in, *net); !s.ok()) {
-      return s.WithContext("finished network " + std::to_string(i));
-    }
-    FractionProposalNet proposal(nullptr);
-    if (fraction_kind_ == FractionKind::kProposed) {
-      proposal = FractionProposalNet(net->hidden(), config_.proposal);
-      if (Status s = ReadModule(in, *proposal); !s.ok()) {
-        return s.WithContext("finished proposal net " + std::to_string(i));
-      }
-    }
-    proposals.push_back(proposal);
-    nets.push_back(net);
-    ws.push_back(std::move(w));
-  }
-  // the task in progress
-  if (in_task != 0) {
-    if (!read_w(&w_)) return Status::InvalidArgument("truncated DSFDQN state");
-    w_tensor_ = torch::tensor(w_, torch::kFloat64).to(torch::kFloat32);
-    MakeNetworks();
-    if (Status s = ReadModule(in, *online_); !s.ok()) return s;
-    if (Status s = ReadModule(in, *target_); !s.ok()) return s;
-    if (Status s = ReadOptimizer(in, *optimizer_); !s.ok()) return s;
-    if (fraction_kind_ == FractionKind::kProposed) {
-      if (Status s = ReadModule(in, *proposal_); !s.ok()) return s;
-      if (Status s = ReadOptimizer(in, *proposal_optimizer_); !s.ok()) {
-        return s;
-      }
-    }
-    CacheParams();
-  } else {
-    current_.reset();
-    acting_.reset();
-  }
-  if (Status s = replay_.Restore(in); !s.ok()) {
-    return s.WithContext("DSFDQN replay buffer");
-  }
-  tasks_ = tasks;
-  updates_ = updates;
-  steps_ = steps;
-  last_loss_ = last_loss;
-  in_task_ = in_task != 0;
-  finished_ = std::move(nets);
-  finished_proposals_ = std::move(proposals);
-  finished_w_ = std::move(ws);
-  finished_params_.clear();
-  for (DsfNetwork& net : finished_) finished_params_.push_back(ParamsOf(*net));
-  return Status::Ok();
 }
 
 }  // namespace dsf

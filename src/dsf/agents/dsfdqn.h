@@ -16,6 +16,8 @@
 //
 // The free functions below are the update's kernels on one network's
 // parameters; they are public for tests and the update benchmark.
+// FractionStrategy is what differs by fraction kind (dsfdqn_fractions.cc);
+// the learner's state is written and read in dsfdqn_state.cc.
 #ifndef DSF_AGENTS_DSFDQN_H_
 #define DSF_AGENTS_DSFDQN_H_
 
@@ -30,10 +32,12 @@
 #include <vector>
 
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/dsfdqn_config.h"
 #include "dsf/agents/learner.h"
-#include "dsf/agents/learners.h"
 #include "dsf/agents/replay_buffer.h"
+#include "dsf/core/rng.h"
 #include "dsf/core/status.h"
+#include "dsf/distributional/fractions.h"
 #include "dsf/nn/dsf_loss.h"
 #include "dsf/nn/networks.h"
 #include "dsf/risk/bin_weight_cache.h"
@@ -99,6 +103,105 @@ torch::Tensor ActionRiskValues(const DsfNetParams& p,
 // fractions of "proposed" are the proposal of s', so M must equal N too.
 Status ValidateDsfdqnConfig(const DsfdqnConfig& config);
 
+// The fraction kind of a DSFDQN learner (docs/design.md §5.2, Appendix F.2
+// of the paper), the one place the learner's update, policies and state
+// differ by kind:
+//   - fixed (QR-DQN): trains at the N midpoints (2k+1)/2N, bootstraps at the
+//     M midpoints with masses 1/M, evaluates at the K midpoints;
+//   - sampled (IQN): trains at B·N and bootstraps at B·M fresh U(0,1) draws
+//     of the update's Rng (masses 1/M), evaluates at the K midpoints and
+//     acts at K fresh samples per greedy action;
+//   - proposed (FQF): a FractionProposalNet per quantile network, with its
+//     own Adam, trained by the fraction loss; trains at the proposal for s,
+//     bootstraps at the online proposal for s' (masses τ_{j+1} − τ_j), and
+//     each network is evaluated at its own proposal for the state.
+// The online network's modules of the kind (FQF's proposal net and Adam)
+// live here from BeginTask on, and are kept with the finished networks.
+class FractionStrategy {
+ public:
+  // An update's training fractions for its sampled states s.
+  struct Training {
+    torch::Tensor tau_hat;  // [B, N] τ̂ of the quantile loss, no gradient
+    ProposedFractions proposed;  // FQF: the proposal for s; empty otherwise
+  };
+  // The target's fractions τ' [B, M] and their masses [B, M].
+  struct Target {
+    torch::Tensor tau;
+    torch::Tensor mass;
+  };
+
+  virtual ~FractionStrategy() = default;
+  virtual FractionKind kind() const = 0;
+
+  // A new task of the online network `online`: FQF makes a fresh proposal
+  // net (from libtorch's global generator, after the quantile networks) and
+  // its Adam; the others have nothing to make.
+  virtual void BeginTask(const DsfNetwork& online);
+  // The task's modules stay with the finished online network (FQF: its
+  // proposal, for the GPI target action of later tasks).
+  virtual void FinishTask();
+  // Current(): `online` at the evaluation fractions.
+  virtual std::unique_ptr<DsfNetPolicy> MakePolicy(
+      DsfNetwork online, std::vector<double> w) const = 0;
+  // ActingPolicy's own view of `online` (IQN: resampled before every greedy
+  // training action), or null: act with MakePolicy's.
+  virtual std::unique_ptr<DsfNetPolicy> MakeActingPolicy(
+      DsfNetwork online, std::vector<double> w) const;
+
+  // The training fractions for states with online torso embedding e [B, H];
+  // sampled draws B·N from rng.
+  virtual Training TrainingFractions(const torch::Tensor& e, Rng& rng) = 0;
+  // The evaluation fractions of the online network, or of finished network
+  // `finished`, for states with that network's embedding e [B, H]: FQF's
+  // proposal there; empty (the K midpoints) for the other kinds.
+  virtual ProposedFractions EvalFractions(const torch::Tensor& e) = 0;
+  virtual ProposedFractions FinishedEvalFractions(size_t finished,
+                                                  const torch::Tensor& e) = 0;
+  // φ[D(s, b)ᵀw] [B, A] of one network (params of net) from its embedding
+  // e [B, H] at `fractions`, its EvalFractions for the same states.
+  virtual torch::Tensor EvalValues(const DsfNetParams& params, DsfNetwork& net,
+                                   const torch::Tensor& e,
+                                   const ProposedFractions& fractions,
+                                   const torch::Tensor& w) = 0;
+  // The target fractions; `next` is EvalFractions of the online embedding
+  // of s'. sampled draws B·M from rng.
+  virtual Target TargetFractions(const ProposedFractions& next, Rng& rng) = 0;
+  // What the update minimizes: the quantile loss `loss` [], plus for FQF the
+  // fraction loss of `train.proposed` on Z = Dᵀw of the taken actions
+  // `action` [B]: the online network (params, embedding e of s) queried at
+  // the interior edges without gradient, and the prediction pred [B, N, D]
+  // detached.
+  virtual torch::Tensor Objective(const torch::Tensor& loss,
+                                  const Training& train,
+                                  const DsfNetParams& params,
+                                  const torch::Tensor& e,
+                                  const torch::Tensor& action,
+                                  const torch::Tensor& pred,
+                                  const torch::Tensor& w);
+  // The optimizer of the kind's own modules, stepped after the quantile
+  // network's (FQF: the proposal's Adam); null for the other kinds.
+  virtual torch::optim::Optimizer* optimizer();
+  // The online proposal net; an empty holder unless FQF.
+  virtual FractionProposalNet proposal() const;
+
+  // The learner's state (dsfdqn_state.cc): the kind's modules of finished
+  // network i, written after that network, and of the task in progress,
+  // after its optimizer. Nothing for fixed and sampled.
+  virtual Status SaveFinished(size_t i, std::ostream& out) const;
+  virtual Status SaveTask(std::ostream& out) const;
+  // Reads what SaveFinished wrote for the next finished network `net` (the
+  // i-th), appending it to the finished ones; ReadTask what SaveTask wrote,
+  // into the modules of BeginTask.
+  virtual Status ReadFinished(std::istream& in, size_t i,
+                              const DsfNetwork& net);
+  virtual Status ReadTask(std::istream& in);
+};
+
+// The strategy of config.fractions. REQUIRES: ValidateDsfdqnConfig(config)
+// is OK. risk must outlive it.
+std::unique_ptr<FractionStrategy> MakeFractionStrategy(
+    const DsfdqnConfig& config, const RiskOperator& risk);
+
 class DsfdqnLearner final : public Learner {
  public:
   // REQUIRES: ValidateDsfdqnConfig(config).ok(); spec has obs_dim,
@@ -142,8 +245,8 @@ class DsfdqnLearner final : public Learner {
   // REQUIRES (all but replay, updates, tasks): inside a task.
   DsfNetwork& online() { return online_; }
   DsfNetwork& target() { return target_; }
-  // Null unless fractions == "proposed".
-  FractionProposalNet& proposal() { return proposal_; }
+  // Empty unless fractions == "proposed".
+  FractionProposalNet proposal() const { return fractions_->proposal(); }
   const ReplayBuffer& replay() const { return replay_; }
   int64_t updates() const { return updates_; }  // in this task
   int64_t tasks() const { return tasks_; }      // BeginTask calls so far
@@ -155,10 +258,11 @@ class DsfdqnLearner final : public Learner {
   double last_loss() const { return last_loss_; }
 
  private:
-  void MakeNetworks();
+  // Fresh online and target networks and Adam, then the modules of
+  // `fractions` (the learner's, or the one a restore reads into).
+  void MakeNetworks(FractionStrategy& fractions);
+  // The parameter views and the policies of the online network.
   void CacheParams();
-  // Fills t [rows, cols] with U(0,1) draws of rng.
-  static void FillUniform(Rng& rng, torch::Tensor& t);
 
   DsfdqnConfig config_;
   const RiskOperator& risk_;
@@ -166,20 +270,11 @@ class DsfdqnLearner final : public Learner {
   int num_actions_;
   int feature_dim_;
   double gamma_;
-  FractionKind fraction_kind_;
   DsfLossKind loss_kind_;
-  BinWeightCache eval_risk_;  // the operator at K fixed midpoints
+  std::unique_ptr<FractionStrategy> fractions_;
 
   ReplayBuffer replay_;
   ReplayBuffer::Batch batch_;
-
-  // Fractions, allocated once.
-  torch::Tensor fixed_tau_hat_;       // [B, N] midpoints (2k+1)/2N
-  torch::Tensor fixed_target_tau_;    // [B, M] midpoints (2j+1)/2M
-  torch::Tensor uniform_mass_;        // [B, M] 1/M each
-  torch::Tensor sampled_tau_;         // [B, N] refilled each update
-  torch::Tensor sampled_target_tau_;  // [B, M]
-  torch::Tensor eval_tau_;            // [B, K] midpoints (2k+1)/2K
 
   // The task.
   bool in_task_ = false;
@@ -194,30 +289,20 @@ class DsfdqnLearner final : public Learner {
   DsfNetParams online_params_;
   DsfNetParams target_params_;
   std::unique_ptr<torch::optim::Adam> optimizer_;
-  FractionProposalNet proposal_{nullptr};
-  std::unique_ptr<torch::optim::Adam> proposal_optimizer_;
   std::unique_ptr<DsfNetPolicy> current_;
-  // "sampled" only: the acting view of online_ (the same network as
+  // The strategy's acting view of online_ (IQN: the same network as
   // current_, its own fractions); null otherwise and outside a task.
   std::unique_ptr<DsfNetPolicy> acting_;
 
-  // φ[D(s', b)ᵀw] [B, A] of one network from its torso embedding e [B, H]
-  // of s', at its evaluation fractions: `proposed`, its proposal for s', or
-  // the midpoints eval_tau [B, K] when proposed is null.
-  torch::Tensor NextValues(const DsfNetParams& params, DsfNetwork& net,
-                           const torch::Tensor& e,
-                           const ProposedFractions* proposed,
-                           const torch::Tensor& eval_tau);
-  // TargetActions with the online network's embedding of next_obs and, for
-  // "proposed", its proposal there (null otherwise), computed by the
-  // caller, which needs them again for the target fractions. No gradient.
+  // TargetActions with the online network's embedding of next_obs and its
+  // evaluation fractions there, computed by the caller, which needs them
+  // again for the target fractions. No gradient.
   torch::Tensor TargetActions(const torch::Tensor& next_obs,
                               const torch::Tensor& online_embedding,
-                              const ProposedFractions* online_proposed);
+                              const ProposedFractions& online_fractions);
 
-  // Finished networks and their tasks, for target_action = "gpi"; with
-  // their proposal nets for "proposed" (empty holders otherwise).
-  std::vector<FractionProposalNet> finished_proposals_;
+  // Finished networks and their tasks, for target_action = "gpi" (their
+  // proposal nets, for "proposed", are kept by fractions_).
   std::vector<DsfNetwork> finished_;
   std::vector<DsfNetParams> finished_params_;
   std::vector<std::vector<double>> finished_w_;

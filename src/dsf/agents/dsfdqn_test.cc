@@ -13,6 +13,7 @@
 
 #include "dsf/agents/deep_test_util.h"
 #include "dsf/agents/deep_training.h"
+#include "dsf/agents/learners.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/distributional/distance.h"
 #include "dsf/envs/tabular/oracles.h"
@@ -766,6 +767,151 @@ TEST_F(DsfdqnTest, RestoreRefusesAStateOfAnotherShape) {
       << s.message();
   std::stringstream garbage("not a state");
   EXPECT_FALSE(other.RestoreState(garbage).ok());
+}
+
+// ---------------------------------------------------------------------------
+// Fraction strategies.
+
+DsfdqnConfig StrategyConfig(const std::string& fractions) {
+  DsfdqnConfig config;
+  config.fractions = fractions;
+  config.train.batch_size = 3;
+  config.num_quantiles = 4;
+  config.target_quantiles = fractions == "proposed" ? 4 : 5;
+  config.eval_quantiles = fractions == "proposed" ? 4 : 6;
+  config.proposal.num_fractions = 4;
+  config.proposal.hidden = 8;
+  return config;
+}
+
+// Fixed fractions are the midpoints (2k+1)/2N and (2j+1)/2M with masses 1/M,
+// draw nothing, and add no loss, optimizer, module or acting view.
+TEST_F(DsfdqnTest, FixedStrategyTrainsAndBootstrapsAtTheMidpoints) {
+  const auto risk = Risk("neutral");
+  const auto fractions = MakeFractionStrategy(StrategyConfig("fixed"), *risk);
+  EXPECT_EQ(fractions->kind(), FractionKind::kFixed);
+  Rng rng(5);
+  const std::string before = rng.SaveState();
+  const torch::Tensor e = torch::zeros({3, 16});
+  const FractionStrategy::Training train = fractions->TrainingFractions(e, rng);
+  const FractionStrategy::Target target =
+      fractions->TargetFractions(fractions->EvalFractions(e), rng);
+  EXPECT_EQ(rng.SaveState(), before);
+  ASSERT_EQ(train.tau_hat.sizes(), (std::vector<int64_t>{3, 4}));
+  ASSERT_EQ(target.tau.sizes(), (std::vector<int64_t>{3, 5}));
+  for (int64_t b = 0; b < 3; ++b) {
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_FLOAT_EQ(train.tau_hat[b][k].item<float>(), (2 * k + 1) / 8.0f);
+    }
+    for (int j = 0; j < 5; ++j) {
+      EXPECT_FLOAT_EQ(target.tau[b][j].item<float>(), (2 * j + 1) / 10.0f);
+      EXPECT_FLOAT_EQ(target.mass[b][j].item<float>(), 0.2f);
+    }
+  }
+  EXPECT_FALSE(train.proposed.tau.defined());
+  const torch::Tensor loss = torch::tensor(1.5f);
+  EXPECT_TRUE(fractions
+                  ->Objective(loss, train, DsfNetParams{}, e, torch::Tensor(),
+                              torch::Tensor(), torch::Tensor())
+                  .is_same(loss));
+  EXPECT_EQ(fractions->optimizer(), nullptr);
+  EXPECT_TRUE(fractions->proposal().is_empty());
+  DsfNetwork net(2, 2, 1, DsfNetworkConfig{.hidden = 16, .num_cosines = 4});
+  EXPECT_EQ(fractions->MakeActingPolicy(net, {1.0}), nullptr);
+  EXPECT_EQ(fractions->MakePolicy(net, {1.0})->NumQuantiles(), 6);
+}
+
+// Sampled fractions are B·N, then B·M, U(0,1) draws of the update's Rng in
+// that order, with masses 1/M; the acting view is a separate policy.
+TEST_F(DsfdqnTest, SampledStrategyDrawsTrainingThenTargetFractions) {
+  const auto risk = Risk("neutral");
+  const auto fractions = MakeFractionStrategy(StrategyConfig("sampled"), *risk);
+  EXPECT_EQ(fractions->kind(), FractionKind::kSampled);
+  Rng rng(5), want(5);
+  const torch::Tensor e = torch::zeros({3, 16});
+  const FractionStrategy::Training train = fractions->TrainingFractions(e, rng);
+  const FractionStrategy::Target target =
+      fractions->TargetFractions(fractions->EvalFractions(e), rng);
+  for (int64_t b = 0; b < 3; ++b) {
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_EQ(train.tau_hat[b][k].item<float>(),
+                static_cast<float>(want.Uniform()));
+    }
+  }
+  for (int64_t b = 0; b < 3; ++b) {
+    for (int j = 0; j < 5; ++j) {
+      EXPECT_EQ(target.tau[b][j].item<float>(),
+                static_cast<float>(want.Uniform()));
+      EXPECT_FLOAT_EQ(target.mass[b][j].item<float>(), 0.2f);
+    }
+  }
+  EXPECT_EQ(rng.SaveState(), want.SaveState());
+  DsfNetwork net(2, 2, 1, DsfNetworkConfig{.hidden = 16, .num_cosines = 4});
+  const auto current = fractions->MakePolicy(net, {1.0});
+  const auto acting = fractions->MakeActingPolicy(net, {1.0});
+  ASSERT_NE(acting, nullptr);
+  EXPECT_NE(acting.get(), current.get());
+  EXPECT_EQ(acting->NumQuantiles(), 6);
+  EXPECT_EQ(fractions->optimizer(), nullptr);
+}
+
+// Proposed fractions: training at the proposal for s, bootstrapping at the
+// proposal for s' with masses τ_{j+1} − τ_j; the fraction loss joins the
+// objective, the proposal has its own optimizer and is kept per finished
+// network, and its modules round-trip through SaveTask / ReadTask.
+TEST_F(DsfdqnTest, ProposedStrategyTrainsAndBootstrapsAtTheProposal) {
+  const auto risk = Risk("neutral");
+  const DsfdqnConfig config = StrategyConfig("proposed");
+  const auto fractions = MakeFractionStrategy(config, *risk);
+  EXPECT_EQ(fractions->kind(), FractionKind::kProposed);
+  DsfNetwork net(2, 2, 1, DsfNetworkConfig{.hidden = 16, .num_cosines = 4});
+  fractions->BeginTask(net);
+  ASSERT_FALSE(fractions->proposal().is_empty());
+  ASSERT_NE(fractions->optimizer(), nullptr);
+  Rng rng(5);
+  const std::string before = rng.SaveState();
+  const torch::Tensor obs = torch::randn({3, 2});
+  const torch::Tensor e = net->Embed(obs);
+  const FractionStrategy::Training train = fractions->TrainingFractions(e, rng);
+  const ProposedFractions next = fractions->EvalFractions(e);
+  const FractionStrategy::Target target = fractions->TargetFractions(next, rng);
+  EXPECT_EQ(rng.SaveState(), before);
+  const ProposedFractions want = fractions->proposal()->forward(e);
+  EXPECT_TRUE(torch::equal(train.tau_hat, want.tau_hat));
+  EXPECT_FALSE(train.tau_hat.requires_grad());
+  EXPECT_TRUE(train.proposed.tau.requires_grad());
+  EXPECT_TRUE(torch::equal(target.tau, want.tau_hat));
+  EXPECT_TRUE(torch::equal(target.mass, want.tau.diff(1, 1)));
+  EXPECT_NEAR(target.mass.sum(1)[0].item<float>(), 1.0f, 1e-6f);
+
+  const torch::Tensor action = torch::tensor({0, 1, 0}, torch::kInt64);
+  const torch::Tensor w = torch::tensor({1.0f});
+  const DsfNetParams params = ParamsOf(*net);
+  const torch::Tensor pred =
+      TakenActionQuantiles(params, e, train.tau_hat, action);
+  const torch::Tensor loss = torch::tensor(0.0f);
+  const torch::Tensor objective =
+      fractions->Objective(loss, train, params, e, action, pred, w);
+  EXPECT_FALSE(objective.is_same(loss));
+  objective.backward();
+  double grad = 0.0;
+  for (const auto& p : fractions->proposal()->parameters()) {
+    grad += p.grad().abs().sum().item<double>();
+  }
+  EXPECT_GT(grad, 0.0);
+
+  std::stringstream task;
+  ASSERT_TRUE(fractions->SaveTask(task).ok());
+  fractions->FinishTask();
+  std::stringstream finished;
+  ASSERT_TRUE(fractions->SaveFinished(0, finished).ok());
+  const auto restored = MakeFractionStrategy(config, *risk);
+  ASSERT_TRUE(restored->ReadFinished(finished, 0, net).ok());
+  restored->BeginTask(net);
+  ASSERT_TRUE(restored->ReadTask(task).ok());
+  EXPECT_TRUE(
+      torch::equal(restored->FinishedEvalFractions(0, e).tau, want.tau));
+  EXPECT_TRUE(torch::equal(restored->EvalFractions(e).tau, want.tau));
 }
 
 }  // namespace

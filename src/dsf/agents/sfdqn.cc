@@ -210,17 +210,9 @@ void SfdqnLearner::Update(Rng& rng) {
   // Adam step on the per-feature Huber loss.
   const SfLoss loss = SfTdLoss(online_, batch.obs, batch.action, y,
                                batch.weights, config_.huber);
-  optimizer_->zero_grad();
-  loss.loss.backward();
-  if (config_.train.grad_clip > 0.0) {
-    torch::nn::utils::clip_grad_norm_(online_->parameters(),
-                                      config_.train.grad_clip);
-  }
-  if (config_.train.lr_decay_updates > 0) {
-    SetLearningRate(*optimizer_,
-                    ScheduledLearningRate(config_.train, updates_));
-  }
-  optimizer_->step();
+  OptimizerStep(config_.train, updates_, loss.loss, *optimizer_,
+                /*extra=*/nullptr, *online_, *target_);
+  ++updates_;
 
   // New priorities: |δ| summed over features.
   if (replay_.prioritized()) {
@@ -229,9 +221,6 @@ void SfdqnLearner::Update(Rng& rng) {
     replay_.UpdatePriorities(std::span(batch_.indices).first(b),
                              std::span(priorities_).first(b));
   }
-
-  ++updates_;
-  UpdateTarget(config_.train, updates_, *target_, *online_);
   current_->MarkChanged();
 }
 

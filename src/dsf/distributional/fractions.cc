@@ -21,30 +21,6 @@ constexpr std::array<std::pair<std::string_view, FractionKind>, 3>
                        {"sampled", FractionKind::kSampled},
                        {"proposed", FractionKind::kProposed}}};
 
-class FixedFractionSource final : public FractionSource {
- public:
-  explicit FixedFractionSource(int n) : fractions_(FixedFractions(n)) {}
-  Fractions Propose(std::span<const float>, Rng&) override {
-    return fractions_;
-  }
-  FractionKind kind() const override { return FractionKind::kFixed; }
-
- private:
-  Fractions fractions_;
-};
-
-class SampledFractionSource final : public FractionSource {
- public:
-  explicit SampledFractionSource(int n) : n_(n) {}
-  Fractions Propose(std::span<const float>, Rng& rng) override {
-    return SampledFractions(n_, rng);
-  }
-  FractionKind kind() const override { return FractionKind::kSampled; }
-
- private:
-  int n_;
-};
-
 }  // namespace
 
 Fractions FixedFractions(int n) {
@@ -141,16 +117,6 @@ std::string FractionKindName(FractionKind kind) {
     if (k == kind) return std::string(kind_name);
   }
   DSF_CHECK_MSG(false, "bad FractionKind " << static_cast<int>(kind));
-}
-
-std::unique_ptr<FractionSource> MakeFixedFractionSource(int n) {
-  DSF_CHECK_GT(n, 0);
-  return std::make_unique<FixedFractionSource>(n);
-}
-
-std::unique_ptr<FractionSource> MakeSampledFractionSource(int n) {
-  DSF_CHECK_GT(n, 0);
-  return std::make_unique<SampledFractionSource>(n);
 }
 
 }  // namespace dsf

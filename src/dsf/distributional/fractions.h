@@ -6,7 +6,6 @@
 #ifndef DSF_DISTRIBUTIONAL_FRACTIONS_H_
 #define DSF_DISTRIBUTIONAL_FRACTIONS_H_
 
-#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -46,26 +45,11 @@ Fractions FractionsFromEdges(std::span<const double> tau);
 // within 1e-6 of 1 (float cumulative sums). The error says which rule broke.
 Status ValidateFractionEdges(std::span<const double> tau);
 
-// The three kinds, named as in configs: "fixed", "sampled", "proposed".
+// The three kinds, named as in configs: "fixed", "sampled", "proposed"
+// (DSFDQN's FractionStrategy, agents/dsfdqn.h, is the one of each).
 enum class FractionKind { kFixed, kSampled, kProposed };
 StatusOr<FractionKind> ParseFractionKind(std::string_view name);
 std::string FractionKindName(FractionKind kind);
-
-// Where a learner gets its fractions from. Fixed and sampled sources need no
-// input; a proposal net (FQF, the deep learners) implements Propose from a
-// state embedding.
-class FractionSource {
- public:
-  virtual ~FractionSource() = default;
-  // Fractions for one state; `embedding` is the state torso output (ignored
-  // by the fixed and sampled kinds).
-  virtual Fractions Propose(std::span<const float> embedding, Rng& rng) = 0;
-  virtual FractionKind kind() const = 0;
-};
-
-// The fixed (QR-DQN) and sampled (IQN) sources with N fractions.
-std::unique_ptr<FractionSource> MakeFixedFractionSource(int n);
-std::unique_ptr<FractionSource> MakeSampledFractionSource(int n);
 
 }  // namespace dsf
 

@@ -100,21 +100,5 @@ TEST(ParseFractionKind, UnknownNameListsTheKinds) {
   }
 }
 
-TEST(FractionSource, FixedSourceGivesFixedFractions) {
-  const auto source = MakeFixedFractionSource(8);
-  Rng rng(0);
-  EXPECT_EQ(source->kind(), FractionKind::kFixed);
-  EXPECT_EQ(source->Propose({}, rng).tau_hat, FixedFractions(8).tau_hat);
-}
-
-TEST(FractionSource, SampledSourceDrawsFromTheGivenRng) {
-  const auto source = MakeSampledFractionSource(8);
-  EXPECT_EQ(source->kind(), FractionKind::kSampled);
-  Rng a(5), b(5);
-  const Fractions f = source->Propose({}, a);
-  EXPECT_EQ(f.tau_hat, SampledFractions(8, b).tau_hat);
-  EXPECT_NE(f.tau_hat, source->Propose({}, a).tau_hat);
-}
-
 }  // namespace
 }  // namespace dsf
