@@ -13,7 +13,7 @@ endif()
 
 # the headers that may include libtorch, relative to src/
 set(allowed
-    dsf/agents/deep_common.h
+    dsf/agents/deep_training.h
     dsf/agents/deep_policy.h
     dsf/agents/deep_test_util.h
     dsf/agents/dsfdqn.h
