@@ -296,9 +296,24 @@ Status CheckConfigUnchanged(const std::string& config_path,
                             const OuterCheckpoint& checkpoint,
                             const RunConfig& resolved) {
   if (checkpoint.config.empty()) return Status::Ok();
+  // The stored text is read into a default config first, so a key that this
+  // dsf has and the stored config lacks (a setting added after the run
+  // started) compares at its default: adding a key with a default that
+  // keeps the old behaviour does not strand the runs started before it.
+  RunConfig started;
+  const Status read = ReadToml(checkpoint.config,
+                               "the config stored in checkpoint/state.json",
+                               FieldsOf(started));
+  if (!read.ok()) {
+    return Status::FailedPrecondition(
+        read.message() +
+        "; the run was started by a dsf with other settings and cannot be "
+        "resumed by this one: train its config into another run directory "
+        "(dsf train CONFIG)");
+  }
   RunConfig copy = resolved;
   const std::vector<std::string> changed =
-      ChangedKeys(checkpoint.config, WriteToml(FieldsOf(copy)));
+      ChangedKeys(WriteToml(FieldsOf(started)), WriteToml(FieldsOf(copy)));
   if (changed.empty()) return Status::Ok();
   std::string keys;
   for (const std::string& k : changed) keys += (keys.empty() ? "" : ", ") + k;

@@ -114,9 +114,11 @@ StatusOr<std::string> ReadVerifiedFile(const std::string& path,
                                        const std::string& checksum);
 
 // Whether the run's config (resolved, as loaded from config_path) is the
-// one the checkpoint recorded when the run started. Errors:
-// FailedPrecondition naming every changed key with both values. A version
-// 1 checkpoint records no config and passes.
+// one the checkpoint recorded when the run started; a key the recorded
+// config lacks counts at its default (a setting added to dsf since).
+// Errors: FailedPrecondition naming every changed key with both values, or
+// a recorded key this dsf does not know. A version 1 checkpoint records no
+// config and passes.
 Status CheckConfigUnchanged(const std::string& config_path,
                             const OuterCheckpoint& checkpoint,
                             const RunConfig& resolved);

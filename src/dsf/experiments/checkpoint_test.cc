@@ -11,6 +11,8 @@
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/core/crc32c.h"
 #include "dsf/envs/registry.h"
+#include "dsf/experiments/config/config_io.h"
+#include "dsf/experiments/config/run_config.h"
 #include "dsf/experiments/outputs.h"
 
 namespace dsf {
@@ -218,6 +220,46 @@ TEST(CheckPolicyFits, RefusesAPolicyOfAnotherEnvironmentShape) {
                              "with 32"),
             std::string::npos)
       << q.message();
+}
+
+// The recorded config of a run against the one it resumes with: a changed
+// value is refused and named, a key missing from the record (a setting
+// added to dsf after the run started) compares at its default, and a
+// recorded key this dsf does not know is refused.
+TEST(CheckConfigUnchanged, AKeyAddedSinceTheRunStartedCountsAtItsDefault) {
+  RunConfig config;
+  config.env = "deep_sea_treasure";
+  config.algorithm = "sfols";
+  config.seed = 3;
+  OuterCheckpoint checkpoint;
+  checkpoint.config = WriteToml(FieldsOf(config));
+  EXPECT_TRUE(CheckConfigUnchanged("c.toml", checkpoint, config).ok());
+
+  // the record without its line "seed = 3" reads seed at its default, 0
+  const std::string seed_line = "seed = 3\n";
+  const size_t at = checkpoint.config.find(seed_line);
+  ASSERT_NE(at, std::string::npos);
+  OuterCheckpoint without = checkpoint;
+  without.config.erase(at, seed_line.size());
+  const Status seeded = CheckConfigUnchanged("c.toml", without, config);
+  EXPECT_EQ(seeded.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(seeded.message().find("seed (0 -> 3)"), std::string::npos)
+      << seeded.message();
+  RunConfig at_default = config;
+  at_default.seed = 0;
+  EXPECT_TRUE(CheckConfigUnchanged("c.toml", without, at_default).ok());
+
+  config.seed = 4;
+  const Status changed = CheckConfigUnchanged("c.toml", checkpoint, config);
+  EXPECT_NE(changed.message().find("seed (3 -> 4)"), std::string::npos)
+      << changed.message();
+
+  OuterCheckpoint unknown = checkpoint;
+  unknown.config += "retired_setting = 1\n";
+  const Status refused = CheckConfigUnchanged("c.toml", unknown, config);
+  EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.message().find("retired_setting"), std::string::npos)
+      << refused.message();
 }
 
 TEST(CcsJson, HoldsVectorsAndWeights) {
