@@ -323,8 +323,8 @@ Status ValidateLearner(const LearnerConfig& config, const EnvSpec& spec,
         "learner \"" + config.kind + "\" needs a tabular environment, but " +
         env +
         " has no finite state index (num_states == 0); use a tabular "
-        "environment (four_room, deep_sea_treasure, random_mdp) or a deep "
-        "learner");
+        "environment (those with a number of states in `dsf envs`) or a "
+        "deep learner");
   }
   if (entry->needs_model) {
     if (model == nullptr) {
