@@ -74,6 +74,19 @@ TEST_F(DsfBinary, UnknownKeyListsTheValidKeysOfItsSection) {
                   {"unknown key 'learner.tabular_sf.alpha'", "lr"});
 }
 
+// The main job's file is a sweep file; given to train or config it is named
+// as one, with the command that runs it (2 runs: sfols and rdsfols).
+TEST_F(DsfBinary, ASweepFileGivenToTrainPointsAtSweep) {
+  const char* source = std::getenv("DSF_SOURCE_DIR");
+  ASSERT_NE(source, nullptr) << "DSF_SOURCE_DIR is set by ctest";
+  const std::string main_job =
+      std::string(source) + "/configs/main_reacher.toml";
+  for (const char* command : {"train", "config"}) {
+    ExpectUserError(Dsf(std::string(command) + " '" + main_job + "'"),
+                    {"is a sweep file", "[grid] of 2 runs", "dsf sweep "});
+  }
+}
+
 TEST_F(DsfBinary, NegativeWeightIsRejected) {
   ExpectUserError(
       Dsf("train " + Config("env = \"deep_sea_treasure\"\nw = [-0.5, 1.5]\n")),

@@ -75,13 +75,24 @@ std::string ConfigKeysHelp() {
 
 namespace {
 
-// The config file with overrides and --out applied, validated.
+// The config file with overrides and --out applied, validated. A sweep
+// file given where a config belongs (the main job's file is one) is named
+// as such, with the command that runs it.
 StatusOr<RunConfig> Load(const std::string& path,
                          const std::vector<std::string>& sets,
                          const std::string& out_dir) {
   std::vector<std::string> all = sets;
   if (!out_dir.empty()) all.push_back("out_dir=" + out_dir);
-  return LoadRunConfig(path, all);
+  StatusOr<RunConfig> config = LoadRunConfig(path, all);
+  if (config.ok()) return config;
+  const StatusOr<SweepPlan> sweep = LoadSweep(path);
+  if (!sweep.ok()) return config;
+  return Status::InvalidArgument(
+      path + " is a sweep file (a base config and a [grid] of " +
+      std::to_string(sweep->runs.size()) +
+      " runs), not a run config; run it with `dsf sweep " + path +
+      "` (`--list` names its runs), or give this command the config of one "
+      "run");
 }
 
 }  // namespace
