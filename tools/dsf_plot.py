@@ -15,6 +15,10 @@ Kinds (one subplot per environment, one line per group, seeds pooled):
   bias       mean bias per iteration (predicted − realised), averaged over
              seeds, with the band between the seeds' mean 10th and 90th
              percentiles over test tasks; SF learners dashed, DSF solid
+  front      one run per panel: its CCS value vectors (ccs.json) as a 2-D
+             scatter, or every pair of objectives for d > 2, with the true
+             front where it is known (true_front.json) and the run's last
+             MORL metrics (hypervolume, sparsity, IGD, utility loss)
 
 Where groups would merge runs that differ in more than their seed (two
 learners under one algorithm, say), the label names what differs.
@@ -34,7 +38,7 @@ import os
 import sys
 import textwrap
 
-KINDS = ("return", "bias", "risk", "fractions")
+KINDS = ("return", "bias", "risk", "fractions", "front")
 ALGORITHM_ORDER = ("sfols", "rdsfols", "wcpi", "dgpi_wcpi")
 FRACTION_ORDER = ("fixed", "sampled", "proposed")
 SF_LEARNERS = ("exact", "tabular_sf", "sfdqn")
@@ -286,7 +290,7 @@ def budget_text(members):
     return f"{steps[0]:,}–{steps[-1]:,} steps per task"
 
 
-def plot(runs, kind, out, title):
+def import_pyplot():
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -296,6 +300,29 @@ def plot(runs, kind, out, title):
             f"matplotlib is not installed for {sys.executable} ({e}); install "
             "the Debian package python3-matplotlib (tools/setup.sh does), or "
             "point DSF_PYTHON at a python3 that has it")
+    return plt
+
+
+def set_style(plt):
+    plt.rcParams.update({
+        "font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11,
+        "legend.fontsize": 9.5, "figure.titlesize": 13,
+        "axes.spines.top": False, "axes.spines.right": False,
+    })
+
+
+def save(fig, plt, out):
+    parent = os.path.dirname(os.path.abspath(out))
+    os.makedirs(parent, exist_ok=True)
+    try:
+        fig.savefig(out, dpi=DPI)
+    except (ValueError, OSError) as e:
+        raise UserError(f"cannot write '{out}': {e}")
+    plt.close(fig)
+
+
+def plot(runs, kind, out, title):
+    plt = import_pyplot()
 
     value_key = "eval/bias_mean" if kind == "bias" else "eval/expected_return"
     plotted = [r for r in runs if r["metrics"].get(value_key)]
@@ -390,6 +417,152 @@ def plot(runs, kind, out, title):
         print("  " + line)
 
 
+# ---------------------------------------------------------------- fronts
+
+
+def read_json(path):
+    import json
+    try:
+        with open(path, "rb") as f:
+            return json.loads(f.read().decode("utf-8"))
+    except (ValueError, UnicodeDecodeError) as e:
+        raise UserError(f"{path}: not JSON written by dsf ({e})") from None
+
+
+def read_vectors(path, key="vectors"):
+    """The list of equal-length number lists under `key` of a JSON file."""
+    data = read_json(path)
+    vectors = data.get(key) if isinstance(data, dict) else None
+    if not isinstance(vectors, list) or not all(
+            isinstance(v, list) and all(isinstance(x, (int, float)) for x in v)
+            for v in vectors):
+        raise UserError(f"{path}: no '{key}' list of value vectors")
+    if len({len(v) for v in vectors}) > 1:
+        raise UserError(f"{path}: '{key}' vectors of different lengths")
+    return [[float(x) for x in v] for v in vectors], data
+
+
+def load_front(run):
+    """The run's CCS, the weight of each vector and its true front (or None),
+    from ccs.json and true_front.json; None when the run has no ccs.json."""
+    path = os.path.join(run["path"], "ccs.json")
+    if not os.path.isfile(path):
+        return None
+    vectors, data = read_vectors(path)
+    weights = data.get("weights") if isinstance(data.get("weights"), list) else []
+    true_path = os.path.join(run["path"], "true_front.json")
+    true, source = None, ""
+    if os.path.isfile(true_path):
+        true, true_data = read_vectors(true_path)
+        source = str(true_data.get("source", ""))
+        if vectors and true and len(true[0]) != len(vectors[0]):
+            raise UserError(f"{true_path}: vectors of {len(true[0])} "
+                            f"objectives, ccs.json's have {len(vectors[0])}")
+    return {"ccs": vectors, "weights": weights, "true": true,
+            "source": source}
+
+
+FRONT_SOURCES = {"deep_sea_treasure_front": "Deep Sea Treasure's front",
+                 "exact_ccs": "exact CCS (value iteration)"}
+
+
+def front_metrics_text(run):
+    """The run's last MORL metrics as text lines for the panel."""
+    lines = []
+    for key, name in (("morl/hypervolume", "hypervolume"),
+                      ("morl/sparsity", "sparsity"), ("morl/igd", "IGD"),
+                      ("morl/max_utility_loss", "max utility loss"),
+                      ("eval/eum", "EUM")):
+        values = run["metrics"].get(key)
+        if values:
+            lines.append(f"{name} {values[max(values)]:.4g}")
+    return lines
+
+
+def plot_front(runs, out, title):
+    plt = import_pyplot()
+    loaded = [(r, load_front(r)) for r in runs]
+    fronts = [(r, f) for r, f in loaded if f is not None and f["ccs"]]
+    if not fronts:
+        raise UserError(f"none of the {len(runs)} run(s) has a CCS (ccs.json "
+                        "with value vectors); plot outer-loop runs (sfols, "
+                        "rdsfols, wcpi, dgpi_wcpi)")
+    for r, f in loaded:
+        if f is None or not f["ccs"]:
+            print(f"dsf plot: skipping {r['path']}: no CCS in ccs.json (a "
+                  "single-task run, or no iteration finished yet)",
+                  file=sys.stderr)
+    # one panel per run and pair of objectives
+    panels = []
+    for r, f in fronts:
+        d = len(f["ccs"][0])
+        pairs = [(0, 0)] if d == 1 else [
+            (i, j) for i in range(d) for j in range(i + 1, d)]
+        for pair in pairs:
+            panels.append((r, f, pair, d))
+    n = len(panels)
+    columns = min(n, MAX_COLUMNS)
+    rows = math.ceil(n / columns)
+    set_style(plt)
+    fig, axes = plt.subplots(rows, columns, squeeze=False,
+                             figsize=(WIDTH * columns, HEIGHT * rows), dpi=DPI,
+                             layout="constrained")
+    ccs_color, true_color = "#1f77b4", "#7f7f7f"
+    for index, (r, f, (i, j), d) in enumerate(panels):
+        ax = axes[index // columns][index % columns]
+        ccs, true = f["ccs"], f["true"]
+        if d == 1:
+            xs, ys = list(range(1, len(ccs) + 1)), [v[0] for v in ccs]
+            ax.set_xlabel("CCS vector")
+            ax.set_ylabel("value (feature 0)")
+        else:
+            xs, ys = [v[i] for v in ccs], [v[j] for v in ccs]
+            ax.set_xlabel(f"value of feature {i}")
+            ax.set_ylabel(f"value of feature {j}")
+        if true and d > 1:
+            ordered = sorted(true, key=lambda v: (v[i], v[j]))
+            if d == 2:  # a curve only where the points are the whole front
+                ax.plot([v[i] for v in ordered], [v[j] for v in ordered],
+                        linestyle="--", linewidth=1, color=true_color,
+                        zorder=1)
+            ax.scatter([v[i] for v in ordered], [v[j] for v in ordered],
+                       s=110, facecolors="none", edgecolors=true_color,
+                       linewidths=1.5, zorder=2,
+                       label=f"true front ({len(true)}: "
+                       f"{FRONT_SOURCES.get(f['source'], f['source'])})")
+        if d == 2:
+            # the CCS's own trade-off curve, in order along feature 0
+            ordered = sorted(zip(xs, ys))
+            ax.plot([p[0] for p in ordered], [p[1] for p in ordered],
+                    linewidth=1.2, color=ccs_color, alpha=0.5, zorder=3)
+        ax.scatter(xs, ys, s=36, color=ccs_color, edgecolors="white",
+                   linewidths=0.6, zorder=4,
+                   label=f"CCS value vectors ({len(ccs)})")
+        ax.grid(True, alpha=0.3)
+        name = os.path.basename(os.path.normpath(r["path"]))
+        pair_text = f"  [features {i}, {j}]" if d > 2 else ""
+        ax.set_title(textwrap.fill(name, width=60) + pair_text, fontsize=10)
+        # the legend and the last iteration's metrics in the run's first
+        # panel, where matplotlib finds the fewest points
+        if (i, j) in ((0, 1), (0, 0)):
+            metrics = front_metrics_text(r)
+            ax.legend(loc="best", frameon=True, framealpha=0.9,
+                      title="\n".join(metrics) or None, title_fontsize=9)
+    for index in range(n, rows * columns):
+        axes[index // columns][index % columns].set_visible(False)
+    fig.suptitle(textwrap.fill(
+        title or "CCS value vectors (discounted vector return from the start)",
+        width=int(60 * columns)))
+    save(fig, plt, out)
+    width, height = round(WIDTH * columns * DPI), round(HEIGHT * rows * DPI)
+    print(f"dsf plot: wrote {out} ({width}x{height} px, kind front, "
+          f"{len(fronts)} runs)")
+    for r, f in fronts:
+        known = f", true front {len(f['true'])} points" if f["true"] else ""
+        print(f"  {os.path.basename(os.path.normpath(r['path']))}: "
+              f"{len(f['ccs'])} CCS vectors{known}")
+
+
 def main(argv):
     parser = argparse.ArgumentParser(
         prog="dsf plot", description=__doc__.split("\n\n")[0])
@@ -403,7 +576,10 @@ def main(argv):
         return 0 if e.code == 0 else 2
     try:
         runs = [load_run(p) for p in find_runs(args.dirs)]
-        plot(runs, args.kind, args.out, args.title)
+        if args.kind == "front":
+            plot_front(runs, args.out, args.title)
+        else:
+            plot(runs, args.kind, args.out, args.title)
     except UserError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

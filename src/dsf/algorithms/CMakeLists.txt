@@ -1,11 +1,11 @@
 dsf_library(dsf_algorithms
-  SOURCES batched_gpi.cc corner_weights.cc evaluate.cc gpi.cc ols.cc
-          train_task.cc wcpi.cc
+  SOURCES batched_gpi.cc corner_weights.cc evaluate.cc gpi.cc morl_metrics.cc
+          ols.cc train_task.cc wcpi.cc
   DEPS dsf_agents dsf_nn dsf_cddlib dsf_glpk)
 dsf_torch_sources(dsf_algorithms batched_gpi.cc gpi.cc)
 dsf_test(dsf_algorithms_test
-  SOURCES corner_weights_test.cc evaluate_test.cc gpi_test.cc ols_test.cc
-          train_task_test.cc wcpi_test.cc
+  SOURCES corner_weights_test.cc evaluate_test.cc gpi_test.cc
+          morl_metrics_test.cc ols_test.cc train_task_test.cc wcpi_test.cc
   DEPS dsf_algorithms dsf_envs
   LEARNING TrainTask.TabularSfReachesTheOptimalValueOnARandomMdp)
 # Batched (D)GPI over network libraries (libtorch): its own binary.

@@ -15,7 +15,7 @@
 //                                  zero-shot (D)GPI of a saved library on w
 //   dsf eval RUN_DIR [--episodes E] [--out FILE.csv]
 //                                  the run's evaluation protocol, again
-//   dsf plot DIR... --out FILE.png [--kind return|bias|risk|fractions]
+//   dsf plot DIR... --out FILE.png [--kind return|bias|risk|fractions|front]
 //                                  figures (tools/dsf_plot.py, matplotlib)
 //   dsf sweep FILE [--jobs N] [--out DIR] [--progress ...] [--list]
 //                                  every run of a grid not yet finished;
@@ -183,8 +183,8 @@ int Main(int argc, char** argv) {
                     "this PNG file")
       ->type_name("FILE.png");
   sweep->add_option("--plot-kind", sweep_plot_kind,
-                    "Figure of --plot: return, bias, risk or fractions")
-      ->check(CLI::IsMember({"return", "bias", "risk", "fractions"}))
+                    "Figure of --plot: return, bias, risk, fractions or front")
+      ->check(CLI::IsMember({"return", "bias", "risk", "fractions", "front"}))
       ->capture_default_str();
   sweep->add_flag("--list", sweep_list,
                   "Print the run names of the expanded grid and exit");
@@ -247,15 +247,17 @@ int Main(int argc, char** argv) {
       "subplot per environment: expected return per iteration, mean ± std "
       "over seeds, one line per algorithm (return), risk operator (risk) or "
       "fraction kind (fractions); or the bias per iteration, SF against DSF "
-      "learners (bias). Runs tools/dsf_plot.py with matplotlib");
+      "learners (bias); or each run's CCS value vectors with the true front "
+      "where it is known (front). Runs tools/dsf_plot.py with matplotlib");
   plot->add_option("DIR", plot_dirs, "Run directories or folders of them")
       ->required();
   CLI::Option* plot_out_option =
       plot->add_option("-o,--out", plot_out, "Image to write, e.g. fig2.png")
       ->required()
       ->type_name("FILE.png");
-  plot->add_option("--kind", plot_kind, "return, bias, risk or fractions")
-      ->check(CLI::IsMember({"return", "bias", "risk", "fractions"}))
+  plot->add_option("--kind", plot_kind,
+                   "return, bias, risk, fractions or front")
+      ->check(CLI::IsMember({"return", "bias", "risk", "fractions", "front"}))
       ->capture_default_str();
   plot->add_option("--title", plot_title, "Figure title (default per kind)");
 

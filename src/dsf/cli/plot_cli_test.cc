@@ -252,6 +252,35 @@ TEST_F(PlotCli, PlotOfTwoAlgorithmsTimesTwoSeedsWritesAPngOfTheExpectedSize) {
   }
 }
 
+TEST_F(PlotCli, FrontOfDeepSeaTreasureDrawsTheCcsWithTheTrueFront) {
+  // the exact learner's whole front: ten CCS vectors on the ten true points
+  const std::string run =
+      Train("dst_sfols_exact.toml", "--set eval.test_tasks=4");
+  const std::string png = dir_ + "/front.png";
+  const Outcome o = Dsf("plot " + run + " --out '" + png + "' --kind front");
+  ASSERT_EQ(o.code, 0) << o.out << o.err;
+  EXPECT_NE(o.out.find("(960x660 px, kind front, 1 runs)"), std::string::npos)
+      << o.out;
+  EXPECT_NE(o.out.find("10 CCS vectors, true front 10 points"),
+            std::string::npos)
+      << o.out;
+  auto bytes = ReadFile(png);
+  ASSERT_TRUE(bytes.ok()) << png;
+  // one panel of 6.4 x 4.4 inches at 150 dpi (tools/dsf_plot.py)
+  EXPECT_EQ(PngSize(*bytes), std::make_pair(960u, 660u));
+  EXPECT_GT(bytes->size(), 20000u);  // points, curves, legend: not blank
+  EXPECT_EQ(bytes->compare(bytes->size() - 8, 4, "IEND"), 0);
+  // a run without ccs.json (a single-task run) has no front to draw
+  fs::create_directories(dir_ + "/single");
+  const Outcome single = Dsf(
+      "train '" + SourceDir() + "/configs/dst_tabular_sf.toml' --out '" +
+      dir_ + "/single' --progress none --set train.steps=10");
+  ASSERT_EQ(single.code, 0) << single.err;
+  ExpectUserError(Dsf("plot '" + dir_ + "/single' --out '" + dir_ +
+                      "/x.png' --kind front"),
+                  {"has a CCS", "outer-loop runs"});
+}
+
 TEST_F(PlotCli, PlotSaysWhatIsWrong) {
   fs::create_directories(dir_ + "/nothing");
   ExpectUserError(Dsf("plot '" + dir_ + "/nothing' --out '" + dir_ + "/x.png'"),

@@ -8,6 +8,7 @@ dsf_library(dsf_experiments
   SOURCES checkpoint.cc console.cc outer_eval.cc outer_run.cc outputs.cc
           plot_launcher.cc provenance.cc rollout.cc run.cc run_lock.cc
           run_setup.cc task_loop.cc transfer.cc transfer_report.cc
+          true_front.cc
   DEPS dsf_run_config dsf_algorithms dsf_envs tomlplusplus::tomlplusplus
        nlohmann_json::nlohmann_json)
 # `dsf plot` runs tools/dsf_plot.py of this source tree (plot_launcher.cc).
@@ -20,8 +21,8 @@ set_source_files_properties(provenance.cc PROPERTIES COMPILE_DEFINITIONS
 
 dsf_test(dsf_experiments_test
   SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc
-          outputs_test.cc provenance_test.cc rollout_test.cc run_test.cc
-          transfer_test.cc
+          outer_morl_metrics_test.cc outputs_test.cc provenance_test.cc
+          rollout_test.cc run_test.cc transfer_test.cc
   DEPS dsf_experiments
   LEARNING DstSfols.TabularSfRecoversAtLeastNineFrontPoints
            DstRdsfols.TabularDsfRecoversAtLeastNineFrontPoints

@@ -15,6 +15,7 @@
 #include "dsf/algorithms/corner_weights.h"
 #include "dsf/algorithms/evaluate.h"
 #include "dsf/algorithms/gpi.h"
+#include "dsf/algorithms/morl_metrics.h"
 #include "dsf/core/check.h"
 #include "dsf/core/weights.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
@@ -26,6 +27,7 @@
 #include "dsf/experiments/provenance.h"
 #include "dsf/experiments/run_setup.h"
 #include "dsf/experiments/task_loop.h"
+#include "dsf/experiments/true_front.h"
 
 namespace dsf {
 namespace {
@@ -114,6 +116,10 @@ struct OuterRun {
   Library library;
   OuterCheckpoint done;  // as of the last completed iteration
   RunResult result;
+  // the known front the MORL metrics compare with (true_front.h), and why
+  // there is none when finding it failed
+  std::optional<TrueFront> true_front;
+  std::string true_front_error;
 };
 
 // The OLS box: from the model when there is one, else from φ seen so far.
@@ -149,6 +155,7 @@ std::vector<double> ValueVector(OuterRun& run, const Policy& policy,
 // return and the bias summary.
 struct IterationEval {
   double expected_return = 0;
+  double smp_value = 0;  // mean over the test tasks: EUM
   SampleSummary bias;
 };
 IterationEval EvaluateLibrary(OuterRun& run, OuterFiles& files, int k,
@@ -183,6 +190,7 @@ IterationEval EvaluateLibrary(OuterRun& run, OuterFiles& files, int k,
   const double n = static_cast<double>(run.tests.size());
   IterationEval out;
   out.expected_return = expected / n;
+  out.smp_value = smp / n;
   out.bias = Summarize(biases);
   const int64_t step = run.done.total_steps;
   files.Metric(k, step, "eval/expected_return", out.expected_return);
@@ -195,6 +203,45 @@ IterationEval EvaluateLibrary(OuterRun& run, OuterFiles& files, int k,
   files.Metric(k, step, "eval/bias_p90", out.bias.p90);
   files.Metric(k, step, "eval/bias_max", out.bias.max);
   return out;
+}
+
+// The standard MORL metrics of the CCS after iteration k (docs/design.md
+// §8), after the iteration's other metrics: EUM (the SMP value's alias),
+// hypervolume above eval.hv_reference (default: the OLS box's lower
+// corner), sparsity, and against a known front IGD and the maximum utility
+// loss over the simplex (at the CCS's corner weights). A metric that
+// cannot be computed is left out and the log says why.
+void MorlMetrics(OuterRun& run, OuterFiles& files, Console& console, int k,
+                 const IterationEval& eval) {
+  const int64_t step = run.done.total_steps;
+  const std::vector<std::vector<double>>& ccs = run.loop->vectors();
+  const int d = run.c.env->Spec().feature_dim;
+  files.Metric(k, step, "eval/eum", eval.smp_value);
+  const std::vector<double> ref = run.rc.eval.hv_reference.empty()
+                                      ? Box(run).lo
+                                      : run.rc.eval.hv_reference;
+  const StatusOr<double> hv = Hypervolume(ccs, ref);
+  if (hv.ok()) {
+    files.Metric(k, step, "morl/hypervolume", *hv);
+  } else {
+    console.Line("iteration " + std::to_string(k) +
+                 ": morl/hypervolume left out: " + hv.status().message());
+  }
+  files.Metric(k, step, "morl/sparsity", Sparsity(ccs));
+  if (!run.true_front || ccs.empty()) return;
+  files.Metric(k, step, "morl/igd", Igd(ccs, run.true_front->vectors));
+  StatusOr<std::vector<std::vector<double>>> corners =
+      d >= 2 ? CornerWeights(ccs, d)
+             : StatusOr<std::vector<std::vector<double>>>(
+                   std::vector<std::vector<double>>{{1.0}});
+  if (corners.ok()) {
+    files.Metric(k, step, "morl/max_utility_loss",
+                 MaxUtilityLoss(ccs, run.true_front->vectors, *corners));
+  } else {
+    console.Line("iteration " + std::to_string(k) +
+                 ": morl/max_utility_loss left out: " +
+                 corners.status().message());
+  }
 }
 
 // One iteration (the outline in outer_run.h). Returns false when the loop
@@ -265,6 +312,7 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
                trained.seconds > 0 ? trained.steps / trained.seconds : 0.0);
   const double wall = run.done.wall_seconds + SecondsSince(iteration_start);
   files.Metric(k, step, "time/wall_seconds", wall);
+  MorlMetrics(run, files, console, k, eval);
 
   // Progress: what changed, and how long the rest may take (an upper bound:
   // OLS may stop before max_iterations).
@@ -417,7 +465,26 @@ StatusOr<std::unique_ptr<OuterRun>> Prepare(const RunConfig& config,
   run->tests =
       TestTasks(run->c.env->Spec().feature_dim, run->rc.eval.test_tasks,
                 static_cast<uint64_t>(run->rc.eval.test_seed));
+  // no known front is not an error of the run: its metrics are left out
+  StatusOr<std::optional<TrueFront>> front =
+      KnownTrueFront(run->rc, *run->c.env);
+  if (front.ok()) {
+    run->true_front = std::move(front).value();
+  } else {
+    run->true_front_error = front.status().message();
+  }
   return run;
+}
+
+// true_front.json when the front is known, and the log line when finding it
+// failed.
+Status WriteTrueFront(const OuterRun& run, Console& console) {
+  if (!run.true_front_error.empty()) {
+    console.Line("no true front: " + run.true_front_error);
+  }
+  if (!run.true_front) return Status::Ok();
+  return WriteFileAtomic(run.run_dir + "/true_front.json",
+                         TrueFrontJson(*run.true_front));
 }
 
 // `--resume` of a complete run: says so and touches nothing (not even
@@ -486,6 +553,7 @@ StatusOr<RunResult> RunOuter(const RunConfig& config,
   std::ostream& out = options.console ? *options.console : std::cout;
   Console console(out, ResolveStyle(options), &files.log);
   console.Line(StartLine(*run));
+  DSF_RETURN_IF_ERROR(WriteTrueFront(*run, console));
 
   // The loop, and the checkpoint of iteration 0 (so that a kill in the
   // first iteration is resumable too), with the config a resume must keep.
@@ -560,6 +628,7 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   console.Line("resumed after iteration " +
                std::to_string(run->done.iteration) + " from " +
                CheckpointDir(run_dir));
+  DSF_RETURN_IF_ERROR(WriteTrueFront(*run, console));
   return Continue(*run, files, console);
 }
 

@@ -102,7 +102,7 @@ StatusOr<RunLock> PrepareRunDir(const std::string& dir, bool overwrite) {
   }
   const char* kOutputs[] = {"metrics.csv",  "eval.csv",    "log.txt",
                             "summary.json", "config.toml", "ccs.json",
-                            "checkpoint"};
+                            "true_front.json", "checkpoint"};
   for (const char* name : kOutputs) {
     fs::remove_all(dir + "/" + name, ec);
     if (ec) {

@@ -1,6 +1,7 @@
 #include "dsf/experiments/config/run_config.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "dsf/core/check.h"
@@ -32,6 +33,11 @@ void EvalConfig::Fields(FieldVisitor& v) {
                    "training), so every algorithm of an experiment is "
                    "evaluated on the same tasks",
            .min = 0.0});
+  v.Field("hv_reference", hv_reference,
+          {.help = "outer loops: reference point of the hypervolume metric "
+                   "(morl/hypervolume in metrics.csv), one value per feature; "
+                   "[] = the lower corner of the OLS feature box (min(0, min "
+                   "phi) / (1 - gamma) per feature)"});
 }
 
 std::vector<std::string> AlgorithmNames() {
@@ -210,6 +216,24 @@ std::string ResolvedLearnerKind(const std::string& algorithm,
 }
 
 Status ValidateTask(const RunConfig& config, const EnvSpec& spec) {
+  const std::vector<double>& ref = config.eval.hv_reference;
+  if (!ref.empty()) {
+    const std::string context = "eval.hv_reference = " + FormatWeights(ref) +
+                                " for environment \"" + spec.name + "\"";
+    if (static_cast<int>(ref.size()) != spec.feature_dim) {
+      return Status::InvalidArgument(
+          context + ": it has " + std::to_string(ref.size()) +
+          " values, the environment " + std::to_string(spec.feature_dim) +
+          " features; give one value per feature, or [] for the OLS box's "
+          "lower corner");
+    }
+    for (const double x : ref) {
+      if (!std::isfinite(x)) {
+        return Status::InvalidArgument(context +
+                                       ": every value must be finite");
+      }
+    }
+  }
   if (config.algorithm != kAlgorithmSingle) return Status::Ok();
   return ValidateWeights(config.w, spec.feature_dim)
       .WithContext("w = " + FormatWeights(config.w) + " for environment \"" +

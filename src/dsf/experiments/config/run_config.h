@@ -44,6 +44,9 @@ struct EvalConfig {
   int test_tasks = 60;     // outer loops: Dirichlet(1) test weights (paper: 60)
   int64_t test_seed = 0;   // seed of the test weights alone, so that every
                            // algorithm of an experiment sees the same ones
+  // outer loops: reference point of the hypervolume (morl/hypervolume), one
+  // value per feature; empty = the lower corner of the OLS feature box
+  std::vector<double> hv_reference;
   void Fields(FieldVisitor& v);
 };
 
@@ -99,8 +102,9 @@ struct RunConfig {
 // values have no distribution to take a risk of).
 Status ValidateRunConfig(const RunConfig& config);
 
-// Checks w against the environment (algorithm "single"; OK otherwise): one
-// weight per feature, on the simplex.
+// Checks w against the environment (algorithm "single"): one weight per
+// feature, on the simplex; and eval.hv_reference, when given: one finite
+// value per feature.
 Status ValidateTask(const RunConfig& config, const EnvSpec& spec);
 
 // Reads a config file, applies `--set` overrides in order and validates the
