@@ -538,6 +538,11 @@ def plot_front(runs, out, title):
         ax.scatter(xs, ys, s=36, color=ccs_color, edgecolors="white",
                    linewidths=0.6, zorder=4,
                    label=f"CCS value vectors ({len(ccs)})")
+        if d > 2 and len(ccs) <= 30:
+            # the vector's index in ccs.json, to follow it across projections
+            for k, (x, y) in enumerate(zip(xs, ys)):
+                ax.annotate(str(k + 1), (x, y), textcoords="offset points",
+                            xytext=(5, 4), fontsize=8, color=ccs_color)
         ax.grid(True, alpha=0.3)
         name = os.path.basename(os.path.normpath(r["path"]))
         pair_text = f"  [features {i}, {j}]" if d > 2 else ""
