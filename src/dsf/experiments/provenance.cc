@@ -107,7 +107,7 @@ Provenance CurrentProvenance() {
 std::string VersionText() {
   const Provenance p = CurrentProvenance();
   return "dsf " + p.version + "\ncommit " + CommitText(p) + "\ncompiler " +
-         p.compiler + "\nblas " + p.blas + " (core " + p.blas_core + ")";
+         p.compiler + "\nblas " + p.blas + " (core " + p.blas_core + ")\n";
 }
 
 nlohmann::json ProvenanceJson(const Provenance& p,

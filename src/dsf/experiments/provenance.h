@@ -34,8 +34,8 @@ struct Provenance {
 // every call).
 Provenance CurrentProvenance();
 
-// `dsf --version`: "dsf 0.1.0" and the commit, compiler and BLAS lines
-// (no newline at the end).
+// `dsf --version`: "dsf 0.1.0" and the commit, compiler and BLAS lines,
+// each ending in a newline (CLI11 prints the text as it is).
 std::string VersionText();
 
 // summary.json's "provenance" object: every field of `p`, and "threads":
