@@ -107,7 +107,7 @@ Provenance CurrentProvenance() {
 std::string VersionText() {
   const Provenance p = CurrentProvenance();
   return "dsf " + p.version + "\ncommit " + CommitText(p) + "\ncompiler " +
-         p.compiler + "\nblas " + p.blas + " (core " + p.blas_core + ")\n";
+         p.compiler + "\nblas " + p.blas + " (core " + p.blas_core + ")";
 }
 
 nlohmann::json ProvenanceJson(const Provenance& p,

@@ -35,7 +35,7 @@ struct Provenance {
 Provenance CurrentProvenance();
 
 // `dsf --version`: "dsf 0.1.0" and the commit, compiler and BLAS lines,
-// each ending in a newline (CLI11 prints the text as it is).
+// without a final newline (CLI11 adds one when it prints it).
 std::string VersionText();
 
 // summary.json's "provenance" object: every field of `p`, and "threads":

@@ -95,7 +95,7 @@ TEST(Provenance, VersionTextNamesVersionCommitCompilerAndBlas) {
   EXPECT_TRUE(Contains(text, "\ncommit ")) << text;
   EXPECT_TRUE(Contains(text, "\ncompiler ")) << text;
   EXPECT_TRUE(Contains(text, "\nblas OpenBLAS")) << text;
-  EXPECT_EQ(text.back(), '\n');
+  EXPECT_NE(text.back(), '\n');
 }
 
 TEST(Provenance, SingleRunRecordsItInSummaryAndConfig) {
