@@ -23,6 +23,7 @@
 
 #include <torch/torch.h>
 
+#include <array>
 #include <cstdint>
 #include <istream>
 #include <memory>
@@ -263,6 +264,10 @@ class DsfdqnLearner final : public Learner {
   void MakeNetworks(FractionStrategy& fractions);
   // The parameter views and the policies of the online network.
   void CacheParams();
+  // The shape a saved state records and a restoring learner must have
+  // (dsfdqn_state.cc): obs, actions, features, hidden, cosines, the three
+  // quantile counts, the fraction kind, the proposal's hidden width.
+  std::array<int32_t, 10> StateShape() const;
 
   DsfdqnConfig config_;
   const RiskOperator& risk_;

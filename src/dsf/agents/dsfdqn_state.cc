@@ -12,6 +12,7 @@
 //   if in task: f64 × D w, archives online, target, Adam, then the kind's
 //            modules (FQF: proposal net, its Adam)
 //   the replay buffer (ReplayBuffer::Save)
+#include <array>
 #include <cstring>
 #include <iterator>
 #include <string>
@@ -40,21 +41,23 @@ constexpr uint32_t kVersion = 2;
 
 }  // namespace
 
+std::array<int32_t, 10> DsfdqnLearner::StateShape() const {
+  return {obs_dim_,
+          num_actions_,
+          feature_dim_,
+          config_.network.hidden,
+          config_.network.num_cosines,
+          config_.num_quantiles,
+          config_.target_quantiles,
+          config_.eval_quantiles,
+          static_cast<int32_t>(fractions_->kind()),
+          config_.proposal.hidden};
+}
+
 Status DsfdqnLearner::SaveState(std::ostream& out) const {
   out.write(kMagic, sizeof(kMagic));
   Put(out, kVersion);
-  // the shape a restoring learner must have
-  const int32_t shape[] = {obs_dim_,
-                           num_actions_,
-                           feature_dim_,
-                           config_.network.hidden,
-                           config_.network.num_cosines,
-                           config_.num_quantiles,
-                           config_.target_quantiles,
-                           config_.eval_quantiles,
-                           static_cast<int32_t>(fractions_->kind()),
-                           config_.proposal.hidden};
-  for (int32_t s : shape) Put(out, s);
+  for (int32_t s : StateShape()) Put(out, s);
   Put(out, tasks_);
   Put(out, updates_);
   Put(out, steps_);
@@ -96,16 +99,7 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
       "network.hidden",   "network.num_cosines", "num_quantiles",
       "target_quantiles", "eval_quantiles",      "fractions",
       "proposal.hidden"};
-  const int32_t want[] = {obs_dim_,
-                          num_actions_,
-                          feature_dim_,
-                          config_.network.hidden,
-                          config_.network.num_cosines,
-                          config_.num_quantiles,
-                          config_.target_quantiles,
-                          config_.eval_quantiles,
-                          static_cast<int32_t>(fractions_->kind()),
-                          config_.proposal.hidden};
+  const std::array<int32_t, 10> want = StateShape();
   for (size_t i = 0; i < std::size(want); ++i) {
     int32_t got = 0;
     if (!Get(in, &got))
