@@ -7,6 +7,8 @@
 #include <fstream>
 #include <thread>
 
+#include "dsf/experiments/config/value_text.h"
+
 // Set for this file alone by src/dsf/experiments/CMakeLists.txt from the
 // root CMakeLists.txt (project version; git at configure time).
 #ifndef DSF_VERSION
@@ -28,6 +30,8 @@ extern "C" int openblas_get_num_threads();
 namespace dsf {
 namespace {
 
+using value_text::Trim;
+
 std::string CompilerName() {
 #if defined(__clang__)
   return std::string("Clang ") + __clang_version__;
@@ -36,12 +40,6 @@ std::string CompilerName() {
 #else
   return "unknown";
 #endif
-}
-
-std::string Trim(std::string s) {
-  const auto first = s.find_first_not_of(" \t");
-  const auto last = s.find_last_not_of(" \t\r\n");
-  return first == std::string::npos ? "" : s.substr(first, last - first + 1);
 }
 
 // The first "model name" of /proc/cpuinfo (x86; other architectures name
