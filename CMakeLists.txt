@@ -14,35 +14,10 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initi
 
 option(DSF_BUILD_TESTS "Build the gtest suite" ON)
 
-# The git commit dsf is built from, taken at configure time for its
-# provenance (src/dsf/experiments/provenance.cc: `dsf --version`,
-# summary.json): "unknown" without git or outside a checkout; dirty (1) when
-# tracked files differ from the commit, -1 when unknown. Re-run cmake to
-# refresh it.
-set(DSF_GIT_COMMIT "unknown")
-set(DSF_GIT_DIRTY -1)
+# The git commit dsf is built from, read at every build for its provenance
+# (cmake/git_state.cmake, the dsf_git_state target of
+# src/dsf/experiments/CMakeLists.txt).
 find_package(Git QUIET)
-if(GIT_FOUND)
-  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse HEAD
-                  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                  OUTPUT_VARIABLE git_commit RESULT_VARIABLE git_rc
-                  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-  if(git_rc EQUAL 0 AND git_commit)
-    set(DSF_GIT_COMMIT "${git_commit}")
-    execute_process(COMMAND ${GIT_EXECUTABLE} status --porcelain
-                            --untracked-files=no
-                    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                    OUTPUT_VARIABLE git_changes RESULT_VARIABLE git_rc
-                    ERROR_QUIET)
-    if(git_rc EQUAL 0)
-      if(git_changes)
-        set(DSF_GIT_DIRTY 1)
-      else()
-        set(DSF_GIT_DIRTY 0)
-      endif()
-    endif()
-  endif()
-endif()
 option(DSF_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
 find_package(tomlplusplus REQUIRED)

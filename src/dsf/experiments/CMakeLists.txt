@@ -14,10 +14,21 @@ dsf_library(dsf_experiments
 # `dsf plot` runs tools/dsf_plot.py of this source tree (plot_launcher.cc).
 target_compile_definitions(dsf_experiments PRIVATE
   DSF_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/tools/dsf_plot.py")
-# The version and git state (root CMakeLists.txt) for provenance.cc alone,
-# so that a new commit recompiles one file.
+# The version for provenance.cc alone, and the git state it includes
+# (dsf_git_state.h), written at every build by cmake/git_state.cmake and
+# rewritten only when it changes, so that a new commit recompiles one file.
 set_source_files_properties(provenance.cc PROPERTIES COMPILE_DEFINITIONS
-  "DSF_VERSION=\"${PROJECT_VERSION}\";DSF_GIT_COMMIT=\"${DSF_GIT_COMMIT}\";DSF_GIT_DIRTY=${DSF_GIT_DIRTY}")
+  "DSF_VERSION=\"${PROJECT_VERSION}\"")
+set(dsf_git_state_header ${CMAKE_CURRENT_BINARY_DIR}/generated/dsf_git_state.h)
+add_custom_target(dsf_git_state
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DGIT_EXECUTABLE=${GIT_EXECUTABLE} -DOUT=${dsf_git_state_header}
+          -P ${PROJECT_SOURCE_DIR}/cmake/git_state.cmake
+  BYPRODUCTS ${dsf_git_state_header}
+  COMMENT "Reading the git commit for dsf's provenance")
+add_dependencies(dsf_experiments dsf_git_state)
+target_include_directories(dsf_experiments PRIVATE
+  ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
 dsf_test(dsf_experiments_test
   SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc

@@ -9,17 +9,12 @@
 
 #include "dsf/experiments/config/value_text.h"
 
-// Set for this file alone by src/dsf/experiments/CMakeLists.txt from the
-// root CMakeLists.txt (project version; git at configure time).
+// DSF_VERSION is set for this file alone by src/dsf/experiments/
+// CMakeLists.txt; the git state is written at every build.
 #ifndef DSF_VERSION
 #error "DSF_VERSION is defined by CMake"
 #endif
-#ifndef DSF_GIT_COMMIT
-#define DSF_GIT_COMMIT "unknown"
-#endif
-#ifndef DSF_GIT_DIRTY
-#define DSF_GIT_DIRTY -1  // unknown
-#endif
+#include "dsf_git_state.h"  // DSF_GIT_COMMIT, DSF_GIT_DIRTY
 
 // OpenBLAS's public queries (cblas.h of libopenblas-dev), declared here so
 // that no BLAS header is needed; dsf links libopenblas (nn/CMakeLists.txt).
