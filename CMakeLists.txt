@@ -85,12 +85,15 @@ if(DSF_BUILD_BENCH)
   find_package(benchmark REQUIRED)
 endif()
 
-# dsf_library(NAME SOURCES ... DEPS ...): one static library per layer folder.
+# dsf_library(NAME SOURCES ... DEPS ...): one static library per layer folder,
+# installed and exported as dsf::NAME (cmake/install.cmake).
 function(dsf_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})
-  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_include_directories(${name} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src> $<INSTALL_INTERFACE:include>)
   target_link_libraries(${name} PUBLIC ${ARG_DEPS})
+  set_property(GLOBAL APPEND PROPERTY DSF_LIBRARIES ${name})
 endfunction()
 
 # dsf_test(NAME SOURCES ... DEPS ... [LEARNING Suite.Test ...]): a gtest
@@ -130,3 +133,5 @@ add_subdirectory(src/dsf)
 if(DSF_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# install rules, the dsf:: package and its consumer test
+include(cmake/install.cmake)

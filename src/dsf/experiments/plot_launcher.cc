@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
+#include <system_error>
 
 namespace dsf {
 namespace {
@@ -16,10 +18,20 @@ bool IsExecutable(const std::string& path) {
   return !path.empty() && ::access(path.c_str(), X_OK) == 0;
 }
 
-// The plot script: the source tree this library was built from
-// (DSF_PLOT_SCRIPT), else $DSF_SOURCE_DIR/tools/dsf_plot.py.
+// The plot script, the first readable one of: an installed dsf's
+// <prefix>/share/dsf/dsf_plot.py, found from the running binary as
+// <dir of /proc/self/exe>/../share/dsf/dsf_plot.py (the layout of
+// cmake/install.cmake); the source tree this library was built from
+// (DSF_PLOT_SCRIPT, for build/dsf); $DSF_SOURCE_DIR/tools/dsf_plot.py.
 StatusOr<std::string> PlotScript() {
   std::vector<std::string> tried;
+  std::error_code error;
+  const std::filesystem::path exe =
+      std::filesystem::read_symlink("/proc/self/exe", error);
+  if (!error) {
+    tried.push_back(
+        (exe.parent_path().parent_path() / "share/dsf/dsf_plot.py").string());
+  }
 #ifdef DSF_PLOT_SCRIPT
   tried.push_back(DSF_PLOT_SCRIPT);
 #endif
@@ -32,9 +44,10 @@ StatusOr<std::string> PlotScript() {
     names += (names.empty() ? "" : ", ") + ("'" + path + "'");
   }
   return Status::NotFound(
-      "cannot find the plot script tools/dsf_plot.py (tried " +
+      "cannot find the plot script dsf_plot.py (tried " +
       (names.empty() ? std::string("nothing") : names) +
-      "); set DSF_SOURCE_DIR to the dsf source tree");
+      "); install dsf with its share/dsf folder (cmake --install), or set "
+      "DSF_SOURCE_DIR to the dsf source tree");
 }
 
 // The interpreter: $DSF_PYTHON, else Debian's /usr/bin/python3 (the one

@@ -16,8 +16,10 @@ namespace dsf {
 // on stderr, starting with "error: "). stdout is flushed first, so what
 // this process printed comes before the script's output.
 //
-// The script: DSF_PLOT_SCRIPT (the source tree this library was built
-// from), else $DSF_SOURCE_DIR/tools/dsf_plot.py. The interpreter:
+// The script: <dir of the running program>/../share/dsf/dsf_plot.py (an
+// installed dsf: <prefix>/bin/dsf and <prefix>/share/dsf), else
+// DSF_PLOT_SCRIPT (the source tree this library was built from), else
+// $DSF_SOURCE_DIR/tools/dsf_plot.py. The interpreter:
 // $DSF_PYTHON, else /usr/bin/python3, else python3 on PATH.
 // Errors: NotFound (no readable script, no interpreter, a DSF_PYTHON that
 // is not executable; each says what to install or set); Internal when the
