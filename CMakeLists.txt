@@ -10,9 +10,15 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+# Position-independent code everywhere: the Python module (src/dsf/python)
+# links the same static libraries as the binary.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 
 option(DSF_BUILD_TESTS "Build the gtest suite" ON)
+# The Python package (src/dsf/python); needs pybind11 for the Python found
+# (tools/setup.sh builds it with build/venv, pip install . with its own).
+option(DSF_BUILD_PYTHON "Build the Python package dsf" OFF)
 
 # The git commit dsf is built from, read at every build for its provenance
 # (cmake/git_state.cmake, the dsf_git_state target of

@@ -38,6 +38,10 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/src/dsf/
 install(FILES ${PROJECT_SOURCE_DIR}/tools/dsf_plot.py
         DESTINATION share/dsf
         COMPONENT dsf)
+# the MuJoCo models, found beside the binary (envs/mujoco/mujoco_model.h)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/
+        DESTINATION share/dsf/models
+        COMPONENT dsf)
 
 # dsfTargets.cmake (the imported dsf:: targets) and the config that finds
 # what their link interfaces name before including it.

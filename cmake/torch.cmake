@@ -29,6 +29,14 @@ function(dsf_torch_sources target)
   else()
     # the same compile flags as dsf_nn's, whose libtorch they link
     target_precompile_headers(${target} REUSE_FROM dsf_nn)
+    # dsf_nn is compiled -fPIC (position-independent code, for the Python
+    # module); an executable would get -fPIE, and GCC refuses a header
+    # precompiled under the other setting
+    get_target_property(type ${target} TYPE)
+    if(type STREQUAL "EXECUTABLE")
+      set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+      target_compile_options(${target} PRIVATE -fPIC)
+    endif()
   endif()
   foreach(source IN LISTS sources)
     if(NOT source IN_LIST ARGN)

@@ -3,7 +3,8 @@
 # into build/ (Release): every target, or only the targets named (and what
 # they link). Idempotent: a second run only rebuilds what changed.
 #
-#   tools/setup.sh            # install + configure + build everything
+#   tools/setup.sh            # install + configure + build everything,
+#                             # the Python package and its venv included
 #   tools/setup.sh dsf        # ... build only the dsf binary (the main job)
 #   BUILD_DIR=out JOBS=1 tools/setup.sh
 set -euo pipefail
@@ -36,8 +37,26 @@ fi
 
 build_dir="${BUILD_DIR:-build}"
 jobs="${JOBS:-$(nproc)}"
+
+# The Python package (docs/design.md §12), when everything is built: a venv
+# of the python3 on PATH (a pyenv Python here; Debian's /usr/bin/python3
+# keeps drawing the figures with apt's matplotlib) in $build_dir/venv, with
+# the pinned python/requirements.txt from PyPI (pip skips what is there).
+python_args=()
+if ((!$#)); then
+  venv="$build_dir/venv"
+  if ! "$venv/bin/python" -c "import sys" 2>/dev/null; then
+    echo "setup: creating the Python venv $venv ($(command -v python3))"
+    python3 -m venv --clear "$venv"
+  fi
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check \
+    -r python/requirements.txt
+  python_args=(-DDSF_BUILD_PYTHON=ON
+    "-DPython_EXECUTABLE=$(cd "$venv/bin" && pwd)/python"
+    "-Dpybind11_DIR=$("$venv/bin/python" -m pybind11 --cmakedir)")
+fi
 cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release \
-  -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+  -DCMAKE_EXPORT_COMPILE_COMMANDS=ON "${python_args[@]}"
 targets=()
 if (($#)); then targets=(--target "$@"); fi
 cmake --build "$build_dir" -j "$jobs" "${targets[@]}"

@@ -47,7 +47,8 @@ run(install ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix}
 foreach(file bin/dsf share/dsf/dsf_plot.py lib/cmake/dsf/dsfConfig.cmake
              lib/cmake/dsf/dsfConfigVersion.cmake
              lib/cmake/dsf/dsfTargets.cmake lib/libdsf_core.a
-             include/dsf/envs/registry.h)
+             include/dsf/envs/registry.h share/dsf/models/reacher.xml
+             share/dsf/models/hopper.xml share/dsf/models/swimmer.xml)
   if(NOT EXISTS ${prefix}/${file})
     message(FATAL_ERROR "not installed: ${prefix}/${file}")
   endif()

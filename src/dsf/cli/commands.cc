@@ -73,29 +73,6 @@ std::string ConfigKeysHelp() {
          DescribeFields(FieldsOf(defaults));
 }
 
-namespace {
-
-// The config file with overrides and --out applied, validated. A sweep
-// file given where a config belongs (the main job's file is one) is named
-// as such, with the command that runs it.
-StatusOr<RunConfig> Load(const std::string& path,
-                         const std::vector<std::string>& sets,
-                         const std::string& out_dir) {
-  std::vector<std::string> all = sets;
-  if (!out_dir.empty()) all.push_back("out_dir=" + out_dir);
-  StatusOr<RunConfig> config = LoadRunConfig(path, all);
-  if (config.ok()) return config;
-  const StatusOr<SweepPlan> sweep = LoadSweep(path);
-  if (!sweep.ok()) return config;
-  return Status::InvalidArgument(
-      path + " is a sweep file (a base config and a [grid] of " +
-      std::to_string(sweep->runs.size()) +
-      " runs), not a run config; run it with `dsf sweep " + path +
-      "` (`--list` names its runs), or give this command the config of one "
-      "run");
-}
-
-}  // namespace
 
 int ShowConfig(const std::string& path, const std::vector<std::string>& sets,
                const std::string& out_dir) {
@@ -107,7 +84,7 @@ int ShowConfig(const std::string& path, const std::vector<std::string>& sets,
     std::cout << ConfigKeysHelp();
     return kExitOk;
   }
-  auto config = Load(path, sets, out_dir);
+  auto config = LoadConfigOfOneRun(path, sets, out_dir);
   if (!config.ok()) return Fail(config.status());
   auto resolved = ResolveRunConfig(*config);
   if (!resolved.ok()) return Fail(resolved.status().WithContext(path));
@@ -139,7 +116,7 @@ int Train(const std::string& path, const std::vector<std::string>& sets,
     return Fail(Status::InvalidArgument(
         "train needs a CONFIG file (see configs/), or --resume RUN_DIR"));
   }
-  auto config = Load(path, sets, out_dir);
+  auto config = LoadConfigOfOneRun(path, sets, out_dir);
   if (!config.ok()) return Fail(config.status());
   auto result = RunOne(*config, options);
   if (!result.ok()) return Fail(result.status().WithContext(path));

@@ -105,6 +105,15 @@ StatusOr<std::shared_ptr<const mjModel>> Compile(const std::string& path,
 std::string ModelsDir() {
   const char* dir = std::getenv("DSF_MODELS_DIR");
   if (dir != nullptr && dir[0] != '\0') return dir;
+  // an installed dsf: bin/dsf beside share/dsf/models (cmake/install.cmake)
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path() / ".." / "share" / "dsf" /
+                               "models";
+    if (fs::is_directory(installed, ec)) return installed.lexically_normal();
+  }
   return DSF_DEFAULT_MODELS_DIR;
 }
 

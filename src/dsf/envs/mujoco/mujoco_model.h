@@ -32,8 +32,10 @@ StatusOr<std::shared_ptr<const mjModel>> LoadModel(const std::string& file);
 // A model compiled from XML text (tests: tiny inline models). Not cached.
 StatusOr<std::shared_ptr<const mjModel>> LoadModelFromXml(std::string_view xml);
 
-// The models directory: $DSF_MODELS_DIR if set, else the source tree's
-// models/ (fixed at build time).
+// The models directory: $DSF_MODELS_DIR if set, else share/dsf/models
+// beside the running binary's bin/ (an installed dsf, or the Python
+// package's dsf/bin/dsf), else the source tree's models/ (fixed at build
+// time).
 std::string ModelsDir();
 
 // A fresh mjData for the model, reset to the model's initial state.

@@ -79,10 +79,16 @@ void TabularEnv::Step(int action, TimeStep* out) {
   WriteObservation(state_, out);
 }
 
+void TabularEnv::Observe(int state, Observation* out) const {
+  DSF_CHECK_GE(state, 0);
+  DSF_CHECK_LT(state, spec_.num_states);
+  out->x.resize(spec_.obs_dim);
+  out->state = state;
+  encoder_(state, std::span<float>(out->x));
+}
+
 void TabularEnv::WriteObservation(int state, TimeStep* out) const {
-  out->obs.x.resize(spec_.obs_dim);
-  out->obs.state = state;
-  encoder_(state, std::span<float>(out->obs.x));
+  Observe(state, &out->obs);
 }
 
 }  // namespace dsf

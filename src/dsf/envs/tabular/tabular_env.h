@@ -50,6 +50,12 @@ class TabularEnv final : public Environment {
   // The current state index (-1 before the first Reset).
   int state() const { return state_; }
 
+  // The observation of `state` (x from the encoder, and the index), as a
+  // step into it would give: how a caller holding only state indices, such
+  // as the Python package's tabular environments, asks a policy about them.
+  // REQUIRES: 0 <= state < num_states.
+  void Observe(int state, Observation* out) const;
+
  private:
   void WriteObservation(int state, TimeStep* out) const;
 

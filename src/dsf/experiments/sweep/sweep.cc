@@ -379,4 +379,21 @@ StatusOr<SweepPlan> LoadSweep(const std::string& path,
   return ParseSweep(text, path, out_dir);
 }
 
+StatusOr<RunConfig> LoadConfigOfOneRun(const std::string& path,
+                                       std::span<const std::string> sets,
+                                       const std::string& out_dir) {
+  std::vector<std::string> all(sets.begin(), sets.end());
+  if (!out_dir.empty()) all.push_back("out_dir=" + out_dir);
+  StatusOr<RunConfig> config = LoadRunConfig(path, all);
+  if (config.ok()) return config;
+  const StatusOr<SweepPlan> sweep = LoadSweep(path);
+  if (!sweep.ok()) return config;
+  return Status::InvalidArgument(
+      path + " is a sweep file (a base config and a [grid] of " +
+      std::to_string(sweep->runs.size()) +
+      " runs), not a run config; run it with `dsf sweep " + path +
+      "` (`--list` names its runs), or give this command the config of one "
+      "run");
+}
+
 }  // namespace dsf

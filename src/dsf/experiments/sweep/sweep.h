@@ -51,6 +51,7 @@
 #define DSF_EXPERIMENTS_SWEEP_SWEEP_H_
 
 #include <iosfwd>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -93,6 +94,14 @@ struct SweepPlan {
 // equal after the suffixes.
 StatusOr<SweepPlan> LoadSweep(const std::string& path,
                               const std::string& out_dir = "");
+
+// The config of one run for `dsf train` / `dsf config` and the Python
+// package's dsf.train: the file with `sets` and, when not empty, out_dir
+// applied (LoadRunConfig). A sweep file given instead (the main job's file
+// is one) is refused as such, with the command that runs it.
+StatusOr<RunConfig> LoadConfigOfOneRun(const std::string& path,
+                                       std::span<const std::string> sets,
+                                       const std::string& out_dir);
 
 // The same for sweep text; `path` names it in messages and base is relative
 // to its folder.
