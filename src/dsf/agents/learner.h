@@ -58,6 +58,14 @@ class Learner {
   // Observe or FinishTask call. REQUIRES: between BeginTask and FinishTask.
   virtual const Policy& ActingPolicy(Rng& rng) { return Current(); }
 
+  // The library the next task trains beside (TrainTask calls it before
+  // BeginTask): learners whose TD target takes the (D)GPI action over the
+  // library (`target_action = "gpi"` of the tabular learners) read its
+  // members during Observe. The default ignores it; the deep learners keep
+  // copies of their own finished networks instead. The policies outlive the
+  // task.
+  virtual void UseLibrary(std::span<const Policy* const> library) {}
+
   // One learning step from one transition.
   virtual void Observe(const Transition& t, Rng& rng) = 0;
 

@@ -1,5 +1,6 @@
 #include "dsf/agents/tabular_dsf.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -134,7 +135,8 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
       use_marginal_(config.loss == "marginal" || config.loss == "both"),
       use_projected_(config.loss == "projected" || config.loss == "both"),
       fractions_(FixedFractions(config.num_quantiles)),
-      risk_values_(risk, fractions_.tau, fractions_.tau_hat) {
+      risk_values_(risk, fractions_.tau, fractions_.tau_hat),
+      gpi_target_(config.target_action == "gpi") {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
@@ -147,6 +149,8 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
   grad_.resize(block);
   grad_projected_.resize(block);
   column_.resize(num_quantiles_);
+  member_quantiles_.resize(static_cast<size_t>(num_actions_) * block);
+  action_values_.resize(num_actions_);
 }
 
 void TabularDsfLearner::BeginTask(std::span<const double> w) {
@@ -191,22 +195,37 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
       for (int i = 0; i < d; ++i) target_[j * d + i] = t.phi[i];  // [M*D]
     }
   } else {
-    // a' = argmax_b φ[D(s', b)ᵀw] (Algorithm 1, l. 15); blocks are kept
-    // sorted, so each is a valid quantile function as stored
+    // a' = argmax_b φ[D(s', b)ᵀw] (Algorithm 1, l. 15), lowest index among
+    // ties; blocks are kept sorted, so each is a valid quantile function as
+    // stored. With the GPI target each action's value is the largest over
+    // the library (its members' quantiles at these fractions) and this
+    // policy: the action DGPI picks.
     const int s2 = t.next_obs.state;
     DSF_CHECK_MSG(s2 >= 0 && s2 < num_states_,
                   "next state " << s2 << " out of range");
     const double* next =
         table + static_cast<size_t>(s2) * num_actions_ * block_size;
-    int best_action = 0;
-    double best = -INFINITY;
+    double* values = action_values_.data();
     for (int b = 0; b < num_actions_; ++b) {
-      const double value = risk_values_.RiskValue(
+      values[b] = risk_values_.RiskValue(
           std::span<const double>(next + b * block_size, block_size), w_);
-      if (value > best) {
-        best = value;
-        best_action = b;
+    }
+    if (gpi_target_) {
+      for (const Policy* member : library_) {
+        member->Quantiles(t.next_obs, member_quantiles_);
+        for (int b = 0; b < num_actions_; ++b) {
+          values[b] = std::max(
+              values[b],
+              risk_values_.RiskValue(
+                  std::span<const double>(
+                      member_quantiles_.data() + b * block_size, block_size),
+                  w_));
+        }
       }
+    }
+    int best_action = 0;
+    for (int b = 1; b < num_actions_; ++b) {
+      if (values[b] > values[best_action]) best_action = b;
     }
     const double* chosen = next + best_action * block_size;
     for (size_t k = 0; k < block_size; ++k) target_[k] = chosen[k];
@@ -239,6 +258,18 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   // One gradient step, then the monotone rearrangement (docs/design.md §6).
   for (size_t k = 0; k < block_size; ++k) pred[k] -= alpha * grad_[k];
   SortQuantileColumns(pred, n, d);
+}
+
+void TabularDsfLearner::UseLibrary(std::span<const Policy* const> library) {
+  for (const Policy* member : library) {
+    // the members' quantiles are valued at this learner's fractions
+    DSF_CHECK_MSG(!gpi_target_ || (member->NumQuantiles() == num_quantiles_ &&
+                                   !member->FractionsDependOnState()),
+                  "the GPI target needs library members with "
+                      << num_quantiles_ << " fixed quantiles, got "
+                      << member->NumQuantiles());
+  }
+  library_.assign(library.begin(), library.end());
 }
 
 std::unique_ptr<Policy> TabularDsfLearner::FinishTask() {

@@ -94,6 +94,7 @@ class TabularDsfLearner final : public Learner {
   TabularDsfLearner(const TabularDsfConfig& config, const EnvSpec& spec,
                     const RiskOperator& risk);
 
+  void UseLibrary(std::span<const Policy* const> library) override;
   void BeginTask(std::span<const double> w) override;
   const Policy& Current() const override;
   void Observe(const Transition& t, Rng& rng) override;
@@ -127,6 +128,10 @@ class TabularDsfLearner final : public Learner {
   std::vector<double> grad_;                  // [N*D]
   std::vector<double> grad_projected_;        // [N*D]
   std::vector<double> column_;                // [M] one target feature
+  bool gpi_target_;                           // target_action == "gpi"
+  std::vector<const Policy*> library_;        // UseLibrary's members
+  std::vector<double> member_quantiles_;      // [A*N*D] scratch
+  std::vector<double> action_values_;         // [A] scratch
 };
 
 }  // namespace dsf

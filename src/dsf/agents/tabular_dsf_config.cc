@@ -27,6 +27,13 @@ void TabularDsfConfig::Fields(FieldVisitor& v) {
                    "paper's J_Z on Dᵀw; both: their sum (docs/design.md §5.2)",
            .choices = {"marginal", "projected", "both"}});
   v.Field("init", init, {.help = "initial value of every quantile"});
+  v.Field("target_action", target_action,
+          {.help = "a' of the target: own = argmax_b φ[D(s', b)ᵀw] of this "
+                   "policy; gpi = the DGPI action at s' over the library "
+                   "(its members at their own quantiles) and this policy, "
+                   "bootstrapping from this policy's D(s', a') (as SFOLS's "
+                   "gpi target)",
+           .choices = {"own", "gpi"}});
 }
 
 }  // namespace dsf

@@ -18,6 +18,10 @@ struct TabularDsfConfig {
   double kappa = 0.0;             // Huber threshold κ; 0 = exact quantile loss
   std::string loss = "marginal";  // "marginal" | "projected" | "both"
   double init = 0.0;              // initial value of every quantile
+  // a' of the target: "own" = argmax_b φ[D(s', b)ᵀw] of this policy;
+  // "gpi" = the DGPI action at s' over the library and this policy,
+  // bootstrapping from this policy's D(s', a').
+  std::string target_action = "own";
   void Fields(FieldVisitor& v);
 };
 

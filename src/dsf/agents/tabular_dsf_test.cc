@@ -248,5 +248,48 @@ TEST(TabularDsfLearner, ConvergesToOraclePsiAndMonteCarloDistributions) {
               max_psi_error / psi_range, worst);
 }
 
+// The DGPI target on the 3-state chain, as the tabular SF test of the same
+// name but with one quantile per feature (τ̂ = 0.5, pinball loss): w =
+// (0.3, 0.7); this policy's D(1, ·) = left (0.5, 0), right (0, 0.2) (own
+// a' = left, values 0.15 > 0.14); a library member's D(1, ·) = left
+// (0, 0.729), right (0, 0.9) (DGPI a' = right). From D(0, right) = (0.3,
+// 0.1), lr α = 0.1, each feature moves by ±α/2 toward its target:
+//   own: target 0.9·(0.5, 0) = (0.45, 0)  → (0.35, 0.05)
+//   gpi: target 0.9·(0, 0.2) = (0, 0.18)  → (0.25, 0.15)
+TEST(TabularDsfLearner, GpiTargetTakesTheLibrarysActionAndThisPolicysD) {
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  const auto neutral = MakeRiskOperator("neutral");
+  ASSERT_TRUE(neutral.ok());
+  std::vector<double> member_table(3 * 2 * 1 * 2, 0.0);
+  member_table[(1 * 2 + 0) * 2 + 1] = 0.729;
+  member_table[(1 * 2 + 1) * 2 + 1] = 0.9;
+  const TabularDsfPolicy member(3, 2, 2, 1, {0.0, 1.0}, member_table);
+  const std::vector<const Policy*> library = {&member};
+  const std::vector<double> w = {0.3, 0.7};
+  const std::vector<double> phi = {0.0, 0.0};
+  for (const std::string target : {"own", "gpi"}) {
+    TabularDsfConfig config;
+    config.num_quantiles = 1;
+    config.lr = 0.1;
+    config.kappa = 0.0;
+    config.target_action = target;
+    TabularDsfLearner learner(config, spec, **neutral);
+    learner.UseLibrary(library);
+    learner.BeginTask(w);
+    std::span<double> t =
+        learner.mutable_current_policy().mutable_quantile_table();
+    t[(1 * 2 + 0) * 2 + 0] = 0.5;
+    t[(1 * 2 + 1) * 2 + 1] = 0.2;
+    t[(0 * 2 + 1) * 2 + 0] = 0.3;
+    t[(0 * 2 + 1) * 2 + 1] = 0.1;
+    Rng rng(0);
+    learner.Observe({State(0), 1, phi, State(1), false}, rng);
+    const auto q = learner.current_policy().quantile_table();
+    SCOPED_TRACE(target);
+    EXPECT_NEAR(q[(0 * 2 + 1) * 2 + 0], target == "own" ? 0.35 : 0.25, 1e-15);
+    EXPECT_NEAR(q[(0 * 2 + 1) * 2 + 1], target == "own" ? 0.05 : 0.15, 1e-15);
+  }
+}
+
 }  // namespace
 }  // namespace dsf

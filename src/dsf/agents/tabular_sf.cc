@@ -1,5 +1,6 @@
 #include "dsf/agents/tabular_sf.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -90,10 +91,17 @@ TabularSfLearner::TabularSfLearner(const TabularSfConfig& config,
       num_states_(spec.num_states),
       num_actions_(spec.num_actions),
       feature_dim_(spec.feature_dim),
-      gamma_(spec.gamma) {
+      gamma_(spec.gamma),
+      gpi_target_(config.target_action == "gpi"),
+      member_psi_(static_cast<size_t>(spec.num_actions) * spec.feature_dim),
+      action_q_(spec.num_actions) {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
+}
+
+void TabularSfLearner::UseLibrary(std::span<const Policy* const> library) {
+  library_.assign(library.begin(), library.end());
 }
 
 void TabularSfLearner::BeginTask(std::span<const double> w) {
@@ -135,23 +143,35 @@ void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
     return;
   }
 
-  // a' = argmax_b ψ(s', b)ᵀw, lowest index among ties.
+  // a' = argmax_b q(b), lowest index among ties, with q(b) = ψ(s', b)ᵀw;
+  // with the GPI target q(b) = max over the library and this policy of
+  // ψ_i(s', b)ᵀw, the action GpiArgmax picks
   const int s2 = t.next_obs.state;
   DSF_CHECK_MSG(s2 >= 0 && s2 < num_states_,
                 "next state " << s2 << " out of range");
   const double* next = psi + static_cast<size_t>(s2) * num_actions_ * d;
   const double* w = w_.data();
-  const double* best = next;
-  double best_q = -INFINITY;
+  double* q = action_q_.data();  // [A]
   for (int b = 0; b < num_actions_; ++b) {
     const double* cand = next + static_cast<size_t>(b) * d;
-    double q = 0.0;
-    for (int i = 0; i < d; ++i) q += cand[i] * w[i];
-    if (q > best_q) {
-      best_q = q;
-      best = cand;
+    q[b] = 0.0;
+    for (int i = 0; i < d; ++i) q[b] += cand[i] * w[i];
+  }
+  if (gpi_target_) {
+    for (const Policy* member : library_) {
+      member->Psi(t.next_obs, member_psi_);
+      for (int b = 0; b < num_actions_; ++b) {
+        double v = 0.0;
+        for (int i = 0; i < d; ++i) v += member_psi_[b * d + i] * w[i];
+        q[b] = std::max(q[b], v);
+      }
     }
   }
+  int best_action = 0;
+  for (int b = 1; b < num_actions_; ++b) {
+    if (q[b] > q[best_action]) best_action = b;
+  }
+  const double* best = next + static_cast<size_t>(best_action) * d;
 
   // ψ(s,a) += α [φ + γ ψ(s', a') − ψ(s,a)], read before write (s' may be s).
   for (int i = 0; i < d; ++i) {

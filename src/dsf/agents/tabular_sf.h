@@ -74,13 +74,16 @@ class TabularSfPolicy final : public Policy {
 double StepSize(double lr, double lr_power, int64_t n);
 
 // The tabular SF learner: ψ(s,a) ← ψ(s,a) + α_n [φ + γ(1−term) ψ(s', a') −
-// ψ(s,a)] with a' = argmax_b ψ(s', b)ᵀw (lowest index among ties) and γ the
-// environment's discount. Observe allocates nothing.
+// ψ(s,a)] with a' = argmax_b ψ(s', b)ᵀw (lowest index among ties), or with
+// target_action = "gpi" the GPI action at s' over the library and this
+// policy (GpiArgmax's ties), and γ the environment's discount. Observe
+// allocates nothing.
 class TabularSfLearner final : public Learner {
  public:
   // REQUIRES: spec.num_states > 0 (a tabular environment).
   TabularSfLearner(const TabularSfConfig& config, const EnvSpec& spec);
 
+  void UseLibrary(std::span<const Policy* const> library) override;
   void BeginTask(std::span<const double> w) override;
   const Policy& Current() const override;
   void Observe(const Transition& t, Rng& rng) override;
@@ -102,6 +105,10 @@ class TabularSfLearner final : public Learner {
   std::vector<double> w_;                    // [D] task of the current policy
   std::unique_ptr<TabularSfPolicy> current_;
   std::vector<int64_t> counts_;              // [S*A]
+  bool gpi_target_;                          // target_action == "gpi"
+  std::vector<const Policy*> library_;       // UseLibrary's members
+  std::vector<double> member_psi_;           // [A*D] scratch
+  std::vector<double> action_q_;             // [A] scratch
 };
 
 }  // namespace dsf

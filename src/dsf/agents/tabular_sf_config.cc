@@ -14,6 +14,12 @@ void TabularSfConfig::Fields(FieldVisitor& v) {
            .min = 0.0,
            .max = 1.0});
   v.Field("init", init, {.help = "initial value of every ψ entry"});
+  v.Field("target_action", target_action,
+          {.help = "a' of the TD target: own = argmax_b ψ(s', b)ᵀw of this "
+                   "policy; gpi = the GPI action at s' over the library and "
+                   "this policy, bootstrapping from this policy's ψ(s', a') "
+                   "(SFOLS reference: gpi)",
+           .choices = {"own", "gpi"}});
 }
 
 }  // namespace dsf

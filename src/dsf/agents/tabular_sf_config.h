@@ -3,6 +3,8 @@
 #ifndef DSF_AGENTS_TABULAR_SF_CONFIG_H_
 #define DSF_AGENTS_TABULAR_SF_CONFIG_H_
 
+#include <string>
+
 #include "dsf/core/fields.h"
 
 namespace dsf {
@@ -14,6 +16,10 @@ struct TabularSfConfig {
   double lr = 0.3;        // base step size α (SFOLS reference uses 0.3)
   double lr_power = 0.0;  // 0: constant α; in (0.5, 1]: Robbins-Monro decay
   double init = 0.0;      // initial value of every ψ entry
+  // a' of the TD target: "own" = argmax_b ψ(s', b)ᵀw of this policy;
+  // "gpi" = the GPI action at s' over the library and this policy (the
+  // SFOLS reference), bootstrapping from this policy's ψ(s', a').
+  std::string target_action = "own";
   void Fields(FieldVisitor& v);
 };
 

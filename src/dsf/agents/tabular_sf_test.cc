@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "dsf/agents/learners.h"
@@ -162,6 +163,63 @@ TEST(TabularSfLearner, ConvergesToTheOraclePsiOfItsGreedyPolicy) {
       << "max |ψ − ψ_oracle| = " << max_error << ", range " << range;
   RecordProperty("max_error_over_range", std::to_string(max_error / range));
   std::printf("max |ψ error|/range = %.4f\n", max_error / range);
+}
+
+// The GPI target on the 3-state chain (envs/tabular/chain.h: actions 0 left,
+// 1 right, γ 0.9), one update of ψ(0, right) → s' = 1 with φ = (0, 0), by
+// hand. w = (0.3, 0.7). This policy's ψ(1, ·): left (0.5, 0), right (0, 0.2),
+// so q(1, ·) = (0.15, 0.14) and its own a' is left. A library member has
+// ψ(1, ·) = left (0, 0.729), right (0, 0.9): q = (0.5103, 0.63), so the GPI
+// action over both is right. With α = 0.5 from ψ(0, right) = (0, 0):
+//   own: 0.5 · 0.9 · (0.5, 0) = (0.225, 0)
+//   gpi: 0.5 · 0.9 · (0, 0.2) = (0, 0.09)   (this policy's ψ(1, right))
+TEST(TabularSfLearner, GpiTargetTakesTheLibrarysActionAndThisPolicysPsi) {
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  std::vector<double> member_psi(3 * 2 * 2, 0.0);
+  member_psi[(1 * 2 + 0) * 2 + 1] = 0.729;
+  member_psi[(1 * 2 + 1) * 2 + 1] = 0.9;
+  const TabularSfPolicy member(3, 2, 2, {0.0, 1.0}, member_psi);
+  const std::vector<const Policy*> library = {&member};
+  const std::vector<double> w = {0.3, 0.7};
+  const std::vector<double> phi = {0.0, 0.0};
+  for (const std::string target : {"own", "gpi"}) {
+    TabularSfConfig config;
+    config.lr = 0.5;
+    config.target_action = target;
+    TabularSfLearner learner(config, spec);
+    learner.UseLibrary(library);
+    learner.BeginTask(w);
+    std::span<double> psi = learner.mutable_current_policy().mutable_psi_table();
+    psi[(1 * 2 + 0) * 2 + 0] = 0.5;
+    psi[(1 * 2 + 1) * 2 + 1] = 0.2;
+    Rng rng(0);
+    learner.Observe({State(0), 1, phi, State(1), false}, rng);
+    const auto row = learner.current_policy().StateRow(0);
+    SCOPED_TRACE(target);
+    EXPECT_DOUBLE_EQ(row[2], target == "own" ? 0.225 : 0.0);
+    EXPECT_DOUBLE_EQ(row[3], target == "own" ? 0.0 : 0.5 * 0.9 * 0.2);
+  }
+}
+
+TEST(TabularSfLearner, GpiTargetWithAnEmptyLibraryIsTheOwnTarget) {
+  // the first task of an outer loop: no library, so gpi = own
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  std::vector<double> rows[2];
+  for (const std::string target : {"own", "gpi"}) {
+    TabularSfConfig config;
+    config.target_action = target;
+    TabularSfLearner learner(config, spec);
+    learner.UseLibrary({});
+    learner.BeginTask(std::vector<double>{0.3, 0.7});
+    Rng rng(3);
+    const std::vector<double> right = {0.0, 1.0}, none = {0.0, 0.0};
+    learner.Observe({State(2), 1, right, State(2), true}, rng);
+    learner.Observe({State(1), 1, none, State(2), false}, rng);
+    learner.Observe({State(0), 1, none, State(1), false}, rng);
+    const auto t = learner.current_policy().psi_table();
+    rows[target == "gpi"].assign(t.begin(), t.end());
+  }
+  EXPECT_EQ(rows[0], rows[1]);
 }
 
 }  // namespace

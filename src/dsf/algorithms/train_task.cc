@@ -15,11 +15,53 @@ void TrainTaskConfig::Fields(FieldVisitor& v) {
            .min = 1.0});
   v.Field("epsilon", epsilon,
           {.help = "ε of ε-greedy exploration on the (D)GPI action "
-                   "(Algorithm 1, line 5; SFOLS reference: 0.05)",
+                   "(Algorithm 1, line 5): constant, or the start of the "
+                   "decay below (SFOLS reference: 1.0 decaying to 0.05)",
            .min = 0.0,
            .max = 1.0});
+  v.Field("epsilon_final", epsilon_final,
+          {.help = "ε after epsilon_decay_steps: ε falls linearly from "
+                   "epsilon to this over the first epsilon_decay_steps "
+                   "steps of every task (SFOLS reference: 0.05); -1 = no "
+                   "decay",
+           .min = -1.0,
+           .max = 1.0});
+  v.Field("epsilon_decay_steps", epsilon_decay_steps,
+          {.help = "steps of every task over which ε decays to "
+                   "epsilon_final; 0 = no decay",
+           .min = 0.0});
   v.Field("log_every", log_every,
           {.help = "environment steps between progress reports", .min = 1.0});
+}
+
+double TrainTaskConfig::EpsilonAt(int64_t t) const {
+  if (epsilon_decay_steps <= 0 || t >= epsilon_decay_steps) {
+    return epsilon_decay_steps <= 0 ? epsilon : epsilon_final;
+  }
+  const double left = 1.0 - static_cast<double>(t) /
+                                static_cast<double>(epsilon_decay_steps);
+  return epsilon_final + (epsilon - epsilon_final) * left;
+}
+
+Status TrainTaskConfig::Validate() const {
+  const bool final_set = epsilon_final != -1.0;
+  if (final_set && epsilon_final < 0.0) {
+    return Status::InvalidArgument(
+        "train.epsilon_final = " + std::to_string(epsilon_final) +
+        ": must be in [0, 1], or -1 for no decay");
+  }
+  if (final_set != (epsilon_decay_steps > 0)) {
+    return Status::InvalidArgument(
+        final_set ? "train.epsilon_final is set but train.epsilon_decay_steps "
+                    "is 0: set the steps of the decay too (e.g. "
+                    "train.epsilon_decay_steps = 50000), or remove "
+                    "epsilon_final for a constant ε"
+                  : "train.epsilon_decay_steps is set but "
+                    "train.epsilon_final is not: set the ε it decays to "
+                    "(e.g. train.epsilon_final = 0.05), or remove "
+                    "epsilon_decay_steps for a constant ε");
+  }
+  return Status::Ok();
 }
 
 TrainTaskResult TrainTask(Environment& env, Learner& learner,
@@ -31,11 +73,12 @@ TrainTaskResult TrainTask(Environment& env, Learner& learner,
   const EnvSpec& spec = env.Spec();
   DSF_CHECK_EQ(w.size(), static_cast<size_t>(spec.feature_dim));
   TrainTaskResult result;
+  const std::vector<const Policy*> members = library.Members();
+  learner.UseLibrary(members);
   learner.BeginTask(w);
   if (!learner.LearnsFromExperience()) return result;
 
   // The GPI set: the library, then the policy being learned (line 6).
-  const std::vector<const Policy*> members = library.Members();
   std::vector<const Policy*> policies = members;
   policies.push_back(&learner.Current());
   GpiEvaluator gpi(spec.num_actions, spec.feature_dim);
@@ -61,7 +104,8 @@ TrainTaskResult TrainTask(Environment& env, Learner& learner,
   for (int64_t step = 0; step < config.steps; ++step) {
     // Lines 5-7: ε-greedy on the (D)GPI action.
     int action;
-    if (config.epsilon > 0.0 && rng.Bernoulli(config.epsilon)) {
+    const double epsilon = config.EpsilonAt(step);
+    if (epsilon > 0.0 && rng.Bernoulli(epsilon)) {
       action = rng.UniformInt(spec.num_actions);
     } else {
       const Policy& acting = learner.ActingPolicy(rng);

@@ -16,6 +16,7 @@
 #include "dsf/algorithms/gpi.h"
 #include "dsf/core/fields.h"
 #include "dsf/core/rng.h"
+#include "dsf/core/status.h"
 #include "dsf/envs/environment.h"
 #include "dsf/risk/risk_operator.h"
 
@@ -23,9 +24,21 @@ namespace dsf {
 
 struct TrainTaskConfig {
   int64_t steps = 100000;   // environment steps for one task
-  double epsilon = 0.1;     // ε of ε-greedy exploration on the (D)GPI action
+  // ε of ε-greedy exploration on the (D)GPI action: constant, or decaying
+  // linearly from epsilon to epsilon_final over the first
+  // epsilon_decay_steps steps of every task, then constant (the SFOLS
+  // reference: 1 → 0.05). epsilon_final = -1: no decay.
+  double epsilon = 0.1;
+  double epsilon_final = -1;
+  int64_t epsilon_decay_steps = 0;
   int64_t log_every = 10000;  // steps between progress reports
   void Fields(FieldVisitor& v);
+
+  // ε at step t (0-based) of a task.
+  double EpsilonAt(int64_t t) const;
+  // The keys that only make sense together: epsilon_final and
+  // epsilon_decay_steps are both set or both unset.
+  Status Validate() const;
 };
 
 struct TrainProgress {

@@ -87,8 +87,13 @@ class RecordingLearner final : public Learner {
                     t.terminated});
   }
   std::unique_ptr<Policy> FinishTask() override { return std::move(policy_); }
+  void UseLibrary(std::span<const Policy* const> library) override {
+    EXPECT_EQ(begun, 0) << "UseLibrary after BeginTask";
+    library_seen.assign(library.begin(), library.end());
+  }
   int begun = 0;
   std::vector<Seen> seen;
+  std::vector<const Policy*> library_seen;
 
  private:
   std::unique_ptr<TabularSfPolicy> policy_;
@@ -147,6 +152,78 @@ TEST(TrainTask, ExploresUniformlyWithEpsilonOne) {
   for (const auto& s : learner.seen) ones += s.action;
   // Binomial(4000, 1/2): mean 2000, sd 32.
   EXPECT_NEAR(ones, 2000, 160);
+}
+
+TEST(TrainTaskConfig, EpsilonDecaysLinearlyThenStaysAtItsFinalValue) {
+  TrainTaskConfig config;
+  EXPECT_EQ(config.EpsilonAt(0), 0.1);  // constant by default
+  EXPECT_EQ(config.EpsilonAt(1000000), 0.1);
+  config.epsilon = 1.0;
+  config.epsilon_final = 0.05;
+  config.epsilon_decay_steps = 100;
+  EXPECT_TRUE(config.Validate().ok());
+  EXPECT_DOUBLE_EQ(config.EpsilonAt(0), 1.0);
+  EXPECT_DOUBLE_EQ(config.EpsilonAt(50), 0.05 + 0.95 * 0.5);  // 0.525
+  EXPECT_DOUBLE_EQ(config.EpsilonAt(99), 0.05 + 0.95 * 0.01);
+  EXPECT_DOUBLE_EQ(config.EpsilonAt(100), 0.05);
+  EXPECT_DOUBLE_EQ(config.EpsilonAt(5000), 0.05);
+}
+
+TEST(TrainTaskConfig, DecayKeysComeTogether) {
+  TrainTaskConfig config;
+  config.epsilon_final = 0.05;
+  Status s = config.Validate();
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("epsilon_decay_steps"), std::string::npos)
+      << s.message();
+  config.epsilon_final = -1;
+  config.epsilon_decay_steps = 10;
+  s = config.Validate();
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("epsilon_final"), std::string::npos)
+      << s.message();
+  config.epsilon_final = -0.5;
+  EXPECT_NE(config.Validate().message().find("[0, 1]"), std::string::npos);
+}
+
+TEST(TrainTask, EpsilonDecayExploresOnlyWhileItLasts) {
+  // greedy is action 0 everywhere; a random action is 1 with probability
+  // ε/2. ε falls from 1 to 0 over the first 2000 of 4000 steps: the
+  // expected count of 1s is Σ_t ε_t/2 = 500.25 in the decay (sd ≈ 18), and
+  // exactly 0 after it
+  ChainEnv env;
+  RecordingLearner learner;
+  Library library;
+  TrainTaskConfig config;
+  config.steps = 4000;
+  config.epsilon = 1.0;
+  config.epsilon_final = 0.0;
+  config.epsilon_decay_steps = 2000;
+  Rng rng(5);
+  const std::vector<double> w = {1.0};
+  TrainTask(env, learner, library, w, Neutral(), config, rng);
+  ASSERT_EQ(learner.seen.size(), 4000u);
+  int during = 0, after = 0;
+  for (size_t t = 0; t < learner.seen.size(); ++t) {
+    (t < 2000 ? during : after) += learner.seen[t].action;
+  }
+  EXPECT_NEAR(during, 500, 90);
+  EXPECT_EQ(after, 0);
+}
+
+TEST(TrainTask, HandsTheLibraryToTheLearnerBeforeTheTask) {
+  ChainEnv env;
+  RecordingLearner learner;
+  Library library;
+  library.Add(std::make_unique<TabularSfPolicy>(
+      3, 2, 1, std::vector<double>{1.0}, std::vector<double>(6, 0.0)));
+  TrainTaskConfig config;
+  config.steps = 1;
+  Rng rng(0);
+  TrainTask(env, learner, library, std::vector<double>{1.0}, Neutral(),
+            config, rng);
+  ASSERT_EQ(learner.library_seen.size(), 1u);
+  EXPECT_EQ(learner.library_seen[0], &library.at(0));
 }
 
 TEST(TrainTask, OnlyBeginsTheTaskOfTheExactLearner) {

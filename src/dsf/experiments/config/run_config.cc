@@ -138,6 +138,8 @@ Status ValidateRunConfig(const RunConfig& config) {
   RunConfig copy = config;
   DSF_RETURN_IF_ERROR(ValidateFields(FieldsOf(copy)));
 
+  DSF_RETURN_IF_ERROR(config.train.Validate());
+
   // Required keys.
   if (config.env.empty()) {
     return Status::InvalidArgument(
