@@ -16,7 +16,8 @@ ExactLearner::ExactLearner(const ExactConfig& config, const EnvSpec& spec,
 
 void ExactLearner::BeginTask(std::span<const double> w) {
   DSF_CHECK_EQ(w.size(), static_cast<size_t>(model_.feature_dim));
-  solution_ = SolveOptimal(model_, w, gamma_, config_.tol);
+  if (order_.states.empty()) order_ = ModelSolveOrder(model_);
+  solution_ = SolveOptimal(model_, w, gamma_, config_.tol, &order_);
   current_ = std::make_unique<TabularSfPolicy>(
       model_.num_states, model_.num_actions, model_.feature_dim,
       std::vector<double>(w.begin(), w.end()), solution_.psi);

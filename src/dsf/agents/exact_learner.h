@@ -26,7 +26,8 @@ class ExactLearner final : public Learner {
                const TabularModel& model);
 
   // Runs SolveOptimal(model, w, γ, tol): Current() is then the optimal
-  // policy for w with its exact ψ.
+  // policy for w with its exact ψ. The model's SolveOrder is computed at
+  // the first task and kept for the others.
   void BeginTask(std::span<const double> w) override;
   const Policy& Current() const override;
   // Nothing to learn from experience: ignored.
@@ -43,6 +44,7 @@ class ExactLearner final : public Learner {
   ExactConfig config_;
   const TabularModel& model_;
   double gamma_;
+  SolveOrder order_;  // empty until the first task
   OptimalSolution solution_;
   std::unique_ptr<TabularSfPolicy> current_;
 };

@@ -33,7 +33,7 @@ target_include_directories(dsf_experiments PRIVATE
 dsf_test(dsf_experiments_test
   SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc
           outer_morl_metrics_test.cc outputs_test.cc provenance_test.cc
-          rollout_test.cc run_test.cc transfer_test.cc
+          rollout_test.cc run_test.cc transfer_test.cc true_front_test.cc
   DEPS dsf_experiments
   LEARNING DstSfols.TabularSfRecoversAtLeastNineFrontPoints
            DstRdsfols.TabularDsfRecoversAtLeastNineFrontPoints

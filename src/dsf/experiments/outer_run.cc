@@ -116,10 +116,8 @@ struct OuterRun {
   Library library;
   OuterCheckpoint done;  // as of the last completed iteration
   RunResult result;
-  // the known front the MORL metrics compare with (true_front.h), and why
-  // there is none when finding it failed
+  // the known front the MORL metrics compare with (true_front.h)
   std::optional<TrueFront> true_front;
-  std::string true_front_error;
 };
 
 // The OLS box: from the model when there is one, else from φ seen so far.
@@ -465,26 +463,59 @@ StatusOr<std::unique_ptr<OuterRun>> Prepare(const RunConfig& config,
   run->tests =
       TestTasks(run->c.env->Spec().feature_dim, run->rc.eval.test_tasks,
                 static_cast<uint64_t>(run->rc.eval.test_seed));
-  // no known front is not an error of the run: its metrics are left out
-  StatusOr<std::optional<TrueFront>> front =
-      KnownTrueFront(run->rc, *run->c.env);
-  if (front.ok()) {
-    run->true_front = std::move(front).value();
-  } else {
-    run->true_front_error = front.status().message();
-  }
   return run;
 }
 
-// true_front.json when the front is known, and the log line when finding it
-// failed.
-Status WriteTrueFront(const OuterRun& run, Console& console) {
-  if (!run.true_front_error.empty()) {
-    console.Line("no true front: " + run.true_front_error);
+// The known front the MORL metrics compare with (true_front.h) into
+// run.true_front, and true_front.json. An exact CCS is solved with a
+// progress line at most every second and a log line at the end; on resume
+// the one in true_front.json, found for this environment and γ, is read
+// back instead. No known front is not an error of the run: its metrics are
+// left out and the log says why.
+Status FindTrueFront(OuterRun& run, Console& console, bool resume) {
+  const std::string path = run.run_dir + "/true_front.json";
+  std::optional<TrueFront> previous;
+  if (resume) {
+    if (const StatusOr<std::string> text = ReadFile(path); text.ok()) {
+      StatusOr<TrueFront> parsed = ParseTrueFrontJson(*text);
+      if (parsed.ok()) previous = std::move(parsed).value();
+    }
   }
+  const std::string& env = run.c.env->Spec().name;
+  const auto start = Clock::now();
+  auto last_progress = start;
+  int solves = 0;
+  const auto on_solve = [&](int done, int vectors) {
+    solves = done;
+    if (done > 1 && SecondsSince(last_progress) < 1.0) return;
+    last_progress = Clock::now();
+    console.Progress("true front: exact CCS of " + env + ", " +
+                     std::to_string(done) + " value-iteration solves, " +
+                     std::to_string(vectors) + " vectors, " +
+                     FormatDuration(SecondsSince(start)));
+  };
+  StatusOr<std::optional<TrueFront>> front = KnownTrueFront(
+      run.rc, *run.c.env, previous ? &*previous : nullptr, on_solve);
+  console.EndProgress();
+  if (!front.ok()) {
+    console.Line("no true front: " + front.status().message());
+    return Status::Ok();
+  }
+  run.true_front = std::move(front).value();
   if (!run.true_front) return Status::Ok();
-  return WriteFileAtomic(run.run_dir + "/true_front.json",
-                         TrueFrontJson(*run.true_front));
+  if (run.true_front->source == "exact_ccs") {
+    const std::string vectors =
+        std::to_string(run.true_front->vectors.size()) + " vectors";
+    if (solves == 0) {
+      console.Line("true front: the exact CCS of " + env + " in " + path +
+                   " (" + vectors + ")");
+      return Status::Ok();
+    }
+    console.Line("true front: exact CCS of " + env + ", " + vectors + " from " +
+                 std::to_string(solves) + " value-iteration solves in " +
+                 FormatDuration(SecondsSince(start)) + " (" + path + ")");
+  }
+  return WriteFileAtomic(path, TrueFrontJson(*run.true_front));
 }
 
 // `--resume` of a complete run: says so and touches nothing (not even
@@ -553,7 +584,7 @@ StatusOr<RunResult> RunOuter(const RunConfig& config,
   std::ostream& out = options.console ? *options.console : std::cout;
   Console console(out, ResolveStyle(options), &files.log);
   console.Line(StartLine(*run));
-  DSF_RETURN_IF_ERROR(WriteTrueFront(*run, console));
+  DSF_RETURN_IF_ERROR(FindTrueFront(*run, console, /*resume=*/false));
 
   // The loop, and the checkpoint of iteration 0 (so that a kill in the
   // first iteration is resumable too), with the config a resume must keep.
@@ -628,7 +659,7 @@ StatusOr<RunResult> ResumeRun(const std::string& run_dir,
   console.Line("resumed after iteration " +
                std::to_string(run->done.iteration) + " from " +
                CheckpointDir(run_dir));
-  DSF_RETURN_IF_ERROR(WriteTrueFront(*run, console));
+  DSF_RETURN_IF_ERROR(FindTrueFront(*run, console, /*resume=*/true));
   return Continue(*run, files, console);
 }
 

@@ -178,8 +178,8 @@ TEST(DstDgpiWcpiExact, EndsNoWorseThanTheBestSingleVectorWorstCase) {
 }
 
 TEST(FourRoomSfolsExact, EveryVectorIsTheExactOptimumOfItsWeight) {
-  // the real config runs 100 iterations (2:13 on 2 cores) to its empty
-  // queue; the first 4 cover the simplex corners and one interior corner
+  // the real config runs 100 iterations to its empty queue; the first 4
+  // cover the simplex corners and one interior corner
   const std::string out = TempDir("four_room");
   const RunResult r =
       RunConfigFile("four_room_sfols_exact.toml",
@@ -198,6 +198,20 @@ TEST(FourRoomSfolsExact, EveryVectorIsTheExactOptimumOfItsWeight) {
         << "w = " << FormatWeights(w);
     EXPECT_LE(MaxNorm(r.ccs_vectors[i], psi0), 1e-6)
         << "w = " << FormatWeights(w);
+  }
+  // the true front of the MORL metrics is the whole exact CCS, found before
+  // the run: 42 vectors (the real config's CCS after its 100 iterations),
+  // the run's among them
+  const auto front =
+      nlohmann::json::parse(*ReadFile(r.run_dir + "/true_front.json"));
+  EXPECT_EQ(front.at("source"), "exact_ccs");
+  const auto vectors =
+      front.at("vectors").get<std::vector<std::vector<double>>>();
+  EXPECT_EQ(vectors.size(), 42u);
+  for (const std::vector<double>& v : r.ccs_vectors) {
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& t : vectors) nearest = std::min(nearest, MaxNorm(v, t));
+    EXPECT_LE(nearest, 1e-9);
   }
   fs::remove_all(out);
 }

@@ -28,7 +28,10 @@ struct TabularPolicy {
 };
 
 // ψ^π(s, a) = E[Σ_t γ^t φ_t | s, a, π], solved by iterating the Bellman
-// operator to max-norm change < tol. Returns [S*A*D].
+// operator to max-norm change < tol, one component of the policy's own
+// graph (the outcomes of actions with π(a|s) > 0) at a time (SolveOrder;
+// a deterministic policy's components are mostly single states, each
+// solved by one backup). Returns [S*A*D].
 std::vector<double> PolicyPsi(const TabularModel& model,
                               const TabularPolicy& policy, double gamma,
                               double tol = 1e-10);
@@ -39,6 +42,30 @@ std::vector<double> PolicyQ(const TabularModel& model,
                             std::span<const double> w, double gamma,
                             double tol = 1e-10);
 
+// The order in which the solvers visit states: the strongly connected
+// components of a transition graph (an edge s → next[o] for each
+// non-terminal outcome o of s), each listed after every component it
+// leads to, its states in decreasing index. Sweeping one component at a
+// time until it converges, from successors that have already converged,
+// gives the values of sweeping every state each time (bit for bit where
+// the graph is one component, as a random MDP's model is, and where the
+// values converge exactly, as on FourRoom and DeepSeaTreasure; within the
+// tolerance otherwise) at the cost of a few sweeps of each component:
+// FourRoom's 598,016 states fall into 8,192 components of at most 151
+// states (a collected set's cells, and its goal cell), and its value
+// iteration backs each state up 9-10 times instead of in 25-32 sweeps of
+// every state (2-4 times faster: the first sweep of a component, whose
+// states lie scattered in memory, costs most).
+struct SolveOrder {
+  std::vector<int> states;  // [S] grouped by component
+  std::vector<int> begin;   // [components + 1] offsets into `states`
+};
+
+// The order of the model's graph over every action (SolveOptimal's).
+// Computing it costs about two sweeps; repeated solves on one model (the
+// exact learner, an exact CCS) compute it once.
+SolveOrder ModelSolveOrder(const TabularModel& model);
+
 // The optimal deterministic policy for task w and its exact SFs.
 struct OptimalSolution {
   std::vector<int> policy;  // [S] greedy action (lowest index among ties)
@@ -47,18 +74,31 @@ struct OptimalSolution {
 };
 
 // Value iteration to max-norm change < tol, then ψ of the greedy policy.
-// Sweeps are Gauss-Seidel in reverse state order; on deterministic models
+// Sweeps are Gauss-Seidel, one component of `order` (ModelSolveOrder of
+// `model`; computed here when null) at a time; on deterministic models
 // whose optimal paths end (FourRoom, DeepSeaTreasure) they reach the exact
-// values in a few sweeps.
+// values in a few sweeps of each component.
 OptimalSolution SolveOptimal(const TabularModel& model,
                              std::span<const double> w, double gamma,
-                             double tol = 1e-10);
+                             double tol = 1e-10,
+                             const SolveOrder* order = nullptr);
 
 // Σ_s μ(s) Σ_a π(a|s) ψ(s, a): the expected SF vector at the start.
 // psi is [S*A*D]; returns [D].
 std::vector<double> InitialPsi(const TabularModel& model,
                                const TabularPolicy& policy,
                                std::span<const double> psi);
+
+// InitialPsi of SolveOptimal's policy and ψ for w, without their tables:
+// value iteration as SolveOptimal, then the greedy policy's ψ on the states
+// it reaches from the start only (on FourRoom, one path). The same vector
+// as InitialPsi(SolveOptimal(...)) where the values converge exactly (as on
+// deterministic models whose optimal paths end), else within the tolerance.
+// What an exact CCS (OLS over optimal value vectors) needs of each solve.
+std::vector<double> OptimalInitialPsi(const TabularModel& model,
+                                      std::span<const double> w, double gamma,
+                                      double tol = 1e-10,
+                                      const SolveOrder* order = nullptr);
 
 // Greedy action per state for task w from any ψ table [S*A*D] (lowest index
 // among ties within 1e-12, relative to the best value where it exceeds 1).

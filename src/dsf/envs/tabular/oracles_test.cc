@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
+#include "dsf/envs/tabular/deep_sea_treasure.h"
 #include "dsf/envs/tabular/random_mdp.h"
 
 namespace dsf {
@@ -132,6 +135,118 @@ TEST(SolveOptimal, DominatesTheUniformPolicyOnARandomMdp) {
       // ψ of the greedy policy reproduces Q*
       const double* psi = &sol.psi[(s * A + a) * 2];
       EXPECT_NEAR(psi[0] * w[0] + psi[1] * w[1], sol.q[s * A + a], 1e-8);
+    }
+  }
+}
+
+TEST(ModelSolveOrder, ListsEachComponentAfterTheComponentsItLeadsTo) {
+  // the chain: s0 --a0--> s1, every other outcome terminal: {s1}, {s0}
+  const SolveOrder chain = ModelSolveOrder(Chain());
+  EXPECT_EQ(chain.states, (std::vector<int>{1, 0}));
+  EXPECT_EQ(chain.begin, (std::vector<int>{0, 1, 2}));
+  // s0 → s1 ⇄ s2 → end: the cycle {s2, s1} (decreasing index), then {s0}
+  TabularModel m;
+  m.num_states = 3;
+  m.num_actions = 1;
+  m.feature_dim = 1;
+  m.initial = {1.0, 0.0, 0.0};
+  m.begin = {0, 1, 2, 4};
+  m.prob = {1.0, 1.0, 0.5, 0.5};
+  m.next = {1, 2, 1, 2};
+  m.terminal = {0, 0, 0, 1};
+  m.phi = {0.0, 0.0, 0.0, 1.0};
+  ASSERT_TRUE(m.Validate().ok());
+  const SolveOrder cycle = ModelSolveOrder(m);
+  EXPECT_EQ(cycle.states, (std::vector<int>{2, 1, 0}));
+  EXPECT_EQ(cycle.begin, (std::vector<int>{0, 2, 3}));
+  // v(s2) = 0.5 (1 + 0.9 v(s1)), v(s1) = 0.9 v(s2): v(s2) = 0.5 / (1 −
+  // 0.405) = 0.840336..., v(s0) = 0.81 v(s2) = 0.680672...
+  const std::vector<double> w = {1.0};
+  const OptimalSolution sol = SolveOptimal(m, w, 0.9);
+  EXPECT_NEAR(sol.q[2], 0.5 / 0.595, 1e-9);
+  EXPECT_NEAR(sol.q[0], 0.81 * 0.5 / 0.595, 1e-9);
+}
+
+// Value iteration as Gauss-Seidel sweeps of every state in reverse order
+// until the max-norm change is below 1e-10: the plain form of
+// SolveOptimal's value iteration, whose V* gives Q* by one backup.
+std::vector<double> FullSweepQ(const TabularModel& m,
+                               const std::vector<double>& w, double gamma) {
+  const int S = m.num_states, A = m.num_actions, D = m.feature_dim;
+  const auto q = [&](const std::vector<double>& v, int s, int a) {
+    double out = 0.0;
+    for (int o = m.Begin(s, a); o < m.End(s, a); ++o) {
+      double r = 0.0;
+      for (int d = 0; d < D; ++d) r += m.phi[o * D + d] * w[d];
+      out += m.prob[o] * (r + (m.terminal[o] ? 0.0 : gamma) * v[m.next[o]]);
+    }
+    return out;
+  };
+  std::vector<double> v(S, 0.0);
+  double change = std::numeric_limits<double>::infinity();
+  while (change >= 1e-10) {
+    change = 0.0;
+    for (int s = S - 1; s >= 0; --s) {
+      double best = -std::numeric_limits<double>::infinity();
+      for (int a = 0; a < A; ++a) best = std::max(best, q(v, s, a));
+      change = std::max(change, std::abs(best - v[s]));
+      v[s] = best;
+    }
+  }
+  std::vector<double> out(static_cast<size_t>(S) * A);
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) out[s * A + a] = q(v, s, a);
+  }
+  return out;
+}
+
+TEST(SolveOptimal, ComponentSweepsGiveTheValuesOfFullSweeps) {
+  // bit for bit on a random MDP (one component: every state reaches every
+  // other) and on Deep Sea Treasure (values that converge exactly); within
+  // the tolerance on a deterministic random MDP of several components
+  RandomMdpConfig several;
+  several.branches = 1;
+  several.terminal = 0.3;
+  several.seed = 5;
+  const auto random = MakeRandomMdpModel(RandomMdpConfig());
+  const auto dst = MakeDeepSeaTreasureModel();
+  const auto split = MakeRandomMdpModel(several);
+  ASSERT_EQ(ModelSolveOrder(*random).begin.size(), 2u);
+  ASSERT_GT(ModelSolveOrder(*split).begin.size(), 2u);
+  for (const std::vector<double>& w :
+       std::vector<std::vector<double>>{{0.3, 0.7}, {1.0, 0.0}, {0.9, 0.1}}) {
+    EXPECT_EQ(SolveOptimal(*random, w, 0.9).q, FullSweepQ(*random, w, 0.9));
+    EXPECT_EQ(SolveOptimal(*dst, w, 0.99).q, FullSweepQ(*dst, w, 0.99));
+    const std::vector<double> q = SolveOptimal(*split, w, 0.9).q;
+    const std::vector<double> want = FullSweepQ(*split, w, 0.9);
+    for (size_t i = 0; i < q.size(); ++i) EXPECT_NEAR(q[i], want[i], 1e-9);
+    // a given order is the one it would compute
+    const SolveOrder order = ModelSolveOrder(*split);
+    EXPECT_EQ(SolveOptimal(*split, w, 0.9, 1e-10, &order).q, q);
+  }
+}
+
+TEST(OptimalInitialPsi, IsInitialPsiOfTheOptimalSolution) {
+  // exactly on Deep Sea Treasure, within the tolerance on a random MDP
+  const auto dst = MakeDeepSeaTreasureModel();
+  const auto random = MakeRandomMdpModel(RandomMdpConfig());
+  for (const std::vector<double>& w :
+       std::vector<std::vector<double>>{{0.3, 0.7}, {1.0, 0.0}, {0.9, 0.1}}) {
+    for (const auto& [m, gamma] :
+         {std::pair{dst.get(), 0.99}, std::pair{random.get(), 0.9}}) {
+      const OptimalSolution sol = SolveOptimal(*m, w, gamma);
+      const std::vector<double> want = InitialPsi(
+          *m, TabularPolicy::Deterministic(sol.policy, m->num_actions),
+          sol.psi);
+      const std::vector<double> got = OptimalInitialPsi(*m, w, gamma);
+      ASSERT_EQ(got.size(), want.size());
+      for (size_t d = 0; d < got.size(); ++d) {
+        if (m == dst.get()) {
+          EXPECT_EQ(got[d], want[d]) << w[0];
+        } else {
+          EXPECT_NEAR(got[d], want[d], 1e-9) << w[0];
+        }
+      }
     }
   }
 }
