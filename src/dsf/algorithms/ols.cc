@@ -54,6 +54,15 @@ void OlsConfig::Fields(FieldVisitor& v) {
           {.help = "ε: corner weights whose optimistic improvement "
                    "(Algorithm 4) is at most this are not queued",
            .min = 0.0});
+  v.Field("remove_obsolete", remove_obsolete,
+          {.help = "when a vector joins the CCS, drop the vectors it makes "
+                   "obsolete: not at the CCS maximum at any visited weight "
+                   "where the new vector is worse than them (SFOLS "
+                   "reference's remove_obsolete_values); the library keeps "
+                   "their policies"});
+  v.Field("obsolete_tol", obsolete_tol,
+          {.help = "tolerance of remove_obsolete's comparisons",
+           .min = 0.0});
   v.Field("duplicate_tol", duplicate_tol,
           {.help = "a value vector within this max-norm distance of one in "
                    "the CCS is a duplicate and does not join it",
@@ -168,6 +177,29 @@ StatusOr<bool> Ols::AddPolicy(std::span<const double> w,
     std::erase_if(next.queue, [&](const QueuedWeight& q) {
       return Dot(v, q.w) >= SmpValue(next.vectors, q.w) - kBeatTolerance;
     });
+  }
+
+  // The vectors v makes obsolete: kept only where some visited weight has
+  // them at the CCS maximum and v below them there.
+  if (config_.remove_obsolete && !next.vectors.empty()) {
+    const double tol = config_.obsolete_tol;
+    std::vector<std::vector<double>> kept_vectors, kept_weights;
+    for (size_t i = 0; i < next.vectors.size(); ++i) {
+      const std::vector<double>& u = next.vectors[i];
+      const bool needed = std::any_of(
+          next.visited.begin(), next.visited.end(),
+          [&](const std::vector<double>& wv) {
+            const double uw = Dot(u, wv);
+            return uw >= SmpValue(next.vectors, wv) - tol &&
+                   Dot(v, wv) < uw - tol;
+          });
+      if (needed) {
+        kept_vectors.push_back(u);
+        kept_weights.push_back(next.weights[i]);
+      }
+    }
+    next.vectors = std::move(kept_vectors);
+    next.weights = std::move(kept_weights);
   }
 
   // Line 12: D ← D ∪ {v}; the best known value of each visited weight is

@@ -279,5 +279,40 @@ TEST(OlsConfig, ListsItsFieldsWithRanges) {
   EXPECT_NE(bad.message().find("min_priority"), std::string::npos);
 }
 
+// The SFOLS reference's remove_obsolete_values, by hand on d = 2: v1 = (1, 0)
+// at w = (1, 0), v2 = (0, 1) at (0, 1), then at the corner (0.5, 0.5) an
+// estimate v3 = (1.2, 0.9) above v1 everywhere. v1 is at the CCS maximum at
+// the visited weights (1, 0) (value 1) and (0.5, 0.5) (0.5, tied with v2),
+// but v3 is above it at both (1.2 and 1.05), so v1 is obsolete; v2 stays
+// (at (0, 1): 1 against v3's 0.9). Without the option all three stay.
+TEST(Ols, RemovesTheVectorsANewOneMakesObsolete) {
+  for (const bool remove : {true, false}) {
+    OlsConfig config;
+    config.remove_obsolete = remove;
+    Ols ols(2, config, {0, 0}, {2, 2});
+    const std::vector<std::vector<double>> values = {
+        {1.0, 0.0}, {0.0, 1.0}, {1.2, 0.9}};
+    for (const std::vector<double>& v : values) {
+      const auto w = ols.NextWeight();
+      ASSERT_TRUE(w.has_value());
+      const auto joined = ols.AddPolicy(*w, v);
+      ASSERT_TRUE(joined.ok()) << joined.status().message();
+      EXPECT_TRUE(*joined);
+    }
+    SCOPED_TRACE(remove);
+    const auto& vectors = ols.state().vectors;
+    const auto& weights = ols.state().weights;
+    if (remove) {
+      ASSERT_EQ(vectors.size(), 2u);
+      EXPECT_EQ(vectors[0], (std::vector<double>{0.0, 1.0}));
+      EXPECT_EQ(vectors[1], (std::vector<double>{1.2, 0.9}));
+      EXPECT_EQ(weights[0], (std::vector<double>{0.0, 1.0}));
+      EXPECT_EQ(weights[1], (std::vector<double>{0.5, 0.5}));
+    } else {
+      EXPECT_EQ(vectors.size(), 3u);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dsf
