@@ -125,8 +125,8 @@ class SweepBinary : public BinaryTest {
     ASSERT_FALSE(csv.empty());
     EXPECT_EQ(csv.substr(0, csv.find('\n')),
               "run,algorithm,seed,iteration,expected_return,smp_value,"
-              "bias_mean,bias_median,bias_p10,bias_p90,bias_max,steps,"
-              "wall_seconds");
+              "bias_mean,bias_median,bias_p10,bias_p90,bias_max,eum,"
+              "hypervolume,sparsity,igd,max_utility_loss,steps,wall_seconds");
     int rows = 0;
     for (const std::string& run : kRuns) {
       ASSERT_TRUE(Finished(out, run)) << run;
@@ -150,6 +150,20 @@ class SweepBinary : public BinaryTest {
       rows += iterations;
     }
     EXPECT_EQ(CountOf(csv, "\n"), rows + 1);
+    // Deep Sea Treasure's front is known, so every row has all five MORL
+    // metrics (columns 11-15)
+    std::istringstream lines(csv);
+    std::string line;
+    std::getline(lines, line);
+    while (std::getline(lines, line)) {
+      std::vector<std::string> cells;
+      std::istringstream in(line);
+      for (std::string cell; std::getline(in, cell, ',');) {
+        cells.push_back(cell);
+      }
+      ASSERT_EQ(cells.size(), 18u) << line;
+      for (int c = 11; c <= 15; ++c) EXPECT_FALSE(cells[c].empty()) << line;
+    }
   }
 
   // `dsf train` of the sweep's base with a tiny budget into the sweep

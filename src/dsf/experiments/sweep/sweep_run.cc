@@ -540,6 +540,14 @@ std::vector<std::string> CsvFields(const std::string& line) {
   return fields;
 }
 
+// The MORL metrics of an outer-loop iteration (algorithms/morl_metrics.h,
+// outer_run.cc) and their summary.csv columns, in the same order.
+constexpr const char* kSummaryMorlKeys[] = {"eval/eum", "morl/hypervolume",
+                                            "morl/sparsity", "morl/igd",
+                                            "morl/max_utility_loss"};
+constexpr const char* kSummaryMorlColumns =
+    "eum,hypervolume,sparsity,igd,max_utility_loss";
+
 }  // namespace
 
 StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan) {
@@ -547,7 +555,8 @@ StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan) {
   for (const SweepGridKey& key : plan.grid) csv += "," + CsvField(key.key);
   csv +=
       ",iteration,expected_return,smp_value,bias_mean,bias_median,bias_p10,"
-      "bias_p90,bias_max,steps,wall_seconds\n";
+      "bias_p90,bias_max," +
+      std::string(kSummaryMorlColumns) + ",steps,wall_seconds\n";
   for (const SweepRun& run : plan.runs) {
     const std::string dir = RunDir(run);
     std::error_code ec;
@@ -571,11 +580,15 @@ StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan) {
         const std::string bias = value("eval/bias");
         row += ",";  // no CCS, no SMP value
         for (int i = 0; i < 5; ++i) row += "," + bias;
+        row += ",,,,,";  // nor MORL metrics
       } else {
         row += "," + value("eval/smp_value");
         for (const char* stat : {"mean", "median", "p10", "p90", "max"}) {
           row += "," + value(std::string("eval/bias_") + stat);
         }
+        // empty where the iteration has none (morl/igd and
+        // morl/max_utility_loss without a known front)
+        for (const char* key : kSummaryMorlKeys) row += "," + value(key);
       }
       row += "," + std::to_string(ret->second.first) + "," +
              value("time/wall_seconds") + "\n";

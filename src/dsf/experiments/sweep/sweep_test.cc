@@ -283,7 +283,11 @@ TEST_F(SweepDir, ARunDirectoryOfAnotherConfigIsAnError) {
 }
 
 TEST_F(SweepDir, SummaryHasOneRowPerIterationOfEachFinishedRun) {
-  // run 0 finished with two iterations; run 1 has metrics but no summary
+  // run 0 finished with two iterations; run 1 has metrics but no summary.
+  // Each iteration's MORL metrics follow the bias columns, written after
+  // the others as outer_run.cc does; iteration 1 has no igd and
+  // max_utility_loss (as a run without a known front), whose cells stay
+  // empty.
   for (int i : {0, 1}) {
     fs::create_directories(RunDir(i));
     std::string metrics = std::string(MetricsWriter::kHeader) + "\n";
@@ -294,7 +298,13 @@ TEST_F(SweepDir, SummaryHasOneRowPerIterationOfEachFinishedRun) {
                  p + "eval/smp_value,0.5\n" + p + "eval/bias_mean,-1\n" + p +
                  "eval/bias_median,-2\n" + p + "eval/bias_p10,-3\n" + p +
                  "eval/bias_p90,-0.25\n" + p + "eval/bias_max,0\n" + p +
-                 "outer/library_size,1\n" + p + "time/wall_seconds,1.5\n";
+                 "outer/library_size,1\n" + p + "time/wall_seconds,1.5\n" + p +
+                 "eval/eum,0.5\n" + p + "morl/hypervolume," +
+                 std::to_string(2 * k) + "\n" + p + "morl/sparsity," +
+                 (k == 1 ? "0" : "0.125") + "\n";
+      if (k == 2) {
+        metrics += p + "morl/igd,0.01\n" + p + "morl/max_utility_loss,0.02\n";
+      }
     }
     Write(RunDir(i) + "/metrics.csv", metrics);
   }
@@ -304,9 +314,13 @@ TEST_F(SweepDir, SummaryHasOneRowPerIterationOfEachFinishedRun) {
   const std::string name = plan_.runs[0].name;
   EXPECT_EQ(*csv,
             "run,algorithm,seed,iteration,expected_return,smp_value,bias_mean,"
-            "bias_median,bias_p10,bias_p90,bias_max,steps,wall_seconds\n" +
-                name + ",sfols,0,1,11,0.5,-1,-2,-3,-0.25,0,100,1.5\n" + name +
-                ",sfols,0,2,12,0.5,-1,-2,-3,-0.25,0,200,1.5\n");
+            "bias_median,bias_p10,bias_p90,bias_max,eum,hypervolume,sparsity,"
+            "igd,max_utility_loss,steps,wall_seconds\n" +
+                name +
+                ",sfols,0,1,11,0.5,-1,-2,-3,-0.25,0,0.5,2,0,,,100,1.5\n" +
+                name +
+                ",sfols,0,2,12,0.5,-1,-2,-3,-0.25,0,0.5,4,0.125,0.01,0.02,200,"
+                "1.5\n");
 }
 
 TEST(SweepSummaryCsv, ASingleRunHasItsFinalEvaluationAsIterationZero) {
@@ -334,13 +348,15 @@ TEST(SweepSummaryCsv, ASingleRunHasItsFinalEvaluationAsIterationZero) {
   ASSERT_TRUE(WriteFileAtomic(run_dir + "/summary.json", "{\"name\": 1}").ok());
   const auto csv = SweepSummaryCsv(*plan);
   ASSERT_TRUE(csv.ok()) << csv.status().message();
-  // the w column is quoted: its text holds a comma
+  // the w column is quoted: its text holds a comma; no CCS, so no SMP
+  // value and no MORL metrics
   EXPECT_EQ(*csv,
             "run,risk,w,iteration,expected_return,smp_value,bias_mean,"
-            "bias_median,bias_p10,bias_p90,bias_max,steps,wall_seconds\n" +
+            "bias_median,bias_p10,bias_p90,bias_max,eum,hypervolume,sparsity,"
+            "igd,max_utility_loss,steps,wall_seconds\n" +
                 plan->runs[0].name +
-                ",neutral,\"[0.5, 0.5]\",0,2.5,,-0.5,-0.5,-0.5,-0.5,-0.5,1000,"
-                "3\n");
+                ",neutral,\"[0.5, 0.5]\",0,2.5,,-0.5,-0.5,-0.5,-0.5,-0.5,,,,,,"
+                "1000,3\n");
   fs::remove_all(dir);
 }
 
