@@ -28,3 +28,4 @@ target_include_directories(sfdqn_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(sfdqn_bench PRIVATE dsf_algorithms dsf_envs dsf_nn
                       benchmark::benchmark benchmark::benchmark_main)
 dsf_torch_sources(sfdqn_bench sfdqn_bench.cc)
+include(sf_engine_bench.cmake)  # native SF engine against libtorch

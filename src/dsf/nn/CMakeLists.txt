@@ -12,3 +12,4 @@ dsf_test(dsf_loss_test
   SOURCES dsf_loss_test.cc
   DEPS dsf_nn dsf_distributional)
 dsf_torch_sources(dsf_loss_test dsf_loss_test.cc)
+add_subdirectory(native)
