@@ -472,34 +472,5 @@ TEST_F(DsfBinary, DeepRunsResumeFromTheLearnerStateToTheSameResults) {
   }
 }
 
-TEST_F(DsfBinary, EveryShippedConfigAndSweepIsValid) {
-  // configs/*.toml, configs/paper/, configs/quick/ and configs/sweeps/:
-  // a sweep (it has a [grid]) must expand and validate every grid point
-  // (`dsf sweep --list`), a run config must resolve (`dsf config`).
-  const char* source = std::getenv("DSF_SOURCE_DIR");
-  ASSERT_NE(source, nullptr);
-  int sweeps = 0, configs = 0;
-  for (const char* folder : {"configs", "configs/paper", "configs/quick",
-                             "configs/sweeps"}) {
-    const std::filesystem::path dir = std::filesystem::path(source) / folder;
-    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-      if (entry.path().extension() != ".toml") continue;
-      const std::string path = entry.path().string();
-      SCOPED_TRACE(path);
-      const bool sweep =
-          ReadFile(path)->find("\n[grid]") != std::string::npos;
-      const Outcome o =
-          sweep ? Dsf("sweep '" + path + "' --list --out '" + dir_ + "'")
-                : Dsf("config '" + path + "' --out '" + dir_ + "'");
-      EXPECT_EQ(o.code, 0) << o.err;
-      ++(sweep ? sweeps : configs);
-    }
-  }
-  // fig2, fig3, fig4, fig5 and bias in paper/ and quick/, the main job and
-  // the tabular example
-  EXPECT_GE(sweeps, 12);
-  EXPECT_GE(configs, 8);
-}
-
 }  // namespace
 }  // namespace dsf

@@ -11,6 +11,7 @@
 
 #include "dsf/experiments/config/config_io.h"
 #include "dsf/experiments/outputs.h"
+#include "dsf/experiments/run.h"
 
 namespace dsf {
 namespace {
@@ -358,6 +359,45 @@ TEST(SweepSummaryCsv, ASingleRunHasItsFinalEvaluationAsIterationZero) {
                 ",neutral,\"[0.5, 0.5]\",0,2.5,,-0.5,-0.5,-0.5,-0.5,-0.5,,,,,,"
                 "1000,3\n");
   fs::remove_all(dir);
+}
+
+TEST(ShippedConfigs, EveryConfigResolvesAndEverySweepExpands) {
+  // configs/*.toml, configs/paper/, configs/quick/ and configs/sweeps/: a
+  // sweep (it has a [grid]) must expand and validate every grid point
+  // (LoadSweep, what `dsf sweep --list` prints), a run config must resolve
+  // (LoadConfigOfOneRun and ResolveRunConfig, what `dsf config` prints).
+  // Both commands are run through the binary in cli_test.cc and
+  // reliability_test.cc; here, in one process, every shipped file.
+  const std::string out =
+      (fs::temp_directory_path() /
+       ("dsf_shipped_configs_" + std::to_string(::getpid())))
+          .string();
+  int sweeps = 0, configs = 0;
+  for (const char* folder :
+       {"configs", "configs/paper", "configs/quick", "configs/sweeps"}) {
+    const fs::path dir = fs::path(SourceDir()) / folder;
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.path().extension() != ".toml") continue;
+      const std::string path = entry.path().string();
+      SCOPED_TRACE(path);
+      if (Contains(*ReadFile(path), "\n[grid]")) {
+        const auto plan = LoadSweep(path, out);
+        EXPECT_TRUE(plan.ok()) << plan.status().message();
+        ++sweeps;
+      } else {
+        const auto config = LoadConfigOfOneRun(path, {}, out);
+        ASSERT_TRUE(config.ok()) << config.status().message();
+        const auto resolved = ResolveRunConfig(*config);
+        EXPECT_TRUE(resolved.ok()) << resolved.status().message();
+        ++configs;
+      }
+    }
+  }
+  // fig2, fig3, fig4, fig5 and bias in paper/ and quick/, the main job and
+  // the tabular example
+  EXPECT_GE(sweeps, 12);
+  EXPECT_GE(configs, 8);
+  EXPECT_FALSE(fs::exists(out)) << "resolving wrote " << out;
 }
 
 }  // namespace
