@@ -200,18 +200,21 @@ TEST(FourRoomSfolsExact, EveryVectorIsTheExactOptimumOfItsWeight) {
         << "w = " << FormatWeights(w);
   }
   // the true front of the MORL metrics is the whole exact CCS, found before
-  // the run: 42 vectors (the real config's CCS after its 100 iterations),
-  // the run's among them
+  // the run by the same OLS: 36 vectors (42 before ols.remove_obsolete drops
+  // those no corner weight needs), whose best value at each of the run's
+  // weights is the run's optimal one
   const auto front =
       nlohmann::json::parse(*ReadFile(r.run_dir + "/true_front.json"));
   EXPECT_EQ(front.at("source"), "exact_ccs");
   const auto vectors =
       front.at("vectors").get<std::vector<std::vector<double>>>();
-  EXPECT_EQ(vectors.size(), 42u);
-  for (const std::vector<double>& v : r.ccs_vectors) {
-    double nearest = std::numeric_limits<double>::infinity();
-    for (const auto& t : vectors) nearest = std::min(nearest, MaxNorm(v, t));
-    EXPECT_LE(nearest, 1e-9);
+  EXPECT_EQ(vectors.size(), 36u);
+  for (size_t i = 0; i < r.ccs_vectors.size(); ++i) {
+    const std::vector<double>& w = r.ccs_weights[i];
+    double best = -std::numeric_limits<double>::infinity();
+    for (const auto& t : vectors) best = std::max(best, Dot(w, t));
+    EXPECT_NEAR(best, Dot(w, r.ccs_vectors[i]), 1e-9)
+        << "w = " << FormatWeights(w);
   }
   fs::remove_all(out);
 }
