@@ -46,7 +46,12 @@ if(DSF_BUILD_TESTS)
                              DSF_BINARY="$<TARGET_FILE:dsf>")
   add_dependencies(dsf_hostile_input_test dsf)
   add_test(NAME dsf_hostile_input_test COMMAND dsf_hostile_input_test)
-  set_tests_properties(dsf_hostile_input_test PROPERTIES TIMEOUT 300
+  # COST: its ~70 dsf processes take about 90 s on a 2-core Xeon, one of the
+  # longest tests, and it is registered last; ctest -j starts tests of
+  # higher cost first when it has no timings of its own yet (a fresh build
+  # directory, as in CI), so it runs beside the others instead of alone at
+  # the end.
+  set_tests_properties(dsf_hostile_input_test PROPERTIES TIMEOUT 300 COST 90
     ENVIRONMENT
     "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR};OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
 endif()
