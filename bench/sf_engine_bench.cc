@@ -12,19 +12,20 @@
 // greedy), the TD target, loss, backward, Adam and the hard target
 // schedule. GFLOP/s counts the same FLOPs for both engines, those of
 // sfdqn_bench's BM_SfdqnUpdate (the libtorch update's matmuls; the native
-// engine skips the untaken actions' head rows, so it does slightly less
-// work than it is credited with: 1–12% of the count at these sizes). After
-// the table the program prints native / torch speed and each engine's
-// share of the sgemm peak measured in the same run.
+// engine skips the untaken actions' head rows, so it does less work than
+// it is credited with: 26% less at the main job's sizes, 9% at the
+// paper's). After the table the program prints native / torch speed and
+// each engine's GFLOP/s and share of the sgemm peak, from rounds of both
+// updates and a 1024³ sgemm interleaved (Compare), so that the load of a
+// shared machine falls on all three alike.
 //
 // Threads: DSF_INTRA_OP and DSF_OPENBLAS (environment variables) override
 // the TorchThreadsConfig defaults (bench/flops.h).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
-#include <map>
-#include <memory>
-#include <span>
 #include <string>
 #include <vector>
 
@@ -100,81 +101,130 @@ double FlopsOf(const Size& size) {
                      size.hidden_layers);
 }
 
-void TorchUpdate(benchmark::State& state, const Size& size) {
-  bench::SetBenchThreads();
-  SfdqnLearner learner(ConfigFor(size), ReacherSpec());
-  learner.BeginTask(std::vector<double>{0.25, 0.25, 0.25, 0.25});
-  Observation s, s2;
-  FillRandom([&](const std::vector<float>& x, int a,
-                 const std::vector<double>& phi, const std::vector<float>& x2,
-                 bool done, Rng& rng) {
-    s.x = x;
-    s2.x = x2;
-    learner.Observe({s, a, phi, s2, done}, rng);
-  });
-  Rng rng(2);
-  for (int k = 0; k < 5; ++k) learner.Update(rng);  // warm-up
-  for (auto _ : state) learner.Update(rng);
-  bench::ReportFlops(state, FlopsOf(size));
-}
-
-void NativeUpdate(benchmark::State& state, const Size& size) {
-  bench::SetBenchThreads();
-  const SfdqnConfig config = ConfigFor(size);
-  ReplayBuffer replay(config.train.replay, kObs, kFeatures);
-  FillRandom([&](const std::vector<float>& x, int a,
-                 const std::vector<double>& phi, const std::vector<float>& x2,
-                 bool done, Rng&) { replay.Add(x, a, phi, x2, done); });
-  native::SfEngineSettings settings;
-  settings.obs_dim = kObs;
-  settings.num_actions = kActions;
-  settings.feature_dim = kFeatures;
-  settings.hidden = size.hidden;
-  settings.hidden_layers = size.hidden_layers;
-  settings.batch_size = size.batch;
-  settings.gamma = 0.9;
-  settings.huber = config.huber;
-  settings.lr = config.train.lr;
-  settings.target_every = config.train.target_every;
-  native::SfEngine engine(settings);
-  Rng init(3);
-  engine.Reset(init);
-  const std::vector<float> w = {0.25f, 0.25f, 0.25f, 0.25f};
-  std::vector<float> td_abs(size.batch);
-  ReplayBuffer::Batch batch;
-  Rng rng(2);
-  auto update = [&] {
-    replay.Sample(size.batch, rng, &batch);
-    const native::SfBatch view{batch.obs,      batch.action,     batch.phi,
-                               batch.next_obs, batch.terminated, batch.weights};
-    engine.Update(view, w, {}, td_abs);
-  };
-  for (int k = 0; k < 5; ++k) update();  // warm-up
-  for (auto _ : state) update();
-  bench::ReportFlops(state, FlopsOf(size));
-}
-
-// The console table, and each run's time per iteration and GFLOP/s kept
-// for the comparison printed after it.
-class ComparingReporter : public benchmark::ConsoleReporter {
+// The libtorch engine: SfdqnLearner::Update on its own replay buffer.
+class TorchSide {
  public:
-  struct Result {
-    double seconds = 0.0;
-    double gflops = 0.0;
-  };
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& run : runs) {
-      if (run.run_type != Run::RT_Iteration || run.error_occurred) continue;
-      Result& r = results[run.run_name.function_name];
-      r.seconds = run.GetAdjustedRealTime() /
-                  benchmark::GetTimeUnitMultiplier(run.time_unit);
-      const auto it = run.counters.find("GFLOP/s");
-      if (it != run.counters.end()) r.gflops = it->second.value;
-    }
-    ConsoleReporter::ReportRuns(runs);
+  explicit TorchSide(const Size& size)
+      : learner_(ConfigFor(size), ReacherSpec()), rng_(2) {
+    learner_.BeginTask(std::vector<double>{0.25, 0.25, 0.25, 0.25});
+    Observation s, s2;
+    FillRandom([&](const std::vector<float>& x, int a,
+                   const std::vector<double>& phi, const std::vector<float>& x2,
+                   bool done, Rng& rng) {
+      s.x = x;
+      s2.x = x2;
+      learner_.Observe({s, a, phi, s2, done}, rng);
+    });
+    for (int k = 0; k < 5; ++k) Update();  // warm-up
   }
-  std::map<std::string, Result> results;
+  void Update() { learner_.Update(rng_); }
+
+ private:
+  SfdqnLearner learner_;
+  Rng rng_;
 };
+
+// The native engine, fed as SfdqnLearner feeds its own: a minibatch
+// sampled from a replay buffer of the same transitions, then one update.
+class NativeSide {
+ public:
+  explicit NativeSide(const Size& size)
+      : config_(ConfigFor(size)),
+        replay_(config_.train.replay, kObs, kFeatures),
+        engine_(Settings(size, config_)),
+        td_abs_(size.batch),
+        rng_(2) {
+    FillRandom([&](const std::vector<float>& x, int a,
+                   const std::vector<double>& phi, const std::vector<float>& x2,
+                   bool done, Rng&) { replay_.Add(x, a, phi, x2, done); });
+    Rng init(3);
+    engine_.Reset(init);
+    for (int k = 0; k < 5; ++k) Update();  // warm-up
+  }
+  void Update() {
+    replay_.Sample(config_.train.batch_size, rng_, &batch_);
+    const native::SfBatch view{batch_.obs,        batch_.action,
+                               batch_.phi,        batch_.next_obs,
+                               batch_.terminated, batch_.weights};
+    engine_.Update(view, w_, {}, td_abs_);
+  }
+
+ private:
+  static native::SfEngineSettings Settings(const Size& size,
+                                           const SfdqnConfig& config) {
+    native::SfEngineSettings s;
+    s.obs_dim = kObs;
+    s.num_actions = kActions;
+    s.feature_dim = kFeatures;
+    s.hidden = size.hidden;
+    s.hidden_layers = size.hidden_layers;
+    s.batch_size = size.batch;
+    s.gamma = 0.9;
+    s.huber = config.huber;
+    s.lr = config.train.lr;
+    s.target_every = config.train.target_every;
+    return s;
+  }
+
+  SfdqnConfig config_;
+  ReplayBuffer replay_;
+  native::SfEngine engine_;
+  ReplayBuffer::Batch batch_;
+  std::vector<float> w_ = {0.25f, 0.25f, 0.25f, 0.25f};
+  std::vector<float> td_abs_;
+  Rng rng_;
+};
+
+template <typename Side>
+void BM_SfUpdate(benchmark::State& state, const Size& size) {
+  bench::SetBenchThreads();
+  Side side(size);
+  for (auto _ : state) side.Update();
+  bench::ReportFlops(state, FlopsOf(size));
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+      .count();
+}
+
+// What the comparison after the table reports for one size.
+struct Comparison {
+  double torch_seconds = 1e30;   // per update
+  double native_seconds = 1e30;  // per update
+  double peak_gflops = 0.0;      // 1024³ sgemm
+};
+
+// Rounds of a chunk of torch updates, a chunk of native ones and one
+// 1024³ sgemm (as bench/flops.h's), interleaved, and the fastest of each
+// over the rounds: on a shared machine the load then falls on all three
+// alike, and the fastest is the closest to what the machine does alone.
+Comparison Compare(const Size& size, int rounds) {
+  bench::SetBenchThreads();
+  TorchSide torch_side(size);
+  NativeSide native_side(size);
+  const int chunk = size.batch >= 256 ? 4 : 16;  // ~20 ms of torch updates
+  // (no NoGradGuard here: the torch update's backward needs autograd)
+  const int64_t n = 1024;
+  const torch::Tensor a = torch::randn({n, n});
+  const torch::Tensor b = torch::randn({n, n});
+  torch::Tensor c = torch::empty({n, n});
+  torch::mm_out(c, a, b);
+  Comparison out;
+  for (int r = 0; r < rounds; ++r) {
+    auto t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < chunk; ++k) torch_side.Update();
+    out.torch_seconds = std::min(out.torch_seconds, SecondsSince(t0) / chunk);
+    t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < chunk; ++k) native_side.Update();
+    out.native_seconds = std::min(out.native_seconds, SecondsSince(t0) / chunk);
+    t0 = std::chrono::steady_clock::now();
+    torch::mm_out(c, a, b);
+    out.peak_gflops =
+        std::max(out.peak_gflops, 2.0 * n * n * n / SecondsSince(t0) / 1e9);
+  }
+  return out;
+}
 
 }  // namespace
 }  // namespace dsf
@@ -182,45 +232,46 @@ class ComparingReporter : public benchmark::ConsoleReporter {
 int main(int argc, char** argv) {
   using dsf::kSizes;
   for (const dsf::Size& size : kSizes) {
-    for (const char* engine : {"torch", "native"}) {
-      const std::string name =
-          std::string("SfUpdate/") + size.name + "/" + engine;
-      auto* b = benchmark::RegisterBenchmark(
-          name.c_str(), [size, engine](benchmark::State& state) {
-            if (std::string(engine) == "torch") {
-              dsf::TorchUpdate(state, size);
-            } else {
-              dsf::NativeUpdate(state, size);
-            }
-          });
-      b->Unit(benchmark::kMicrosecond)->MinTime(2.0);
-    }
+    const std::string base = std::string("SfUpdate/") + size.name;
+    benchmark::RegisterBenchmark((base + "/torch").c_str(),
+                                 dsf::BM_SfUpdate<dsf::TorchSide>, size)
+        ->Unit(benchmark::kMicrosecond)
+        ->MinTime(1.0);
+    benchmark::RegisterBenchmark((base + "/native").c_str(),
+                                 dsf::BM_SfUpdate<dsf::NativeSide>, size)
+        ->Unit(benchmark::kMicrosecond)
+        ->MinTime(1.0);
   }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  dsf::ComparingReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
 
-  // native / torch, and the share of the sgemm peak
-  const double peak = dsf::bench::SgemmPeakGflops();
+  constexpr int kRounds = 40;
   const dsf::TorchThreadsConfig& threads = dsf::bench::SetBenchThreads();
   std::printf(
-      "\nSF update, native against torch (intra_op %d, openblas %d; sgemm "
-      "1024^3 peak %.1f GFLOP/s)\n",
-      threads.intra_op, threads.openblas, peak);
-  std::printf("  %-6s %6s %5s %14s %14s %8s %11s %11s\n", "size", "B", "H",
-              "torch us", "native us", "ratio", "torch peak", "native peak");
+      "\nSF update, native against torch: fastest of %d interleaved rounds "
+      "(intra_op %d, openblas %d)\n",
+      kRounds, threads.intra_op, threads.openblas);
+  std::printf("  %-6s %5s %5s %9s %9s %8s %8s %8s %8s %8s %8s\n", "size", "B",
+              "H", "torch", "native", "native/", "torch", "native", "sgemm",
+              "torch", "native");
+  std::printf("  %-6s %5s %5s %9s %9s %8s %8s %8s %8s %8s %8s\n", "", "", "",
+              "us", "us", "torch", "GFLOP/s", "GFLOP/s", "peak", "of peak",
+              "of peak");
   for (const dsf::Size& size : kSizes) {
-    const std::string base = std::string("SfUpdate/") + size.name + "/";
-    const auto t = reporter.results.find(base + "torch");
-    const auto n = reporter.results.find(base + "native");
-    if (t == reporter.results.end() || n == reporter.results.end()) continue;
-    std::printf("  %-6s %6d %5d %14.1f %14.1f %7.2fx %10.1f%% %10.1f%%\n",
-                size.name, size.batch, size.hidden, t->second.seconds * 1e6,
-                n->second.seconds * 1e6, t->second.seconds / n->second.seconds,
-                100.0 * t->second.gflops / peak,
-                100.0 * n->second.gflops / peak);
+    const dsf::Comparison c = dsf::Compare(size, kRounds);
+    const double flops = dsf::FlopsOf(size);
+    const double torch_gflops = flops / c.torch_seconds / 1e9;
+    const double native_gflops = flops / c.native_seconds / 1e9;
+    std::printf(
+        "  %-6s %5d %5d %9.1f %9.1f %7.2fx %8.1f %8.1f %8.1f %7.1f%% "
+        "%7.1f%%\n",
+        size.name, size.batch, size.hidden, c.torch_seconds * 1e6,
+        c.native_seconds * 1e6, c.torch_seconds / c.native_seconds,
+        torch_gflops, native_gflops, c.peak_gflops,
+        100.0 * torch_gflops / c.peak_gflops,
+        100.0 * native_gflops / c.peak_gflops);
   }
   return 0;
 }

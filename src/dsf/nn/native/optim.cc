@@ -31,7 +31,10 @@ void AdamStep(const AdamSettings& settings, double lr,
   const float beta2 = static_cast<float>(settings.beta2);
   const float one_minus_beta1 = static_cast<float>(1.0 - settings.beta1);
   const float one_minus_beta2 = static_cast<float>(1.0 - settings.beta2);
-  const float sqrt_correction2 = static_cast<float>(std::sqrt(correction2));
+  // √v / √(1 − β2^t) as a multiply (torch divides; the two differ by
+  // float rounding)
+  const float inv_sqrt_correction2 =
+      static_cast<float>(1.0 / std::sqrt(correction2));
   const float eps = static_cast<float>(settings.eps);
   const float step_size = static_cast<float>(lr / correction1);
   float* m = state.m.data();
@@ -46,7 +49,7 @@ void AdamStep(const AdamSettings& settings, double lr,
     const float vi = v[i] * beta2 + one_minus_beta2 * g[i] * g[i];
     m[i] = std::fabs(mi) < kFlush ? 0.0f : mi;
     v[i] = vi < kFlush ? 0.0f : vi;
-    const float denom = std::sqrt(v[i]) / sqrt_correction2 + eps;
+    const float denom = std::sqrt(v[i]) * inv_sqrt_correction2 + eps;
     p[i] -= step_size * (m[i] / denom);
   }
 }

@@ -154,12 +154,10 @@ void SfEngine::HeadAt(std::span<const float> params, const float* h,
   const float* weight = params.data() + shape_.WeightOffset(last);  // [A·D, H]
   const float* bias = params.data() + shape_.BiasOffset(last);      // [A·D]
   for (int r = 0; r < settings_.batch_size; ++r) {
-    const float* hr = h + int64_t{r} * hd;
     const int64_t row0 = action[r] * d;
-    for (int i = 0; i < d; ++i) {
-      out[int64_t{r} * d + i] =
-          Dot(weight + (row0 + i) * hd, hr, hd) + bias[row0 + i];
-    }
+    float* o = out + int64_t{r} * d;
+    DotRows(weight + row0 * hd, d, h + int64_t{r} * hd, hd, o);
+    for (int i = 0; i < d; ++i) o[i] += bias[row0 + i];
   }
 }
 
@@ -243,17 +241,16 @@ float SfEngine::ComputeGradient(const SfBatch& batch, std::span<const float> w,
   float* d_bias = grad_.data() + shape_.BiasOffset(last);      // [A·D]
   std::fill(d_weight, d_weight + int64_t{a} * d * hd, 0.0f);
   std::fill(d_bias, d_bias + a * d, 0.0f);
-  std::fill(d_hidden_.begin(), d_hidden_.end(), 0.0f);
   for (int r = 0; r < b; ++r) {
     const float* hr = h_s + int64_t{r} * hd;
-    float* dh = d_hidden_.data() + int64_t{r} * hd;
+    const float* g = g_.data() + int64_t{r} * d;
     const int64_t row0 = batch.action[r] * d;
     for (int i = 0; i < d; ++i) {
-      const float g = g_[int64_t{r} * d + i];
-      d_bias[row0 + i] += g;
-      Axpy(g, hr, d_weight + (row0 + i) * hd, hd);
-      Axpy(g, weight + (row0 + i) * hd, dh, hd);
+      d_bias[row0 + i] += g[i];
+      Axpy(g[i], hr, d_weight + (row0 + i) * hd, hd);
     }
+    CombineRows(weight + row0 * hd, g, d, hd,
+                d_hidden_.data() + int64_t{r} * hd);
   }
 
   // Hidden layers, on the s rows of the stacked forward.

@@ -25,7 +25,9 @@ class SfEngineTest : public ::testing::Test {
   void SetUp() override { SetTorchThreads(1, 1); }
 };
 
-constexpr int kB = 32, kO = 6, kA = 5, kD = 3;
+// D = 6: the head's rows go four at a time and then one by one
+// (kernels.h DotRows, CombineRows).
+constexpr int kB = 32, kO = 6, kA = 5, kD = 6;
 
 SfEngineSettings Settings(int hidden_layers = 2) {
   SfEngineSettings s;
@@ -216,7 +218,7 @@ TEST_F(SfEngineTest, StepsEqualLibtorchOptimizerSteps) {
     torch::optim::Adam adam(online->parameters(),
                             torch::optim::AdamOptions(settings.lr));
     std::vector<SfNetwork> no_library;
-    const std::vector<float> w = {0.2f, 0.3f, 0.5f};
+    const std::vector<float> w = {0.2f, 0.3f, 0.1f, 0.1f, 0.1f, 0.2f};
     std::vector<float> td_abs(kB);
     for (int update = 0; update < 4; ++update) {
       SCOPED_TRACE(::testing::Message() << "update " << update + 1);
@@ -277,7 +279,7 @@ TEST_F(SfEngineTest, ResetStartsATaskFromTheRng) {
   Rng rng(4);
   const Batch batch(rng);
   std::vector<float> td_abs(kB);
-  const std::vector<float> w = {1.0f, 0.0f, 0.0f};
+  const std::vector<float> w = {1.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
   a.Update(batch.View(), w, {}, td_abs);
   EXPECT_EQ(a.updates(), 1);
   EXPECT_EQ(a.adam().step, 1);
