@@ -81,14 +81,17 @@ def main():
         per_seed = {}
         rates = []
         for seed in seeds:
-            run = train(config, os.path.join(args.out, name),
+            run = train(config, os.path.join(args.out,
+                                             f"{name}_{args.steps}"),
                         {"seed": seed, "train.steps": args.steps,
                          "ols.max_iterations": args.iterations})
             m = run.metrics["eval/expected_return"]
             per_seed[seed] = {int(i): v for i, v in zip(m["iteration"],
                                                          m["value"])}
-            sps = run.metrics["train/steps_per_second"]["value"]
-            rates.append(float(sps.mean()) if len(sps) else float("nan"))
+            # environment steps over training seconds, every iteration
+            steps = run.metrics["train/steps"]["value"].sum()
+            seconds = run.metrics["train/seconds"]["value"].sum()
+            rates.append(steps / seconds if seconds > 0 else float("nan"))
         iterations = sorted(set().union(*per_seed.values()))
         print(f"{name}: {args.steps} steps per task, seeds {args.seeds}")
         print("  iteration  expected return (mean ± 95% CI)  % of optimum")

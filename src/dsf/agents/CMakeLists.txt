@@ -1,7 +1,8 @@
 dsf_library(dsf_agents
   SOURCES deep_training.cc deep_policy.cc dsfdqn.cc dsfdqn_fractions.cc
           dsfdqn_state.cc exact_learner.cc learners.cc
-          policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_sf.cc
+          policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_replay.cc
+          tabular_sf.cc
           deep_train_config.cc dsfdqn_config.cc exact_config.cc sfdqn_config.cc
           tabular_dsf_config.cc tabular_sf_config.cc
   DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn)
@@ -10,7 +11,8 @@ dsf_torch_sources(dsf_agents deep_training.cc deep_policy.cc dsfdqn.cc
                   learners.cc policy_io.cc sfdqn.cc)
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc
-          replay_buffer_test.cc tabular_dsf_test.cc tabular_sf_test.cc
+          replay_buffer_test.cc tabular_dsf_test.cc tabular_replay_test.cc
+          tabular_sf_test.cc
   DEPS dsf_agents dsf_envs
   LEARNING TabularSfLearner.ConvergesToTheOraclePsiOfItsGreedyPolicy
            TabularDsfLearner.ConvergesToOraclePsiAndMonteCarloDistributions)

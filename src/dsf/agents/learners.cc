@@ -62,6 +62,11 @@ class Footprint {
     Add(what, kCopies * params * sizeof(float),
         Count(kCopies) + " x " + Count(params) + " floats");
   }
+  void TabularReplayBuffer(const TabularReplayConfig& r) {
+    Add("replay buffer",
+        TabularReplay::BytesFor(r, spec_.feature_dim),
+        Count(static_cast<double>(r.capacity)) + " transitions");
+  }
   void Replay(const ReplayConfig& r) {
     Add("replay buffer",
         ReplayBuffer::BytesFor(r, spec_.obs_dim, spec_.feature_dim),
@@ -135,7 +140,17 @@ const std::vector<LearnerEntry>& Registry() {
        .fields = [](LearnerConfig& c,
                     FieldVisitor& v) { c.tabular_sf.Fields(v); },
        .needs_states = true,
-       .footprint = SfTableFootprint,
+       .footprint =
+           [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
+             SfTableFootprint(c, spec, f);
+             if (c.tabular_sf.target_action == "gpi") {
+               f.Table(double(spec.num_states) * spec.num_actions,
+                       "the library's GPI values, states x actions");
+             }
+             if (c.tabular_sf.replay.per_step > 0) {
+               f.TabularReplayBuffer(c.tabular_sf.replay);
+             }
+           },
        .make =
            [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,
               const RiskOperator&) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "dsf/agents/policy_io.h"
@@ -161,6 +162,10 @@ void TabularDsfLearner::BeginTask(std::span<const double> w) {
       num_states_, num_actions_, feature_dim_, num_quantiles_, w_,
       config_.init);
   counts_.assign(pairs, 0);
+  if (gpi_target_ && !library_.empty()) {
+    library_values_.assign(static_cast<size_t>(num_states_) * num_actions_,
+                           std::numeric_limits<double>::quiet_NaN());
+  }
 }
 
 const Policy& TabularDsfLearner::Current() const { return current_policy(); }
@@ -210,17 +215,27 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
       values[b] = risk_values_.RiskValue(
           std::span<const double>(next + b * block_size, block_size), w_);
     }
-    if (gpi_target_) {
-      for (const Policy* member : library_) {
-        member->Quantiles(t.next_obs, member_quantiles_);
-        for (int b = 0; b < num_actions_; ++b) {
-          values[b] = std::max(
-              values[b],
-              risk_values_.RiskValue(
-                  std::span<const double>(
-                      member_quantiles_.data() + b * block_size, block_size),
-                  w_));
+    if (gpi_target_ && !library_.empty()) {
+      // the library's DGPI values at s': frozen during the task, so each
+      // state's row is computed once (NaN: not yet)
+      double* lib =
+          library_values_.data() + static_cast<size_t>(s2) * num_actions_;
+      if (std::isnan(lib[0])) {
+        for (int b = 0; b < num_actions_; ++b) lib[b] = -INFINITY;
+        for (const Policy* member : library_) {
+          member->Quantiles(t.next_obs, member_quantiles_);
+          for (int b = 0; b < num_actions_; ++b) {
+            lib[b] = std::max(
+                lib[b], risk_values_.RiskValue(
+                            std::span<const double>(
+                                member_quantiles_.data() + b * block_size,
+                                block_size),
+                            w_));
+          }
         }
+      }
+      for (int b = 0; b < num_actions_; ++b) {
+        values[b] = std::max(values[b], lib[b]);
       }
     }
     int best_action = 0;

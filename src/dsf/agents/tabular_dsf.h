@@ -132,6 +132,7 @@ class TabularDsfLearner final : public Learner {
   std::vector<const Policy*> library_;        // UseLibrary's members
   std::vector<double> member_quantiles_;      // [A*N*D] scratch
   std::vector<double> action_values_;         // [A] scratch
+  std::vector<double> library_values_;        // [S*A] per state on first use
 };
 
 }  // namespace dsf

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "dsf/agents/policy_io.h"
@@ -98,6 +99,9 @@ TabularSfLearner::TabularSfLearner(const TabularSfConfig& config,
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
+  if (config.replay.per_step > 0) {
+    replay_ = std::make_unique<TabularReplay>(config.replay, feature_dim_);
+  }
 }
 
 void TabularSfLearner::UseLibrary(std::span<const Policy* const> library) {
@@ -111,6 +115,9 @@ void TabularSfLearner::BeginTask(std::span<const double> w) {
   current_ = std::make_unique<TabularSfPolicy>(
       num_states_, num_actions_, feature_dim_, w_, config_.init);
   counts_.assign(pairs, 0);
+  if (gpi_target_ && !library_.empty()) {
+    library_q_.assign(pairs, std::numeric_limits<double>::quiet_NaN());
+  }
 }
 
 const Policy& TabularSfLearner::Current() const { return current_policy(); }
@@ -131,41 +138,71 @@ void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
   DSF_CHECK_MSG(s >= 0 && s < num_states_, "state " << s << " out of range");
   DSF_CHECK_MSG(t.action >= 0 && t.action < num_actions_,
                 "action " << t.action << " out of range");
+  const int s2 = t.next_obs.state;
+  DSF_CHECK_MSG(t.terminated || (s2 >= 0 && s2 < num_states_),
+                "next state " << s2 << " out of range");
+  const double td = Update(s, t.action, t.phi, s2, t.terminated, t.next_obs);
+  if (replay_ == nullptr) return;
+
+  // store the step with its |δᵀw|, then replay (SFOLS reference)
+  replay_->Add(s, t.action, t.phi, t.terminated ? s : s2, t.terminated, td);
+  for (int k = 0; k < config_.replay.per_step; ++k) {
+    const int64_t i = replay_->Sample(rng);
+    replayed_next_.state = replay_->next_state(i);
+    const double delta =
+        Update(replay_->state(i), replay_->action(i), replay_->phi(i),
+               replay_->next_state(i), replay_->terminated(i), replayed_next_);
+    replay_->SetPriority(i, delta);
+  }
+}
+
+double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
+                                int s2, bool terminated,
+                                const Observation& next_obs) {
   const int d = feature_dim_;
   double* psi = current_->mutable_psi_table().data();
-  const size_t sa = static_cast<size_t>(s) * num_actions_ + t.action;
+  const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
   double* row = psi + sa * d;  // [D] ψ(s, a)
   const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
+  const double* w = w_.data();
+  double td = 0.0;  // δᵀw
 
   // Terminal: the target is φ alone (no bootstrap).
-  if (t.terminated) {
-    for (int i = 0; i < d; ++i) row[i] += alpha * (t.phi[i] - row[i]);
-    return;
+  if (terminated) {
+    for (int i = 0; i < d; ++i) {
+      const double delta = phi[i] - row[i];
+      td += delta * w[i];
+      row[i] += alpha * delta;
+    }
+    return td;
   }
 
   // a' = argmax_b q(b), lowest index among ties, with q(b) = ψ(s', b)ᵀw;
   // with the GPI target q(b) = max over the library and this policy of
   // ψ_i(s', b)ᵀw, the action GpiArgmax picks
-  const int s2 = t.next_obs.state;
-  DSF_CHECK_MSG(s2 >= 0 && s2 < num_states_,
-                "next state " << s2 << " out of range");
   const double* next = psi + static_cast<size_t>(s2) * num_actions_ * d;
-  const double* w = w_.data();
   double* q = action_q_.data();  // [A]
   for (int b = 0; b < num_actions_; ++b) {
     const double* cand = next + static_cast<size_t>(b) * d;
     q[b] = 0.0;
     for (int i = 0; i < d; ++i) q[b] += cand[i] * w[i];
   }
-  if (gpi_target_) {
-    for (const Policy* member : library_) {
-      member->Psi(t.next_obs, member_psi_);
-      for (int b = 0; b < num_actions_; ++b) {
-        double v = 0.0;
-        for (int i = 0; i < d; ++i) v += member_psi_[b * d + i] * w[i];
-        q[b] = std::max(q[b], v);
+  if (gpi_target_ && !library_.empty()) {
+    // max_i ψ_i(s', b)ᵀw of the library: frozen during the task, so each
+    // state's row is computed once (NaN: not yet) and read from then on
+    double* lib = library_q_.data() + static_cast<size_t>(s2) * num_actions_;
+    if (std::isnan(lib[0])) {
+      for (int b = 0; b < num_actions_; ++b) lib[b] = -INFINITY;
+      for (const Policy* member : library_) {
+        member->Psi(next_obs, member_psi_);
+        for (int b = 0; b < num_actions_; ++b) {
+          double v = 0.0;
+          for (int i = 0; i < d; ++i) v += member_psi_[b * d + i] * w[i];
+          lib[b] = std::max(lib[b], v);
+        }
       }
     }
+    for (int b = 0; b < num_actions_; ++b) q[b] = std::max(q[b], lib[b]);
   }
   int best_action = 0;
   for (int b = 1; b < num_actions_; ++b) {
@@ -175,14 +212,28 @@ void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
 
   // ψ(s,a) += α [φ + γ ψ(s', a') − ψ(s,a)], read before write (s' may be s).
   for (int i = 0; i < d; ++i) {
-    const double target = t.phi[i] + gamma_ * best[i];
-    row[i] += alpha * (target - row[i]);
+    const double delta = phi[i] + gamma_ * best[i] - row[i];
+    td += delta * w[i];
+    row[i] += alpha * delta;
   }
+  return td;
 }
 
 std::unique_ptr<Policy> TabularSfLearner::FinishTask() {
   DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
   return std::move(current_);
+}
+
+// Checkpoints are taken between tasks (docs/design.md §9), when the buffer
+// is the learner's whole state: the policies hold the tables.
+Status TabularSfLearner::SaveState(std::ostream& out) const {
+  if (replay_ == nullptr) return Status::Ok();
+  return replay_->Save(out);
+}
+
+Status TabularSfLearner::RestoreState(std::istream& in) {
+  if (replay_ == nullptr) return Status::Ok();
+  return replay_->Restore(in);
 }
 
 }  // namespace dsf

@@ -15,6 +15,7 @@
 #include "dsf/agents/learner.h"
 #include "dsf/agents/policy.h"
 #include "dsf/agents/table_buffer.h"
+#include "dsf/agents/tabular_replay.h"
 #include "dsf/agents/tabular_sf_config.h"
 #include "dsf/core/status.h"
 
@@ -76,8 +77,9 @@ double StepSize(double lr, double lr_power, int64_t n);
 // The tabular SF learner: ψ(s,a) ← ψ(s,a) + α_n [φ + γ(1−term) ψ(s', a') −
 // ψ(s,a)] with a' = argmax_b ψ(s', b)ᵀw (lowest index among ties), or with
 // target_action = "gpi" the GPI action at s' over the library and this
-// policy (GpiArgmax's ties), and γ the environment's discount. Observe
-// allocates nothing.
+// policy (GpiArgmax's ties), and γ the environment's discount. With
+// replay.per_step = k each step is stored and followed by k updates from
+// stored transitions (agents/tabular_replay.h). Observe allocates nothing.
 class TabularSfLearner final : public Learner {
  public:
   // REQUIRES: spec.num_states > 0 (a tabular environment).
@@ -88,6 +90,12 @@ class TabularSfLearner final : public Learner {
   const Policy& Current() const override;
   void Observe(const Transition& t, Rng& rng) override;
   std::unique_ptr<Policy> FinishTask() override;
+  // With replay: the buffer (shared by every task); else nothing.
+  Status SaveState(std::ostream& out) const override;
+  Status RestoreState(std::istream& in) override;
+
+  // The replay buffer, or nullptr without replay.
+  const TabularReplay* replay() const { return replay_.get(); }
 
   // The policy being learned (its ψ table). REQUIRES: inside a task.
   const TabularSfPolicy& current_policy() const;
@@ -109,6 +117,16 @@ class TabularSfLearner final : public Learner {
   std::vector<const Policy*> library_;       // UseLibrary's members
   std::vector<double> member_psi_;           // [A*D] scratch
   std::vector<double> action_q_;             // [A] scratch
+  // [S*A] the library's GPI value max_i ψ_i(s, b)ᵀw, per state on first
+  // use (NaN before): the library and w do not change within a task
+  std::vector<double> library_q_;
+  std::unique_ptr<TabularReplay> replay_;    // replay.per_step > 0
+  Observation replayed_next_;                // s' of a replayed transition
+
+  // One TD update of ψ(s, a) from (s, a, φ, s', terminated); next_obs is
+  // s' as the library's policies read it. Returns δᵀw before the update.
+  double Update(int s, int a, std::span<const double> phi, int s2,
+                bool terminated, const Observation& next_obs);
 };
 
 }  // namespace dsf

@@ -20,6 +20,11 @@ void TabularSfConfig::Fields(FieldVisitor& v) {
                    "this policy, bootstrapping from this policy's ψ(s', a') "
                    "(SFOLS reference: gpi)",
            .choices = {"own", "gpi"}});
+  v.BeginSection("replay",
+                 "replayed updates from past transitions (SFOLS reference: "
+                 "5 per step, prioritized)");
+  replay.Fields(v);
+  v.EndSection();
 }
 
 }  // namespace dsf

@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "dsf/agents/tabular_replay.h"
 #include "dsf/core/fields.h"
 
 namespace dsf {
@@ -20,6 +21,9 @@ struct TabularSfConfig {
   // "gpi" = the GPI action at s' over the library and this policy (the
   // SFOLS reference), bootstrapping from this policy's ψ(s', a').
   std::string target_action = "own";
+  // Replayed updates from a buffer of past transitions (the SFOLS
+  // reference: 5 per step, prioritized by max(|δᵀw|, 0.01)).
+  TabularReplayConfig replay;
   void Fields(FieldVisitor& v);
 };
 

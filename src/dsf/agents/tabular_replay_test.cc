@@ -1,0 +1,132 @@
+#include "dsf/agents/tabular_replay.h"
+
+#include <gtest/gtest.h>
+
+#include <sstream>
+#include <vector>
+
+#include "dsf/agents/tabular_sf.h"
+#include "dsf/agents/test_util.h"
+
+namespace dsf {
+namespace {
+
+using testing::State;
+using testing::TinySpec;
+
+TabularReplayConfig Config(int64_t capacity, bool prioritized) {
+  TabularReplayConfig c;
+  c.per_step = 1;
+  c.capacity = capacity;
+  c.prioritized = prioritized;
+  return c;
+}
+
+TEST(TabularReplay, SamplesInProportionToTheFlooredPriorities) {
+  TabularReplay replay(Config(8, true), 1);
+  const std::vector<double> phi = {0.0};
+  replay.Add(0, 0, phi, 1, false, -3.0);   // |δᵀw| = 3
+  replay.Add(1, 0, phi, 2, false, 0.001);  // floored to 0.01
+  replay.Add(2, 0, phi, 0, false, 1.0);
+  EXPECT_EQ(replay.priority(0), 3.0);
+  EXPECT_EQ(replay.priority(1), 0.01);
+  // P = (3, 0.01, 1) / 4.01; 40,000 draws: sd of each count ≤ 100
+  Rng rng(7);
+  int counts[3] = {0, 0, 0};
+  for (int k = 0; k < 40000; ++k) ++counts[replay.Sample(rng)];
+  EXPECT_NEAR(counts[0], 40000 * 3 / 4.01, 500);
+  EXPECT_NEAR(counts[1], 40000 * 0.01 / 4.01, 50);
+  EXPECT_NEAR(counts[2], 40000 * 1 / 4.01, 500);
+}
+
+TEST(TabularReplay, IsARingThatSamplesUniformlyWhenNotPrioritized) {
+  TabularReplay replay(Config(2, false), 2);
+  const std::vector<double> a = {1, 2}, b = {3, 4}, c = {5, 6};
+  replay.Add(0, 1, a, 1, false, 0);
+  replay.Add(1, 0, b, 2, true, 0);
+  replay.Add(2, 1, c, 0, false, 0);  // overwrites slot 0
+  EXPECT_EQ(replay.size(), 2);
+  EXPECT_EQ(replay.state(0), 2);
+  EXPECT_EQ(replay.phi(0)[1], 6.0);
+  EXPECT_TRUE(replay.terminated(1));
+  Rng rng(1);
+  int zeros = 0;
+  for (int k = 0; k < 10000; ++k) zeros += replay.Sample(rng) == 0;
+  EXPECT_NEAR(zeros, 5000, 250);  // Binomial(10000, 1/2): sd 50
+}
+
+TEST(TabularReplay, RestoredBufferSamplesTheSame) {
+  TabularReplay replay(Config(16, true), 1);
+  for (int i = 0; i < 10; ++i) {
+    replay.Add(i, i % 2, std::vector<double>{0.1 * i}, i + 1, i == 9, i);
+  }
+  std::stringstream bytes;
+  ASSERT_TRUE(replay.Save(bytes).ok());
+  TabularReplay restored(Config(16, true), 1);
+  ASSERT_TRUE(restored.Restore(bytes).ok());
+  Rng a(3), b(3);
+  for (int k = 0; k < 100; ++k) EXPECT_EQ(replay.Sample(a), restored.Sample(b));
+  TabularReplay other(Config(32, true), 1);
+  std::stringstream again;
+  ASSERT_TRUE(replay.Save(again).ok());
+  EXPECT_NE(other.Restore(again).message().find("another config"),
+            std::string::npos);
+}
+
+// One step with one replay, by hand: a terminal transition with φ = (1, 0)
+// from ψ = 0 at α = 0.5 (w = (0.6, 0.4)). The live update gives ψ = (0.5, 0)
+// with δᵀw = 0.6; the buffer holds only that transition, so the replay
+// updates it again: ψ = (0.75, 0), and its priority becomes |δᵀw| =
+// 0.5·0.6 = 0.3.
+TEST(TabularSfLearner, ReplaysAStoredTransitionAfterEachStep) {
+  TabularSfConfig config;
+  config.lr = 0.5;
+  config.replay = Config(4, true);
+  TabularSfLearner learner(config, TinySpec(2, 2, 2, 0.9));
+  learner.BeginTask(std::vector<double>{0.6, 0.4});
+  Rng rng(0);
+  const std::vector<double> phi = {1.0, 0.0};
+  learner.Observe({State(0), 1, phi, State(1), true}, rng);
+  const auto row = learner.current_policy().StateRow(0);
+  EXPECT_DOUBLE_EQ(row[2], 0.75);
+  EXPECT_DOUBLE_EQ(row[3], 0.0);
+  ASSERT_NE(learner.replay(), nullptr);
+  EXPECT_EQ(learner.replay()->size(), 1);
+  EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.3);
+}
+
+TEST(TabularSfLearner, ReplayStateResumesBitForBit) {
+  // two tasks on a 4-state MDP of random transitions; the second task from
+  // a learner restored after the first equals the uninterrupted one
+  TabularSfConfig config;
+  config.replay = Config(64, true);
+  config.replay.per_step = 3;
+  const EnvSpec spec = TinySpec(4, 2, 2, 0.9);
+  const auto run_task = [&](TabularSfLearner& learner, Rng& rng,
+                            std::vector<double> w) {
+    learner.BeginTask(w);
+    for (int k = 0; k < 200; ++k) {
+      const int s = rng.UniformInt(4), a = rng.UniformInt(2);
+      const int s2 = rng.UniformInt(4);
+      const std::vector<double> phi = {rng.Uniform(), rng.Uniform()};
+      learner.Observe({State(s), a, phi, State(s2), k % 17 == 16}, rng);
+    }
+    const std::unique_ptr<Policy> policy = learner.FinishTask();
+    const auto* table = static_cast<const TabularSfPolicy*>(policy.get());
+    return std::vector<double>(table->psi_table().begin(),
+                               table->psi_table().end());
+  };
+  TabularSfLearner first(config, spec);
+  Rng rng(11);
+  run_task(first, rng, {1.0, 0.0});
+  std::stringstream state;
+  ASSERT_TRUE(first.SaveState(state).ok());
+  TabularSfLearner restored(config, spec);
+  ASSERT_TRUE(restored.RestoreState(state).ok());
+  Rng rng_copy = rng;
+  EXPECT_EQ(run_task(first, rng, {0.3, 0.7}),
+            run_task(restored, rng_copy, {0.3, 0.7}));
+}
+
+}  // namespace
+}  // namespace dsf
