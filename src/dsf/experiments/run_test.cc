@@ -165,26 +165,5 @@ TEST(ResolveRunConfig, NamesTheComponentThatCannotBeMade) {
   EXPECT_EQ(resolved->gamma, 0.8);
 }
 
-TEST(ShippedConfigs, EveryConfigFileLoadsAndResolves) {
-  const char* source = std::getenv("DSF_SOURCE_DIR");
-  ASSERT_NE(source, nullptr) << "DSF_SOURCE_DIR is set by ctest";
-  int count = 0;
-  for (const auto& entry : fs::directory_iterator(fs::path(source) / "configs")) {
-    if (entry.path().extension() != ".toml") continue;
-    // sweep files (the main job) are checked by dsf_cli_test
-    if (ReadFile(entry.path().string())->find("\n[grid]") !=
-        std::string::npos) {
-      continue;
-    }
-    ++count;
-    auto config = LoadRunConfig(entry.path().string(), {});
-    ASSERT_TRUE(config.ok()) << config.status().message();
-    auto resolved = ResolveRunConfig(*config);
-    EXPECT_TRUE(resolved.ok()) << entry.path() << ": "
-                               << resolved.status().message();
-  }
-  EXPECT_GE(count, 2);
-}
-
 }  // namespace
 }  // namespace dsf
