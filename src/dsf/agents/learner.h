@@ -34,6 +34,10 @@ struct Transition {
   std::span<const double> phi;  // [D]
   const Observation& next_obs;
   bool terminated;              // true: no bootstrap from next_obs
+  // The library member whose value attained the (D)GPI choice of this
+  // action (an index into UseLibrary's members); -1 when the action was
+  // exploratory or the policy being learned attained it.
+  int gpi_policy = -1;
 };
 
 class Learner {
@@ -61,10 +65,16 @@ class Learner {
   // The library the next task trains beside (TrainTask calls it before
   // BeginTask): learners whose TD target takes the (D)GPI action over the
   // library (`target_action = "gpi"` of the tabular learners) read its
-  // members during Observe. The default ignores it; the deep learners keep
-  // copies of their own finished networks instead. The policies outlive the
-  // task.
-  virtual void UseLibrary(std::span<const Policy* const> library) {}
+  // members during Observe, and the tabular SF learner with
+  // `update_library` also updates the member that attained a step's GPI
+  // choice (Transition::gpi_policy). The default ignores it; the deep
+  // learners keep copies of their own finished networks instead. The
+  // policies outlive the task.
+  virtual void UseLibrary(std::span<Policy* const> library) {}
+
+  // The members (indices into UseLibrary's) this task has changed so far;
+  // the outer loop writes their policy files again. Empty by default.
+  virtual std::vector<int> ChangedLibraryMembers() const { return {}; }
 
   // One learning step from one transition.
   virtual void Observe(const Transition& t, Rng& rng) = 0;

@@ -140,6 +140,17 @@ const std::vector<LearnerEntry>& Registry() {
        .fields = [](LearnerConfig& c,
                     FieldVisitor& v) { c.tabular_sf.Fields(v); },
        .needs_states = true,
+       .validate =
+           [](const LearnerConfig& c) {
+             if (c.tabular_sf.update_library && c.tabular_sf.lr_power != 0) {
+               return Status::InvalidArgument(
+                   "learner.tabular_sf.update_library = true updates earlier "
+                   "policies with the constant step size lr, so it needs "
+                   "learner.tabular_sf.lr_power = 0 (it is " +
+                   std::to_string(c.tabular_sf.lr_power) + ")");
+             }
+             return Status::Ok();
+           },
        .footprint =
            [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
              SfTableFootprint(c, spec, f);

@@ -275,7 +275,7 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   SortQuantileColumns(pred, n, d);
 }
 
-void TabularDsfLearner::UseLibrary(std::span<const Policy* const> library) {
+void TabularDsfLearner::UseLibrary(std::span<Policy* const> library) {
   for (const Policy* member : library) {
     // the members' quantiles are valued at this learner's fractions
     DSF_CHECK_MSG(!gpi_target_ || (member->NumQuantiles() == num_quantiles_ &&

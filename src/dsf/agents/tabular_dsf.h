@@ -94,7 +94,7 @@ class TabularDsfLearner final : public Learner {
   TabularDsfLearner(const TabularDsfConfig& config, const EnvSpec& spec,
                     const RiskOperator& risk);
 
-  void UseLibrary(std::span<const Policy* const> library) override;
+  void UseLibrary(std::span<Policy* const> library) override;
   void BeginTask(std::span<const double> w) override;
   const Policy& Current() const override;
   void Observe(const Transition& t, Rng& rng) override;

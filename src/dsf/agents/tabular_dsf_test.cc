@@ -263,8 +263,8 @@ TEST(TabularDsfLearner, GpiTargetTakesTheLibrarysActionAndThisPolicysD) {
   std::vector<double> member_table(3 * 2 * 1 * 2, 0.0);
   member_table[(1 * 2 + 0) * 2 + 1] = 0.729;
   member_table[(1 * 2 + 1) * 2 + 1] = 0.9;
-  const TabularDsfPolicy member(3, 2, 2, 1, {0.0, 1.0}, member_table);
-  const std::vector<const Policy*> library = {&member};
+  TabularDsfPolicy member(3, 2, 2, 1, {0.0, 1.0}, member_table);
+  const std::vector<Policy*> library = {&member};
   const std::vector<double> w = {0.3, 0.7};
   const std::vector<double> phi = {0.0, 0.0};
   for (const std::string target : {"own", "gpi"}) {

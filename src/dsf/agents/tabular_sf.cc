@@ -104,8 +104,63 @@ TabularSfLearner::TabularSfLearner(const TabularSfConfig& config,
   }
 }
 
-void TabularSfLearner::UseLibrary(std::span<const Policy* const> library) {
+void TabularSfLearner::UseLibrary(std::span<Policy* const> library) {
   library_.assign(library.begin(), library.end());
+  writable_.clear();
+  for (Policy* member : library) {
+    auto* table = dynamic_cast<TabularSfPolicy*>(member);
+    const bool fits = table != nullptr &&
+                      table->num_states() == num_states_ &&
+                      table->NumActions() == num_actions_ &&
+                      table->FeatureDim() == feature_dim_;
+    writable_.push_back(fits ? table : nullptr);
+  }
+  changed_.assign(library.size(), 0);
+}
+
+std::vector<int> TabularSfLearner::ChangedLibraryMembers() const {
+  std::vector<int> out;
+  for (size_t i = 0; i < changed_.size(); ++i) {
+    if (changed_[i]) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
+void TabularSfLearner::UpdateMember(int i, const Transition& t) {
+  TabularSfPolicy* member = writable_[i];
+  if (member == nullptr) return;
+  const int d = feature_dim_;
+  const std::span<const double> wi = member->Task();
+  double* psi = member->mutable_psi_table().data();
+  double* row =
+      psi + (static_cast<size_t>(t.obs.state) * num_actions_ + t.action) * d;
+  const double alpha = config_.lr;  // update_library needs lr_power = 0
+  if (t.terminated) {
+    for (int k = 0; k < d; ++k) row[k] += alpha * (t.phi[k] - row[k]);
+  } else {
+    // a'_i = argmax_b ψ_i(s', b)ᵀw_i, lowest index among ties
+    const double* next =
+        psi + static_cast<size_t>(t.next_obs.state) * num_actions_ * d;
+    int best = 0;
+    double best_q = -INFINITY;
+    for (int b = 0; b < num_actions_; ++b) {
+      double q = 0.0;
+      for (int k = 0; k < d; ++k) q += next[b * d + k] * wi[k];
+      if (q > best_q) {
+        best_q = q;
+        best = b;
+      }
+    }
+    for (int k = 0; k < d; ++k) {
+      row[k] += alpha * (t.phi[k] + gamma_ * next[best * d + k] - row[k]);
+    }
+  }
+  changed_[i] = 1;
+  // the library's cached GPI values of s no longer hold
+  if (!library_q_.empty()) {
+    library_q_[static_cast<size_t>(t.obs.state) * num_actions_] =
+        std::numeric_limits<double>::quiet_NaN();
+  }
 }
 
 void TabularSfLearner::BeginTask(std::span<const double> w) {
@@ -142,6 +197,10 @@ void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
   DSF_CHECK_MSG(t.terminated || (s2 >= 0 && s2 < num_states_),
                 "next state " << s2 << " out of range");
   const double td = Update(s, t.action, t.phi, s2, t.terminated, t.next_obs);
+  if (config_.update_library && t.gpi_policy >= 0 &&
+      t.gpi_policy < static_cast<int>(writable_.size())) {
+    UpdateMember(t.gpi_policy, t);
+  }
   if (replay_ == nullptr) return;
 
   // store the step with its |δᵀw|, then replay (SFOLS reference)

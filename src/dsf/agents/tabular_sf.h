@@ -85,11 +85,12 @@ class TabularSfLearner final : public Learner {
   // REQUIRES: spec.num_states > 0 (a tabular environment).
   TabularSfLearner(const TabularSfConfig& config, const EnvSpec& spec);
 
-  void UseLibrary(std::span<const Policy* const> library) override;
+  void UseLibrary(std::span<Policy* const> library) override;
   void BeginTask(std::span<const double> w) override;
   const Policy& Current() const override;
   void Observe(const Transition& t, Rng& rng) override;
   std::unique_ptr<Policy> FinishTask() override;
+  std::vector<int> ChangedLibraryMembers() const override;
   // With replay: the buffer (shared by every task); else nothing.
   Status SaveState(std::ostream& out) const override;
   Status RestoreState(std::istream& in) override;
@@ -115,6 +116,10 @@ class TabularSfLearner final : public Learner {
   std::vector<int64_t> counts_;              // [S*A]
   bool gpi_target_;                          // target_action == "gpi"
   std::vector<const Policy*> library_;       // UseLibrary's members
+  // update_library: the members this learner can update (tabular SF
+  // policies; nullptr for others) and which it has changed in this task
+  std::vector<TabularSfPolicy*> writable_;
+  std::vector<char> changed_;
   std::vector<double> member_psi_;           // [A*D] scratch
   std::vector<double> action_q_;             // [A] scratch
   // [S*A] the library's GPI value max_i ψ_i(s, b)ᵀw, per state on first
@@ -122,6 +127,9 @@ class TabularSfLearner final : public Learner {
   std::vector<double> library_q_;
   std::unique_ptr<TabularReplay> replay_;    // replay.per_step > 0
   Observation replayed_next_;                // s' of a replayed transition
+
+  // update_library: member i's own update from the transition.
+  void UpdateMember(int i, const Transition& t);
 
   // One TD update of ψ(s, a) from (s, a, φ, s', terminated); next_obs is
   // s' as the library's policies read it. Returns δᵀw before the update.

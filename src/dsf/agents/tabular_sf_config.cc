@@ -20,6 +20,12 @@ void TabularSfConfig::Fields(FieldVisitor& v) {
                    "this policy, bootstrapping from this policy's ψ(s', a') "
                    "(SFOLS reference: gpi)",
            .choices = {"own", "gpi"}});
+  v.Field("update_library", update_library,
+          {.help = "when the GPI action of a step came from an earlier "
+                   "policy of the library, update that policy's ψ(s, a) "
+                   "too, with the same transition under its own task's "
+                   "target and step size lr (SFOLS reference: true; needs "
+                   "lr_power = 0)"});
   v.BeginSection("replay",
                  "replayed updates from past transitions (SFOLS reference: "
                  "5 per step, prioritized)");

@@ -21,6 +21,9 @@ struct TabularSfConfig {
   // "gpi" = the GPI action at s' over the library and this policy (the
   // SFOLS reference), bootstrapping from this policy's ψ(s', a').
   std::string target_action = "own";
+  // Also update the library member that attained a step's GPI choice, with
+  // the same transition under its own task (the SFOLS reference).
+  bool update_library = false;
   // Replayed updates from a buffer of past transitions (the SFOLS
   // reference: 5 per step, prioritized by max(|δᵀw|, 0.01)).
   TabularReplayConfig replay;

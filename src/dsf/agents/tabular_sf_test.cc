@@ -178,8 +178,8 @@ TEST(TabularSfLearner, GpiTargetTakesTheLibrarysActionAndThisPolicysPsi) {
   std::vector<double> member_psi(3 * 2 * 2, 0.0);
   member_psi[(1 * 2 + 0) * 2 + 1] = 0.729;
   member_psi[(1 * 2 + 1) * 2 + 1] = 0.9;
-  const TabularSfPolicy member(3, 2, 2, {0.0, 1.0}, member_psi);
-  const std::vector<const Policy*> library = {&member};
+  TabularSfPolicy member(3, 2, 2, {0.0, 1.0}, member_psi);
+  const std::vector<Policy*> library = {&member};
   const std::vector<double> w = {0.3, 0.7};
   const std::vector<double> phi = {0.0, 0.0};
   for (const std::string target : {"own", "gpi"}) {
@@ -220,6 +220,43 @@ TEST(TabularSfLearner, GpiTargetWithAnEmptyLibraryIsTheOwnTarget) {
     rows[target == "gpi"].assign(t.begin(), t.end());
   }
   EXPECT_EQ(rows[0], rows[1]);
+}
+
+// update_library on the 3-state chain: the step 0 --right--> 1 (φ = 0) had
+// its GPI action from library member 0, whose task is w_0 = (0, 1) and
+// whose ψ_0(1, ·) is left (0, 0.729), right (0, 0.9). Its own target takes
+// a' = right (0.9 > 0.729 under w_0): 0.9 · (0, 0.9) = (0, 0.81), so at
+// α = 0.5 its ψ_0(0, right) goes from 0 to (0, 0.405), and it is reported
+// changed. Without the option, or when this policy attained the choice
+// (gpi_policy = -1), the member stays as it was.
+TEST(TabularSfLearner, UpdatesTheLibraryMemberThatAttainedTheGpiChoice) {
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  const std::vector<double> phi = {0.0, 0.0};
+  for (const bool update : {true, false}) {
+    for (const int chosen : {0, -1}) {
+      std::vector<double> member_psi(3 * 2 * 2, 0.0);
+      member_psi[(1 * 2 + 0) * 2 + 1] = 0.729;
+      member_psi[(1 * 2 + 1) * 2 + 1] = 0.9;
+      TabularSfPolicy member(3, 2, 2, {0.0, 1.0}, member_psi);
+      TabularSfConfig config;
+      config.lr = 0.5;
+      config.update_library = update;
+      TabularSfLearner learner(config, spec);
+      learner.UseLibrary(std::vector<Policy*>{&member});
+      learner.BeginTask(std::vector<double>{0.3, 0.7});
+      Rng rng(0);
+      Transition t{State(0), 1, phi, State(1), false};
+      t.gpi_policy = chosen;
+      learner.Observe(t, rng);
+      const auto row = member.StateRow(0);
+      SCOPED_TRACE(::testing::Message() << update << " " << chosen);
+      const bool changed = update && chosen == 0;
+      EXPECT_DOUBLE_EQ(row[2], 0.0);
+      EXPECT_DOUBLE_EQ(row[3], changed ? 0.405 : 0.0);
+      EXPECT_EQ(learner.ChangedLibraryMembers(),
+                changed ? std::vector<int>{0} : std::vector<int>{});
+    }
+  }
 }
 
 }  // namespace

@@ -21,6 +21,13 @@ std::vector<const Policy*> Library::Members() const {
   return out;
 }
 
+std::vector<Policy*> Library::MutableMembers() {
+  std::vector<Policy*> out;
+  out.reserve(policies_.size());
+  for (const std::unique_ptr<Policy>& p : policies_) out.push_back(p.get());
+  return out;
+}
+
 GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
                     int num_actions) {
   DSF_CHECK_GT(num_policies, 0);

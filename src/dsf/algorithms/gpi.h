@@ -26,6 +26,9 @@ class Library {
   const Policy& at(int i) const { return *policies_[i]; }
   // Non-owning views of every member, in order.
   std::vector<const Policy*> Members() const;
+  // The same, writable: for a learner that updates earlier members while
+  // it trains (Learner::UseLibrary, the tabular `update_library`).
+  std::vector<Policy*> MutableMembers();
 
  private:
   std::vector<std::unique_ptr<Policy>> policies_;

@@ -65,7 +65,7 @@ Status TrainTaskConfig::Validate() const {
 }
 
 TrainTaskResult TrainTask(Environment& env, Learner& learner,
-                          const Library& library, std::span<const double> w,
+                          Library& library, std::span<const double> w,
                           const RiskOperator& risk,
                           const TrainTaskConfig& config, Rng& rng,
                           const std::function<void(const TrainProgress&)>&
@@ -73,8 +73,8 @@ TrainTaskResult TrainTask(Environment& env, Learner& learner,
   const EnvSpec& spec = env.Spec();
   DSF_CHECK_EQ(w.size(), static_cast<size_t>(spec.feature_dim));
   TrainTaskResult result;
+  learner.UseLibrary(library.MutableMembers());
   const std::vector<const Policy*> members = library.Members();
-  learner.UseLibrary(members);
   learner.BeginTask(w);
   if (!learner.LearnsFromExperience()) return result;
 
@@ -104,20 +104,27 @@ TrainTaskResult TrainTask(Environment& env, Learner& learner,
   for (int64_t step = 0; step < config.steps; ++step) {
     // Lines 5-7: ε-greedy on the (D)GPI action.
     int action;
+    int chosen = -1;  // the library member attaining the GPI choice
     const double epsilon = config.EpsilonAt(step);
     if (epsilon > 0.0 && rng.Bernoulli(epsilon)) {
       action = rng.UniformInt(spec.num_actions);
     } else {
       const Policy& acting = learner.ActingPolicy(rng);
+      GpiChoice choice;
       if (&acting == &learner.Current()) {
         // one (D)GPI set, library + Current(): a network library is one
         // batched call that re-copies only the learner's changed slot
         policies.back() = &acting;
-        action = gpi.Choose(policies, current.obs, w, risk).action;
+        choice = gpi.Choose(policies, current.obs, w, risk);
       } else {
         // IQN: the library at its midpoints (batched, its stack untouched),
         // the policy being learned apart at its fresh fractions
-        action = gpi.Choose(members, acting, current.obs, w, risk).action;
+        choice = gpi.Choose(members, acting, current.obs, w, risk);
+      }
+      action = choice.action;
+      // the policy being learned is the last of both sets
+      if (choice.policy < static_cast<int>(members.size())) {
+        chosen = choice.policy;
       }
     }
 
@@ -125,7 +132,7 @@ TrainTaskResult TrainTask(Environment& env, Learner& learner,
     // step is passed as non-terminal, so the learner bootstraps through it.
     env.Step(action, &next);
     learner.Observe(Transition{current.obs, action, next.phi, next.obs,
-                               next.terminated},
+                               next.terminated, chosen},
                     rng);
     double reward = 0.0;
     for (int i = 0; i < d; ++i) reward += next.phi[i] * w[i];

@@ -58,10 +58,12 @@ struct TrainTaskResult {
 
 // Runs Algorithm 1 for task w: BeginTask, `steps` transitions fed to
 // Observe, progress every log_every steps. All randomness (ε, exploratory
-// actions, resets, the learner's draws, acting fractions) comes from rng. Does not call FinishTask. With a
-// learner that does not learn from experience it only calls BeginTask.
+// actions, resets, the learner's draws, acting fractions) comes from rng.
+// Does not call FinishTask. With a learner that does not learn from
+// experience it only calls BeginTask. The library is handed to the learner
+// (Learner::UseLibrary), which may update its members.
 TrainTaskResult TrainTask(Environment& env, Learner& learner,
-                          const Library& library, std::span<const double> w,
+                          Library& library, std::span<const double> w,
                           const RiskOperator& risk,
                           const TrainTaskConfig& config, Rng& rng,
                           const std::function<void(const TrainProgress&)>&

@@ -74,6 +74,7 @@ class RecordingLearner final : public Learner {
     int state, action, next_state;
     double phi;
     bool terminated;
+    int gpi_policy;
   };
   void BeginTask(std::span<const double> w) override {
     ++begun;
@@ -84,10 +85,10 @@ class RecordingLearner final : public Learner {
   const Policy& Current() const override { return *policy_; }
   void Observe(const Transition& t, Rng& rng) override {
     seen.push_back({t.obs.state, t.action, t.next_obs.state, t.phi[0],
-                    t.terminated});
+                    t.terminated, t.gpi_policy});
   }
   std::unique_ptr<Policy> FinishTask() override { return std::move(policy_); }
-  void UseLibrary(std::span<const Policy* const> library) override {
+  void UseLibrary(std::span<Policy* const> library) override {
     EXPECT_EQ(begun, 0) << "UseLibrary after BeginTask";
     library_seen.assign(library.begin(), library.end());
   }
@@ -224,6 +225,29 @@ TEST(TrainTask, HandsTheLibraryToTheLearnerBeforeTheTask) {
             config, rng);
   ASSERT_EQ(learner.library_seen.size(), 1u);
   EXPECT_EQ(learner.library_seen[0], &library.at(0));
+}
+
+TEST(TrainTask, NamesTheLibraryMemberThatAttainedTheGreedyChoice) {
+  // the learner's ψ(s, ·) = (1, 0); a library member's (2, 0) beats it at
+  // every state, so each greedy step's choice comes from member 0, and with
+  // ε = 1 no step is greedy
+  ChainEnv env;
+  Library library;
+  library.Add(std::make_unique<TabularSfPolicy>(
+      3, 2, 1, std::vector<double>{1.0},
+      std::vector<double>{2, 0, 2, 0, 2, 0}));
+  for (const double epsilon : {0.0, 1.0}) {
+    RecordingLearner learner;
+    TrainTaskConfig config;
+    config.steps = 20;
+    config.epsilon = epsilon;
+    Rng rng(2);
+    TrainTask(env, learner, library, std::vector<double>{1.0}, Neutral(),
+              config, rng);
+    for (const auto& s : learner.seen) {
+      EXPECT_EQ(s.gpi_policy, epsilon == 0.0 ? 0 : -1);
+    }
+  }
 }
 
 TEST(TrainTask, OnlyBeginsTheTaskOfTheExactLearner) {

@@ -267,6 +267,20 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
       TrainTask(*run.train_env, *run.c.learner, run.library, w, *run.c.risk,
                 rc.train, train_rng, on_progress);
   console.EndProgress();
+  // Members the learner updated while it trained (the tabular
+  // update_library) get new policy files, under new names so that the
+  // previous state.json and its files stay intact until the new one is in
+  // place; the old files go after it.
+  std::vector<std::string> replaced_files;
+  for (const int i : run.c.learner->ChangedLibraryMembers()) {
+    std::string& file = run.done.policy_files[i];
+    if (file.empty()) continue;  // an exact member: solved again on resume
+    replaced_files.push_back(file);
+    file = "policy_" + std::to_string(i) + "_" + std::to_string(k) + ".bin";
+    DSF_RETURN_IF_ERROR(WritePolicyFile(CheckpointDir(run.run_dir) + "/" + file,
+                                        run.library.at(i),
+                                        &run.done.policy_checksums[i]));
+  }
   std::unique_ptr<Policy> policy = run.c.learner->FinishTask();
 
   // Its value vector goes to the loop; the policy joins the library when
@@ -357,6 +371,10 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
     std::error_code ignored;
     fs::remove(CheckpointDir(run.run_dir) + "/" + previous_learner_file,
                ignored);
+  }
+  for (const std::string& file : replaced_files) {
+    std::error_code ignored;
+    fs::remove(CheckpointDir(run.run_dir) + "/" + file, ignored);
   }
   run.result.expected_return = eval.expected_return;
   run.result.train = trained;
