@@ -23,9 +23,10 @@ struct OlsConfig {
   // When a vector joins, drop the CCS vectors it makes obsolete (the SFOLS
   // reference's remove_obsolete_values): those not at the maximum of the
   // CCS, within obsolete_tol, at any visited weight where the new vector
-  // is worse than them by more than obsolete_tol. With exact values no
-  // vector becomes obsolete; learned ones are noisy, and an overestimated
-  // old vector would otherwise keep shaping the corner weights.
+  // is worse than them by more than obsolete_tol. With exact values only
+  // vectors the new one ties go; learned ones are noisy, and an
+  // overestimated old vector would otherwise keep shaping the corner
+  // weights.
   bool remove_obsolete = true;
   double obsolete_tol = 1e-9;
   void Fields(FieldVisitor& v);
