@@ -102,16 +102,23 @@ function(dsf_library name)
   set_property(GLOBAL APPEND PROPERTY DSF_LIBRARIES ${name})
 endfunction()
 
-# dsf_test(NAME SOURCES ... DEPS ... [LEARNING Suite.Test ...]): a gtest
-# binary registered with ctest. The LEARNING tests train a learner and check
-# what it learned against a tolerance; they get the ctest label `learning`
-# (`ctest -L learning`, run under several BLAS kernels by
-# tools/check_portability.sh).
+# dsf_test(NAME SOURCES ... DEPS ... [EACH] [LEARNING Suite.Test ...]): a
+# gtest binary registered with ctest. The LEARNING tests train a learner and
+# check what it learned against a tolerance; each is a ctest test of its own
+# with the label `learning` (`ctest -L learning`, run under several BLAS
+# kernels by tools/check_portability.sh). The binary's other tests are one
+# ctest test, NAME, run in one process: a process of a binary linked with
+# libtorch spends about 1.3 s in libtorch's static initialisation before
+# its first test (2-core Xeon), more than most tests take
+# (dsf_algorithms_test: 64 tests in 2.0 s in one process, 99 s as 64
+# processes). EACH registers them one ctest test each instead, for binaries
+# whose tests take seconds each (the binary tests, the experiments), where
+# running them side by side matters more.
 function(dsf_test name)
   if(NOT DSF_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LEARNING" ${ARGN})
+  cmake_parse_arguments(ARG "EACH" "" "SOURCES;DEPS;LEARNING" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   # One libtorch/OpenMP and one OpenBLAS thread per test: ctest -j2 runs two
@@ -119,19 +126,22 @@ function(dsf_test name)
   # each pool) would oversubscribe them 4x (docs/design.md §10, nn/threads.h).
   set(environment
       "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR}\\;OMP_NUM_THREADS=1\\;OPENBLAS_NUM_THREADS=1")
-  if(NOT ARG_LEARNING)
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                         PROPERTIES ENVIRONMENT "${environment}")
-    return()
-  endif()
-  # Discovery properties apply to every test it finds, so the binary is
-  # discovered twice with complementary gtest filters.
   list(JOIN ARG_LEARNING ":" learning)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${learning}"
-                       PROPERTIES ENVIRONMENT "${environment}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${learning}"
-                       PROPERTIES ENVIRONMENT "${environment}"
-                                  LABELS learning)
+  if(ARG_EACH)
+    # Discovery properties apply to every test it finds, so a binary with
+    # learning tests is discovered twice with complementary gtest filters.
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${learning}"
+                         PROPERTIES ENVIRONMENT "${environment}")
+  else()
+    add_test(NAME ${name} COMMAND ${name} "--gtest_filter=-${learning}")
+    set_tests_properties(${name} PROPERTIES ENVIRONMENT
+      "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR};OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
+  endif()
+  if(ARG_LEARNING)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${learning}"
+                         PROPERTIES ENVIRONMENT "${environment}"
+                                    LABELS learning)
+  endif()
 endfunction()
 
 include(cmake/torch.cmake)

@@ -7,7 +7,7 @@ set_target_properties(dsf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_D
 # binary (its path in DSF_BINARY, built first; binary_test.h).
 function(dsf_binary_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
-  dsf_test(${name} SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
+  dsf_test(${name} EACH SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS})
   if(TARGET ${name})
     target_compile_definitions(${name} PRIVATE DSF_BINARY="$<TARGET_FILE:dsf>")
     add_dependencies(${name} dsf)

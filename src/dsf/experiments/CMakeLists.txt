@@ -30,7 +30,7 @@ add_dependencies(dsf_experiments dsf_git_state)
 target_include_directories(dsf_experiments PRIVATE
   ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
-dsf_test(dsf_experiments_test
+dsf_test(dsf_experiments_test EACH
   SOURCES checkpoint_test.cc outer_eval_test.cc outer_run_test.cc
           outer_morl_metrics_test.cc outputs_test.cc provenance_test.cc
           rollout_test.cc run_test.cc transfer_test.cc true_front_test.cc

@@ -149,11 +149,13 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
 
 // summary.csv of the plan's finished runs, in plan order, one row per
 // iteration: run, one column per grid key, iteration, expected_return,
-// smp_value, bias_mean, bias_median, bias_p10, bias_p90, bias_max, steps
-// (training steps so far), wall_seconds — copied from each metrics.csv.
-// A single-task run has one row (iteration 0, its final evaluation):
-// return as expected_return, no smp_value, its one bias in every bias
-// column. Errors: an unreadable or malformed metrics.csv.
+// smp_value, bias_mean, bias_median, bias_p10, bias_p90, bias_max, eum,
+// hypervolume, sparsity, igd, max_utility_loss (empty where the iteration
+// has none), steps (training steps so far), wall_seconds — copied from each
+// metrics.csv. A single-task run has one row (iteration 0, its final
+// evaluation): return as expected_return, no smp_value and no MORL
+// metrics, its one bias in every bias column. Errors: an unreadable or
+// malformed metrics.csv.
 StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan);
 
 // The results table `dsf sweep` prints from the summary.csv that
