@@ -2,13 +2,14 @@ dsf_library(dsf_agents
   SOURCES deep_training.cc deep_policy.cc dsfdqn.cc dsfdqn_fractions.cc
           dsfdqn_state.cc exact_learner.cc learners.cc
           policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_replay.cc
-          tabular_sf.cc
+          tabular_sf.cc sfdqn_native.cc
           deep_train_config.cc dsfdqn_config.cc exact_config.cc sfdqn_config.cc
           tabular_dsf_config.cc tabular_sf_config.cc
-  DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn)
+  DEPS dsf_core dsf_envs_tabular dsf_risk dsf_distributional dsf_nn
+       dsf_nn_native)
 dsf_torch_sources(dsf_agents deep_training.cc deep_policy.cc dsfdqn.cc
                   dsfdqn_fractions.cc dsfdqn_state.cc
-                  learners.cc policy_io.cc sfdqn.cc)
+                  learners.cc policy_io.cc sfdqn.cc sfdqn_native.cc)
 dsf_test(dsf_agents_test
   SOURCES exact_learner_test.cc learners_test.cc policy_io_test.cc
           replay_buffer_test.cc tabular_dsf_test.cc tabular_replay_test.cc
@@ -25,7 +26,8 @@ dsf_test(dsf_replay_buffer_allocation_test
 dsf_test(dsf_sfdqn_test
   SOURCES sfdqn_test.cc
   DEPS dsf_agents dsf_envs
-  LEARNING SfdqnLearner.LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp)
+  LEARNING SfdqnLearner.LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp
+           SfdqnNativeLearner.LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp)
 dsf_torch_sources(dsf_sfdqn_test sfdqn_test.cc)
 # DSFDQN (libtorch): its own binary, so its tests build and run apart.
 dsf_test(dsf_dsfdqn_test

@@ -1,6 +1,7 @@
 #include "dsf/agents/deep_policy.h"
 
 #include <algorithm>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <utility>
@@ -42,6 +43,84 @@ const Fractions& SfNetPolicy::EvalFractions() const {
   DSF_CHECK_MSG(false, "an SF policy has no fractions (NumQuantiles() == 0)");
   static const Fractions kNone;
   return kNone;
+}
+
+SfNetwork SfNetworkFromNative(const native::MlpShape& shape, int num_actions,
+                              std::span<const float> params) {
+  DSF_CHECK_GE(num_actions, 1);
+  DSF_CHECK_EQ(shape.out % num_actions, 0);
+  DSF_CHECK_EQ(static_cast<int64_t>(params.size()), shape.NumParams());
+  SfNetworkConfig config;
+  config.hidden = shape.hidden;
+  config.hidden_layers = shape.hidden_layers;
+  PreserveTorchRng preserve_rng;  // construction draws initial weights
+  SfNetwork net(shape.in, num_actions, shape.out / num_actions, config);
+  torch::NoGradGuard no_grad;
+  int64_t offset = 0;
+  for (torch::Tensor& p : net->parameters()) {  // W_0, b_0, W_1, ...
+    std::memcpy(p.data_ptr<float>(), params.data() + offset,
+                sizeof(float) * p.numel());
+    offset += p.numel();
+  }
+  DSF_CHECK_EQ(offset, shape.NumParams());
+  return net;
+}
+
+void CopyToNative(const SfNetworkImpl& network, std::span<float> params) {
+  int64_t offset = 0;
+  for (const torch::Tensor& p : network.parameters()) {
+    const torch::Tensor c = p.detach().contiguous();
+    DSF_CHECK_LE(offset + c.numel(), static_cast<int64_t>(params.size()));
+    std::memcpy(params.data() + offset, c.data_ptr<float>(),
+                sizeof(float) * c.numel());
+    offset += c.numel();
+  }
+  DSF_CHECK_EQ(offset, static_cast<int64_t>(params.size()));
+}
+
+NativeSfPolicy::NativeSfPolicy(const native::MlpShape& shape, int num_actions,
+                               std::span<const float> params,
+                               std::vector<double> task)
+    : shape_(shape),
+      num_actions_(num_actions),
+      params_(params),
+      task_(std::move(task)),
+      scratch_(2 * static_cast<size_t>(shape.hidden)),
+      out_(shape.out) {
+  native::CheckMlpShape(shape);
+  DSF_CHECK_EQ(shape.out, num_actions * static_cast<int>(task_.size()));
+  DSF_CHECK_EQ(static_cast<int64_t>(params.size()), shape.NumParams());
+}
+
+void NativeSfPolicy::Own(std::shared_ptr<const std::vector<float>> params) {
+  DSF_CHECK(params != nullptr);
+  DSF_CHECK_EQ(static_cast<int64_t>(params->size()), shape_.NumParams());
+  owned_ = std::move(params);
+  params_ = *owned_;
+}
+
+void NativeSfPolicy::Psi(const Observation& s, std::span<double> out) const {
+  DSF_CHECK_EQ(s.x.size(), static_cast<size_t>(shape_.in));
+  DSF_CHECK_EQ(out.size(), out_.size());
+  native::MlpForwardOne(shape_, params_, s.x.data(), scratch_, out_.data());
+  for (size_t i = 0; i < out_.size(); ++i) out[i] = out_[i];
+}
+
+void NativeSfPolicy::Quantiles(const Observation&, std::span<double>) const {
+  DSF_CHECK_MSG(false, "an SF policy has no quantiles (NumQuantiles() == 0)");
+}
+
+const Fractions& NativeSfPolicy::EvalFractions() const {
+  DSF_CHECK_MSG(false, "an SF policy has no fractions (NumQuantiles() == 0)");
+  static const Fractions kNone;
+  return kNone;
+}
+
+Status NativeSfPolicy::WriteFileBody(PolicyWriter& out) const {
+  // Kind 3 as the libtorch policy of these parameters writes it.
+  const SfNetPolicy as_torch(SfNetworkFromNative(shape_, num_actions_, params_),
+                             task_);
+  return as_torch.WriteFileBody(out);
 }
 
 DsfNetPolicy::DsfNetPolicy(DsfNetwork network, std::vector<double> task,

@@ -21,6 +21,7 @@
 #include "dsf/core/rng.h"
 #include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
+#include "dsf/nn/native/mlp.h"
 #include "dsf/nn/networks.h"
 
 namespace dsf {
@@ -63,6 +64,62 @@ class SfNetPolicy final : public Policy {
   SfNetwork network_;  // forward is non-const in libtorch; guarded by NoGrad
   std::vector<double> task_;
   uint64_t version_ = 0;
+};
+
+// The SfNetwork of `shape` (an MLP obs → H → ... → A·D) holding native
+// parameters `params` (nn/native/mlp.h's layout: the tensors of SfNetwork's
+// parameters() in order), and back. Building the network leaves libtorch's
+// global generator as it was. REQUIRES: shape.out == num_actions · D;
+// params.size() == shape.NumParams() (and the network of that shape).
+SfNetwork SfNetworkFromNative(const native::MlpShape& shape, int num_actions,
+                              std::span<const float> params);
+void CopyToNative(const SfNetworkImpl& network, std::span<float> params);
+
+// SFDQN policy of the native engine (learner.sfdqn.engine = "native";
+// docs/design.md §5.1): ψ(s, ·) [A, D] from native parameters, one batch-1
+// forward on buffers allocated once (nn/native/mlp.h). While its task is
+// learned it views the learner's online parameters; FinishTask gives it
+// its own copy (Own). The batched library evaluator stacks libtorch
+// networks, so this policy is kOther to it (evaluated one by one). Its
+// policy file is kind 3, byte for byte the file of an SfNetPolicy with the
+// same parameters, which is what ReadPolicy gives back: a file of either
+// engine reads back everywhere. Psi reuses one scratch buffer: not
+// thread-safe (as the learner).
+class NativeSfPolicy final : public Policy {
+ public:
+  // REQUIRES: shape.out == num_actions · task.size(); params.size() ==
+  // shape.NumParams(); params outlive the policy until Own is called.
+  NativeSfPolicy(const native::MlpShape& shape, int num_actions,
+                 std::span<const float> params, std::vector<double> task);
+
+  // From now on reads `params`, which the policy keeps alive.
+  // REQUIRES: params->size() == shape().NumParams().
+  void Own(std::shared_ptr<const std::vector<float>> params);
+
+  int NumActions() const override { return num_actions_; }
+  int FeatureDim() const override { return static_cast<int>(task_.size()); }
+  int ObsDim() const override { return shape_.in; }
+  int NumQuantiles() const override { return 0; }
+  std::span<const double> Task() const override { return task_; }
+  void Psi(const Observation& s, std::span<double> out) const override;
+  // An SF policy has no quantiles: both abort.
+  void Quantiles(const Observation& s, std::span<double> out) const override;
+  const Fractions& EvalFractions() const override;
+
+  uint32_t FileKind() const override { return SfNetPolicy::kFileKind; }
+  Status WriteFileBody(PolicyWriter& out) const override;
+
+  const native::MlpShape& shape() const { return shape_; }
+  std::span<const float> params() const { return params_; }
+
+ private:
+  native::MlpShape shape_;
+  int num_actions_;
+  std::span<const float> params_;
+  std::shared_ptr<const std::vector<float>> owned_;  // null while viewing
+  std::vector<double> task_;
+  mutable std::vector<float> scratch_;  // [2H]
+  mutable std::vector<float> out_;      // [A·D]
 };
 
 // DSFDQN policy: D_τ(s, ·) = network(s, τ) [A, D], evaluated

@@ -133,6 +133,26 @@ SfdqnLearner::SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec)
   DSF_CHECK_GE(num_actions_, 1);
   DSF_CHECK_GE(feature_dim_, 1);
   priorities_.resize(config_.train.batch_size);
+  if (config_.engine == "native") {
+    native::SfEngineSettings s;
+    s.obs_dim = obs_dim_;
+    s.num_actions = num_actions_;
+    s.feature_dim = feature_dim_;
+    s.hidden = config_.network.hidden;
+    s.hidden_layers = config_.network.hidden_layers;
+    s.batch_size = config_.train.batch_size;
+    s.gamma = gamma_;
+    s.huber = config_.huber;
+    s.lr = config_.train.lr;
+    s.lr_end = config_.train.lr_end;
+    s.lr_decay_updates = config_.train.lr_decay_updates;
+    s.grad_clip = config_.train.grad_clip;
+    s.polyak = config_.train.target_update == "polyak";
+    s.polyak_rate = config_.train.polyak;
+    s.target_every = config_.train.target_every;
+    native_ = std::make_unique<native::SfEngine>(s);
+    return;
+  }
   KeepTensorBuffersInHeap();
 }
 
@@ -151,9 +171,10 @@ void SfdqnLearner::MakeTaskModules() {
 
 void SfdqnLearner::BeginTask(std::span<const double> w) {
   DSF_CHECK_EQ(w.size(), static_cast<size_t>(feature_dim_));
+  w_.assign(w.begin(), w.end());
+  if (native_ != nullptr) return NativeBeginTask();
   // An unfinished task is dropped, with its place in the GPI set.
   if (InTask() && gpi_target_) gpi_networks_.pop_back();
-  w_.assign(w.begin(), w.end());
   SeedTorchForTask(config_.train.seed, task_index_);
   ++task_index_;
   MakeTaskModules();
@@ -163,17 +184,29 @@ void SfdqnLearner::BeginTask(std::span<const double> w) {
 
 const Policy& SfdqnLearner::Current() const {
   DSF_CHECK_MSG(InTask(), "no task in progress: call BeginTask");
+  if (native_ != nullptr) return *native_current_;
   return *current_;
 }
 
 const SfNetwork& SfdqnLearner::online() const {
   DSF_CHECK_MSG(InTask(), "no task in progress: call BeginTask");
+  DSF_CHECK_MSG(native_ == nullptr,
+                "the native engine has no libtorch network: read "
+                "native_engine()");
   return online_;
 }
 
 const SfNetwork& SfdqnLearner::target() const {
   DSF_CHECK_MSG(InTask(), "no task in progress: call BeginTask");
+  DSF_CHECK_MSG(native_ == nullptr,
+                "the native engine has no libtorch network: read "
+                "native_engine()");
   return target_;
+}
+
+const native::SfEngine& SfdqnLearner::native_engine() const {
+  DSF_CHECK_MSG(native_ != nullptr, "learner.sfdqn.engine is not native");
+  return *native_;
 }
 
 void SfdqnLearner::Observe(const Transition& t, Rng& rng) {
@@ -189,6 +222,7 @@ void SfdqnLearner::Observe(const Transition& t, Rng& rng) {
 
 void SfdqnLearner::Update(Rng& rng) {
   DSF_CHECK_MSG(InTask(), "Update outside a task: call BeginTask");
+  if (native_ != nullptr) return NativeUpdate(rng);
   const int b = config_.train.batch_size;
   replay_.Sample(b, rng, &batch_);
   const BatchTensors batch = ViewBatch(batch_, obs_dim_, feature_dim_);
@@ -226,6 +260,7 @@ void SfdqnLearner::Update(Rng& rng) {
 
 std::unique_ptr<Policy> SfdqnLearner::FinishTask() {
   DSF_CHECK_MSG(InTask(), "FinishTask without BeginTask");
+  if (native_ != nullptr) return NativeFinishTask();
   // The online network now belongs to the policy (and, for "gpi", stays in
   // gpi_networks_); nothing here changes it again.
   optimizer_.reset();
@@ -235,7 +270,7 @@ std::unique_ptr<Policy> SfdqnLearner::FinishTask() {
 }
 
 // ---------------------------------------------------------------------------
-// State: host byte order, as ReplayBuffer::Save.
+// State: host byte order, as ReplayBuffer::Save. The torch engine's:
 //
 //   char[8] "DSFSFDQN", u32 version (1)
 //   i64 × 8 obs_dim, A, D, hidden, hidden_layers, gpi target (0/1),
@@ -243,10 +278,11 @@ std::unique_ptr<Policy> SfdqnLearner::FinishTask() {
 //   u8      in task; if so: f64 × D w, then archives online, target, Adam
 //   u64     finished networks kept for GPI targets, then one archive each
 //   the replay buffer (ReplayBuffer::Save)
+//
+// The native engine's (sfdqn_native.cc) has its own magic, "DSFSFNAT".
 
 namespace {
 
-constexpr char kStateMagic[8] = {'D', 'S', 'F', 'S', 'F', 'D', 'Q', 'N'};
 constexpr uint32_t kStateVersion = 1;
 
 template <typename T>
@@ -266,8 +302,55 @@ Status Truncated(const std::string& what) {
 
 }  // namespace
 
+Status SfdqnLearner::CheckStateMagic(const char (&magic)[8]) const {
+  const bool native = native_ != nullptr;
+  const char* want = native ? kNativeStateMagic : kTorchStateMagic;
+  const char* other = native ? kTorchStateMagic : kNativeStateMagic;
+  if (std::memcmp(magic, want, 8) == 0) return Status::Ok();
+  if (std::memcmp(magic, other, 8) == 0) {
+    const char* engine = native ? "torch" : "native";
+    return Status::InvalidArgument(
+        std::string("this SFDQN state is of the ") + engine +
+        " engine: restore it into a learner with learner.sfdqn.engine = \"" +
+        engine + "\"");
+  }
+  return Status::InvalidArgument(
+      "not an SFDQN learner state (bad magic string; expected \"" +
+      std::string(want, 8) + "\")");
+}
+
+Status SfdqnLearner::CheckStateHeader(
+    std::span<const int64_t, 8> header) const {
+  const int64_t want[6] = {obs_dim_,
+                           num_actions_,
+                           feature_dim_,
+                           config_.network.hidden,
+                           config_.network.hidden_layers,
+                           gpi_target_ ? 1 : 0};
+  const char* names[6] = {"obs_dim",
+                          "actions",
+                          "features",
+                          "network.hidden",
+                          "network.hidden_layers",
+                          "target_action = gpi"};
+  for (int i = 0; i < 6; ++i) {
+    if (header[i] != want[i]) {
+      return Status::InvalidArgument(
+          std::string("SFDQN state is from another learner shape: ") +
+          names[i] + " is " + std::to_string(header[i]) + " there but " +
+          std::to_string(want[i]) + " here; restore into a learner made " +
+          "from the same config and environment");
+    }
+  }
+  if (header[6] < 0 || header[7] < 0) {
+    return Status::InvalidArgument("SFDQN state has a negative counter");
+  }
+  return Status::Ok();
+}
+
 Status SfdqnLearner::SaveState(std::ostream& out) const {
-  out.write(kStateMagic, sizeof(kStateMagic));
+  if (native_ != nullptr) return NativeSaveState(out);
+  out.write(kTorchStateMagic, sizeof(kTorchStateMagic));
   Put<uint32_t>(out, kStateVersion);
   for (int64_t x :
        {int64_t{obs_dim_}, int64_t{num_actions_}, int64_t{feature_dim_},
@@ -292,15 +375,12 @@ Status SfdqnLearner::SaveState(std::ostream& out) const {
 }
 
 Status SfdqnLearner::RestoreState(std::istream& in) {
+  if (native_ != nullptr) return NativeRestoreState(in);
   // Header and shape.
-  char magic[sizeof(kStateMagic)];
+  char magic[8];
   in.read(magic, sizeof(magic));
   if (!in) return Truncated("the magic string");
-  if (std::memcmp(magic, kStateMagic, sizeof(magic)) != 0) {
-    return Status::InvalidArgument(
-        "not an SFDQN learner state (bad magic string; expected "
-        "\"DSFSFDQN\")");
-  }
+  DSF_RETURN_IF_ERROR(CheckStateMagic(magic));
   uint32_t version = 0;
   if (!Get(in, version)) return Truncated("the version");
   if (version != kStateVersion) {
@@ -312,32 +392,9 @@ Status SfdqnLearner::RestoreState(std::istream& in) {
   for (int64_t& x : header) {
     if (!Get(in, x)) return Truncated("the header");
   }
-  const int64_t want[6] = {obs_dim_,
-                           num_actions_,
-                           feature_dim_,
-                           config_.network.hidden,
-                           config_.network.hidden_layers,
-                           gpi_target_ ? 1 : 0};
-  const char* names[6] = {"obs_dim",
-                          "actions",
-                          "features",
-                          "network.hidden",
-                          "network.hidden_layers",
-                          "target_action = gpi"};
-  for (int i = 0; i < 6; ++i) {
-    if (header[i] != want[i]) {
-      return Status::InvalidArgument(
-          std::string("SFDQN state is from another learner shape: ") +
-          names[i] + " is " + std::to_string(header[i]) + " there but " +
-          std::to_string(want[i]) + " here; restore into a learner made " +
-          "from the same config and environment");
-    }
-  }
+  DSF_RETURN_IF_ERROR(CheckStateHeader(header));
   const int64_t task_index = header[6];
   const int64_t updates = header[7];
-  if (task_index < 0 || updates < 0) {
-    return Status::InvalidArgument("SFDQN state has a negative counter");
-  }
 
   // From here on a failure leaves the learner as freshly made.
   Clear();
@@ -390,6 +447,7 @@ Status SfdqnLearner::RestoreState(std::istream& in) {
 }
 
 void SfdqnLearner::Clear() {
+  if (native_ != nullptr) NativeClear();
   task_index_ = 0;
   updates_ = 0;
   w_.clear();

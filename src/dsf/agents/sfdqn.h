@@ -23,6 +23,7 @@
 #include "dsf/agents/learner.h"
 #include "dsf/agents/replay_buffer.h"
 #include "dsf/agents/sfdqn_config.h"
+#include "dsf/nn/native/sf_engine.h"
 #include "dsf/nn/networks.h"
 
 namespace dsf {
@@ -79,6 +80,16 @@ SfLoss SfTdLoss(const SfNetwork& online, const torch::Tensor& obs,
 // changed after every update); FinishTask hands it over, and with
 // target_action = "gpi" the learner keeps sharing the finished networks to
 // compute GPI target actions in later tasks.
+//
+// With engine = "native" (docs/design.md §5.1, §10) the networks, the
+// update and acting live in a native::SfEngine (nn/native/sf_engine.h):
+// the same update without libtorch, each task's network drawn from an Rng
+// seeded from (config.train.seed, task index). Current() is then a
+// NativeSfPolicy viewing the engine's online parameters, FinishTask gives
+// it a copy of them (kept for GPI targets with "gpi"), and online() and
+// target() are refused (native_engine() holds the parameters). Its state
+// (SaveState) has a format of its own; its policy files are those of the
+// torch engine.
 class SfdqnLearner final : public Learner {
  public:
   // REQUIRES: ValidateFields(config) is OK; spec.obs_dim, num_actions,
@@ -93,14 +104,15 @@ class SfdqnLearner final : public Learner {
   // Writes (versioned): the shape and config dimensions, the task index,
   // counters, whether a task is in progress and then its w, online and
   // target networks and Adam state, the finished networks kept for GPI
-  // targets, and the replay buffer.
+  // targets, and the replay buffer (the native engine: the same, its
+  // networks and Adam moments as raw float32 arrays).
   Status SaveState(std::ostream& out) const override;
   // Restores what SaveState wrote into a learner made from the same config
-  // and spec. Errors: a stream that is not an SFDQN state, another format
-  // version, a state of another shape (obs, actions, features, hidden
-  // width or depth, target action or replay settings), truncated data.
-  // On error the learner is as freshly made (no task, empty buffer).
-  // libtorch's global generator is left as it was.
+  // and spec. Errors: a stream that is not an SFDQN state, a state of the
+  // other engine, another format version, a state of another shape (obs,
+  // actions, features, hidden width or depth, target action or replay
+  // settings), truncated data. On error the learner is as freshly made (no
+  // task, empty buffer). libtorch's global generator is left as it was.
   Status RestoreState(std::istream& in) override;
 
   // One gradient update on a minibatch drawn with rng (what Observe runs
@@ -112,12 +124,38 @@ class SfdqnLearner final : public Learner {
   int64_t task_index() const { return task_index_; }
   // Gradient updates in the current task.
   int64_t updates() const { return updates_; }
-  // Online and target networks of the current task. REQUIRES: inside a task.
+  // Online and target networks of the current task. REQUIRES: inside a
+  // task; the torch engine.
   const SfNetwork& online() const;
   const SfNetwork& target() const;
+  // The native engine (its online and target parameters, Adam state).
+  // REQUIRES: engine = "native".
+  bool native() const { return native_ != nullptr; }
+  const native::SfEngine& native_engine() const;
 
  private:
-  bool InTask() const { return current_ != nullptr; }
+  bool InTask() const {
+    return current_ != nullptr || native_current_ != nullptr;
+  }
+  // The native engine's share of BeginTask, Update, FinishTask, SaveState,
+  // RestoreState and Clear (sfdqn_native.cc).
+  void NativeBeginTask();
+  void NativeUpdate(Rng& rng);
+  std::unique_ptr<Policy> NativeFinishTask();
+  Status NativeSaveState(std::ostream& out) const;
+  Status NativeRestoreState(std::istream& in);
+  void NativeClear();
+  // SaveState's magic strings of the two engines.
+  static constexpr char kTorchStateMagic[8] = {'D', 'S', 'F', 'S',
+                                               'F', 'D', 'Q', 'N'};
+  static constexpr char kNativeStateMagic[8] = {'D', 'S', 'F', 'S',
+                                                'F', 'N', 'A', 'T'};
+  // OK for this engine's magic string; an error that names the engine of
+  // the other's, or says it is no SFDQN state.
+  Status CheckStateMagic(const char (&magic)[8]) const;
+  // Refuses a state header (shape, counters; SaveState's i64 × 8) that
+  // does not fit this learner.
+  Status CheckStateHeader(std::span<const int64_t, 8> header) const;
   // Online and target networks, Adam and the current policy for w_.
   void MakeTaskModules();
   // Back to the state of a freshly made learner.
@@ -144,6 +182,15 @@ class SfdqnLearner final : public Learner {
   std::unique_ptr<SfNetPolicy> current_;
   // GPI target set: the finished networks ("gpi" only), then online_.
   std::vector<SfNetwork> gpi_networks_;
+
+  // engine = "native": the engine (null for torch), the current policy,
+  // the finished networks' parameters ("gpi" only), views of them for the
+  // engine, and w in float.
+  std::unique_ptr<native::SfEngine> native_;
+  std::unique_ptr<NativeSfPolicy> native_current_;
+  std::vector<std::shared_ptr<const std::vector<float>>> native_finished_;
+  std::vector<std::span<const float>> native_library_;
+  std::vector<float> w_float_;  // [D]
 };
 
 }  // namespace dsf

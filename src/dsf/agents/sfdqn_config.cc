@@ -11,6 +11,12 @@ void SfdqnConfig::Fields(FieldVisitor& v) {
           {.help = "Huber threshold of the per-feature TD loss; 0 = squared "
                    "error",
            .min = 0.0});
+  v.Field("engine", engine,
+          {.help = "torch: libtorch networks and optimizer; native: the same "
+                   "update without libtorch on preallocated buffers, about "
+                   "10x faster at the main job's sizes (torch stays the "
+                   "default until DSFDQN has a native engine too)",
+           .choices = {"torch", "native"}});
 }
 
 }  // namespace dsf

@@ -3,6 +3,8 @@
 #ifndef DSF_AGENTS_SFDQN_CONFIG_H_
 #define DSF_AGENTS_SFDQN_CONFIG_H_
 
+#include <string>
+
 #include "dsf/agents/deep_train_config.h"
 #include "dsf/core/fields.h"
 #include "dsf/nn/network_config.h"
@@ -15,6 +17,11 @@ struct SfdqnConfig {
   SfNetworkConfig network;
   DeepTrainConfig train;
   double huber = 1.0;  // Huber threshold of the per-feature TD loss
+  // "torch": libtorch networks, autograd and torch::optim::Adam; "native":
+  // the same update on preallocated buffers with direct sgemm calls
+  // (nn/native/, docs/design.md §10). "torch" stays the default until
+  // DSFDQN has a native engine too.
+  std::string engine = "torch";
   void Fields(FieldVisitor& v);
 };
 

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -14,6 +15,7 @@
 
 #include "dsf/agents/deep_test_util.h"
 #include "dsf/agents/learners.h"
+#include "dsf/agents/policy_io.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/envs/registry.h"
 #include "dsf/envs/tabular/oracles.h"
@@ -303,8 +305,11 @@ TEST(SfdqnLearner, CurrentSharesTheOnlineNetworkAndFinishHandsItOver) {
 // ATen's default kernels (ATEN_CPU_CAPABILITY): max error 2.2-2.9% of the
 // range (the seed moves it; the kernel by under 0.1%), 95th percentile
 // 1.5-1.9%, mean 0.7-0.8%. Untrained it is off by 162% (max; 95th
-// percentile 140%), after 500 updates by 56%.
-TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
+// percentile 140%), after 500 updates by 56%. The native engine (the same
+// update from its own initial draws) passes the same check: max error
+// 2.1-3.1% over train seeds 0, 1, 2 and OPENBLAS_CORETYPE Haswell and
+// Nehalem, 95th percentile 1.6-1.8%; the test takes 5 s instead of 16.
+void CheckLearnsTheOraclePsiOfItsGreedyPolicy(const std::string& engine) {
   SetTorchThreads(1, 1);
   auto env = MakeEnvironment(
                  "random_mdp(states=20,actions=3,features=2,branches=3,"
@@ -328,6 +333,7 @@ TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
   config.train.target_update = "polyak";
   config.train.polyak = 0.01;
   config.train.seed = testing::TestSeedOffset();
+  config.engine = engine;
   SfdqnLearner learner(config, spec);
   learner.BeginTask(w);
 
@@ -383,9 +389,18 @@ TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
   EXPECT_LE(max_error, 0.05 * range)
       << "max |ψ − ψ_oracle| = " << max_error << ", range " << range;
   std::printf(
-      "|psi error|/range max %.4f p95 %.4f mean %.4f (%d updates, %.2f s)\n",
-      max_error / range, p95, mean_error / range,
+      "%s: |psi error|/range max %.4f p95 %.4f mean %.4f (%d updates, %.2f "
+      "s)\n",
+      engine.c_str(), max_error / range, p95, mean_error / range,
       static_cast<int>(learner.updates()), seconds);
+}
+
+TEST(SfdqnLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
+  CheckLearnsTheOraclePsiOfItsGreedyPolicy("torch");
+}
+
+TEST(SfdqnNativeLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
+  CheckLearnsTheOraclePsiOfItsGreedyPolicy("native");
 }
 
 // Save → restore into a fresh learner → 100 more updates gives the same
@@ -536,6 +551,274 @@ TEST(SfdqnLearner, RegistryMakesItForDeepSeaTreasureAndReacher) {
     EXPECT_NE(bad.status().message().find("batch_size"), std::string::npos)
         << bad.status().message();
   }
+}
+
+// ---------------------------------------------------------------------------
+// The native engine (engine = "native").
+
+SfdqnConfig NativeConfig() {
+  SfdqnConfig config;
+  config.engine = "native";
+  config.network.hidden = 16;
+  config.network.hidden_layers = 2;
+  config.train.batch_size = 8;
+  config.train.learning_starts = 10;
+  config.train.replay.capacity = 500;
+  config.train.target_every = 7;
+  config.train.seed = 7;
+  return config;
+}
+
+// n random transitions of a 3-d observation, 4 actions, D = 2.
+struct Transitions {
+  explicit Transitions(int n) {
+    Rng rng(11);
+    for (int k = 0; k < n; ++k) {
+      obs.push_back(
+          Obs({float(rng.Normal()), float(rng.Normal()), float(rng.Normal())}));
+      next.push_back(
+          Obs({float(rng.Normal()), float(rng.Normal()), float(rng.Normal())}));
+      phis.push_back({rng.Uniform(), rng.Uniform()});
+      actions.push_back(rng.UniformInt(4));
+      terms.push_back(rng.Bernoulli(0.1));
+    }
+  }
+  void Feed(SfdqnLearner& learner, int from, int to, Rng& rng) const {
+    for (int k = from; k < to; ++k) {
+      learner.Observe({obs[k], actions[k], phis[k], next[k], terms[k]}, rng);
+    }
+  }
+  std::vector<Observation> obs, next;
+  std::vector<std::vector<double>> phis;
+  std::vector<int> actions;
+  std::vector<bool> terms;
+};
+
+std::vector<float> Flat(const SfNetwork& net) {
+  std::vector<float> out;
+  for (const torch::Tensor& p : net->parameters()) {
+    const std::vector<float> v = Values(p.detach());
+    out.insert(out.end(), v.begin(), v.end());
+  }
+  return out;
+}
+
+double MaxAbsDiff(std::span<const float> a, std::span<const float> b) {
+  EXPECT_EQ(a.size(), b.size());
+  double m = 0.0;
+  for (size_t i = 0; i < a.size() && i < b.size(); ++i) {
+    m = std::max(m, std::fabs(double(a[i]) - double(b[i])));
+  }
+  return m;
+}
+
+// Both engines from the same parameters, on the same minibatches (the same
+// buffer contents and sampling stream), through two tasks with GPI target
+// actions over the finished one, clipping, a step-size schedule and hard
+// target copies: the parameters agree to float rounding after every task.
+TEST(SfdqnNativeLearner, TrainsAsTheTorchEngineDoes) {
+  const EnvSpec spec = SmallSpec(3, 4, 2, 0.9);
+  SfdqnConfig config = NativeConfig();
+  config.train.target_action = "gpi";
+  config.train.grad_clip = 0.5;
+  config.train.lr_decay_updates = 40;
+  SfdqnLearner native(config, spec);
+  config.engine = "torch";
+  SfdqnLearner torch_learner(config, spec);
+  const Transitions data(160);
+  Rng rng_native(3), rng_torch(3);
+  const std::vector<std::vector<double>> tasks = {{0.2, 0.8}, {0.9, 0.1}};
+  for (int task = 0; task < 2; ++task) {
+    native.BeginTask(tasks[task]);
+    torch_learner.BeginTask(tasks[task]);
+    {
+      // the torch engine starts from the native engine's initial draws
+      torch::NoGradGuard no_grad;
+      const SfNetwork from = SfNetworkFromNative(
+          native.native_engine().shape(), 4, native.native_engine().online());
+      SfNetwork online = torch_learner.online();  // the same module
+      SfNetwork target = torch_learner.target();
+      HardUpdate(*online, *from);
+      HardUpdate(*target, *from);
+    }
+    data.Feed(native, 80 * task, 80 * task + 80, rng_native);
+    data.Feed(torch_learner, 80 * task, 80 * task + 80, rng_torch);
+    EXPECT_EQ(native.updates(), torch_learner.updates());
+    EXPECT_GT(native.updates(), 60);
+    EXPECT_LT(MaxAbsDiff(native.native_engine().online(),
+                         Flat(torch_learner.online())),
+              1e-5)
+        << "online, task " << task;
+    EXPECT_LT(MaxAbsDiff(native.native_engine().target(),
+                         Flat(torch_learner.target())),
+              1e-5)
+        << "target, task " << task;
+    native.FinishTask();
+    torch_learner.FinishTask();
+  }
+}
+
+TEST(SfdqnNativeLearner, CurrentViewsTheOnlineNetworkAndFinishHandsACopy) {
+  SfdqnLearner learner(NativeConfig(), SmallSpec(3, 4, 2, 0.9));
+  learner.BeginTask(std::vector<double>{0.5, 0.5});
+  const auto& current = dynamic_cast<const NativeSfPolicy&>(learner.Current());
+  EXPECT_EQ(current.Kind(), PolicyKind::kOther);
+  EXPECT_EQ(current.params().data(), learner.native_engine().online().data());
+  const Transitions data(40);
+  Rng rng(2);
+  std::vector<double> before(8), after(8);
+  current.Psi(data.obs[0], before);
+  data.Feed(learner, 0, 20, rng);
+  current.Psi(data.obs[0], after);
+  EXPECT_NE(before, after);  // it follows the updates
+
+  std::unique_ptr<Policy> policy = learner.FinishTask();
+  ASSERT_EQ(policy.get(), &current);
+  EXPECT_NE(current.params().data(), learner.native_engine().online().data());
+  learner.BeginTask(std::vector<double>{1.0, 0.0});
+  data.Feed(learner, 20, 40, rng);
+  std::vector<double> again(8);
+  policy->Psi(data.obs[0], again);
+  EXPECT_EQ(after, again);  // frozen
+  EXPECT_EQ(policy->Task()[1], 0.5);
+}
+
+// A native policy's file is byte for byte the torch policy's of the same
+// parameters, and reads back as one with the same ψ.
+TEST(SfdqnNativeLearner, PolicyFilesAreTheTorchEnginesFiles) {
+  SfdqnLearner learner(NativeConfig(), SmallSpec(3, 4, 2, 0.9));
+  learner.BeginTask(std::vector<double>{0.3, 0.7});
+  const Transitions data(30);
+  Rng rng(4);
+  data.Feed(learner, 0, 30, rng);
+  const std::unique_ptr<Policy> policy = learner.FinishTask();
+  const auto& native_policy = dynamic_cast<const NativeSfPolicy&>(*policy);
+
+  std::stringstream native_file, torch_file;
+  ASSERT_TRUE(WritePolicy(*policy, native_file).ok());
+  const SfNetPolicy torch_policy(
+      SfNetworkFromNative(native_policy.shape(), 4, native_policy.params()),
+      {0.3, 0.7});
+  ASSERT_TRUE(WritePolicy(torch_policy, torch_file).ok());
+  EXPECT_EQ(native_file.str(), torch_file.str());
+
+  auto read = ReadPolicy(native_file);
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  EXPECT_EQ((*read)->Kind(), PolicyKind::kSfNet);
+  for (int k = 0; k < 5; ++k) {
+    std::vector<double> want(8), got(8);
+    policy->Psi(data.obs[k], want);
+    (*read)->Psi(data.obs[k], got);
+    for (int i = 0; i < 8; ++i) {
+      EXPECT_NEAR(got[i], want[i], 1e-6 * (1.0 + std::fabs(want[i])))
+          << "observation " << k << " entry " << i;
+    }
+  }
+}
+
+// As the torch engine's test: save → restore into a fresh learner → 100
+// more updates equals never stopping, bit for bit, with prioritized replay,
+// GPI targets over a finished task, clipping and Polyak targets.
+TEST(SfdqnNativeLearner, SaveRestoreContinueIsBitIdenticalToNeverStopping) {
+  const EnvSpec spec = SmallSpec(3, 4, 2, 0.9);
+  SfdqnConfig config = NativeConfig();
+  config.train.replay.prioritized = true;
+  config.train.target_action = "gpi";
+  config.train.target_update = "polyak";
+  config.train.grad_clip = 1.0;
+  const Transitions data(300);
+
+  SfdqnLearner a(config, spec);
+  Rng rng(3);
+  a.BeginTask(std::vector<double>{0.2, 0.8});
+  data.Feed(a, 0, 100, rng);
+  std::unique_ptr<Policy> first = a.FinishTask();
+  a.BeginTask(std::vector<double>{0.9, 0.1});
+  data.Feed(a, 100, 200, rng);
+  std::stringstream state;
+  ASSERT_TRUE(a.SaveState(state).ok());
+  Rng rng_b = rng;
+  data.Feed(a, 200, 300, rng);
+
+  SfdqnLearner b(config, spec);
+  const Status restored = b.RestoreState(state);
+  ASSERT_TRUE(restored.ok()) << restored.message();
+  EXPECT_EQ(b.task_index(), 2);
+  EXPECT_EQ(b.replay().size(), 200);
+  data.Feed(b, 200, 300, rng_b);
+  EXPECT_EQ(a.updates(), 200);
+  EXPECT_EQ(b.updates(), a.updates());
+  const native::SfEngine& ea = a.native_engine();
+  const native::SfEngine& eb = b.native_engine();
+  auto same = [](std::span<const float> x, std::span<const float> y) {
+    return x.size() == y.size() &&
+           std::memcmp(x.data(), y.data(), x.size_bytes()) == 0;
+  };
+  EXPECT_TRUE(same(ea.online(), eb.online()));
+  EXPECT_TRUE(same(ea.target(), eb.target()));
+  EXPECT_TRUE(same(ea.adam().m, eb.adam().m));
+  EXPECT_TRUE(same(ea.adam().v, eb.adam().v));
+  EXPECT_EQ(ea.adam().step, eb.adam().step);
+  for (int64_t i = 0; i < a.replay().size(); ++i) {
+    EXPECT_EQ(a.replay().priority(i), b.replay().priority(i)) << "slot " << i;
+  }
+}
+
+TEST(SfdqnNativeLearner, RestoreRefusesTheOtherEnginesState) {
+  const EnvSpec spec = SmallSpec(3, 4, 2, 0.9);
+  SfdqnConfig config = NativeConfig();
+  SfdqnLearner native(config, spec);
+  config.engine = "torch";
+  SfdqnLearner torch_learner(config, spec);
+  for (SfdqnLearner* from : {&native, &torch_learner}) {
+    from->BeginTask(std::vector<double>{0.5, 0.5});
+    std::stringstream state;
+    ASSERT_TRUE(from->SaveState(state).ok());
+    SfdqnLearner& into = from == &native ? torch_learner : native;
+    const Status status = into.RestoreState(state);
+    ASSERT_FALSE(status.ok());
+    const std::string want =
+        from == &native ? "engine = \"native\"" : "engine = \"torch\"";
+    EXPECT_NE(status.message().find(want), std::string::npos)
+        << status.message();
+  }
+}
+
+TEST(SfdqnNativeLearner, RegistryMakesItAndItActsOnReacher) {
+  auto env = MakeEnvironment("reacher");
+  ASSERT_TRUE(env.ok()) << env.status().message();
+  const EnvSpec& spec = (*env)->Spec();
+  LearnerConfig config;
+  config.kind = "sfdqn";
+  config.sfdqn.engine = "native";
+  config.sfdqn.network.hidden = 16;
+  config.sfdqn.train.batch_size = 4;
+  config.sfdqn.train.learning_starts = 4;
+  config.sfdqn.train.replay.capacity = 100;
+  auto learner = MakeLearner(config, spec, (*env)->Model(), Neutral());
+  ASSERT_TRUE(learner.ok()) << learner.status().message();
+  std::vector<double> w(spec.feature_dim, 1.0 / spec.feature_dim);
+  (*learner)->BeginTask(w);
+  Rng rng(4);
+  TimeStep current, next;
+  (*env)->Reset(rng, &current);
+  for (int step = 0; step < 10; ++step) {
+    const int action = rng.UniformInt(spec.num_actions);
+    (*env)->Step(action, &next);
+    (*learner)->Observe(
+        {current.obs, action, next.phi, next.obs, next.terminated}, rng);
+    std::swap(current, next);
+  }
+  std::vector<double> psi(spec.num_actions * spec.feature_dim);
+  (*learner)->Current().Psi(current.obs, psi);
+  for (double x : psi) EXPECT_TRUE(std::isfinite(x));
+  EXPECT_EQ((*learner)->FinishTask()->Kind(), PolicyKind::kOther);
+
+  config.sfdqn.engine = "jax";
+  auto bad = MakeLearner(config, spec, (*env)->Model(), Neutral());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("engine"), std::string::npos)
+      << bad.status().message();
 }
 
 }  // namespace
