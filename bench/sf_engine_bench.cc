@@ -19,6 +19,18 @@
 // updates and a 1024³ sgemm interleaved (Compare), so that the load of a
 // shared machine falls on all three alike.
 //
+// End to end, at the main job's sizes (configs/main_reacher.toml: H 64,
+// B 64, replay 20,000, the paper's Reacher settings otherwise: lr 1e-3,
+// hard target copies every 500 updates, ε = 0.05):
+//
+//   SfdqnReacher/{torch,native}    TrainTask on Reacher (MuJoCo step, GPI
+//                                  acting over a library of 2 finished
+//                                  policies and the current one, one
+//                                  update per step); items_per_second is
+//                                  environment steps per second
+//
+// and the interleaved comparison of the two after the table.
+//
 // Threads: DSF_INTRA_OP and DSF_OPENBLAS (environment variables) override
 // the TorchThreadsConfig defaults (bench/flops.h).
 #include <benchmark/benchmark.h>
@@ -32,7 +44,11 @@
 #include "bench/flops.h"
 #include "dsf/agents/replay_buffer.h"
 #include "dsf/agents/sfdqn.h"
+#include "dsf/algorithms/gpi.h"
+#include "dsf/algorithms/train_task.h"
+#include "dsf/envs/registry.h"
 #include "dsf/nn/native/sf_engine.h"
+#include "dsf/risk/risk_operator.h"
 
 namespace dsf {
 namespace {
@@ -199,6 +215,7 @@ struct Comparison {
 // 1024³ sgemm (as bench/flops.h's), interleaved, and the fastest of each
 // over the rounds: on a shared machine the load then falls on all three
 // alike, and the fastest is the closest to what the machine does alone.
+// The table's sgemm peak is the best over every size's rounds.
 Comparison Compare(const Size& size, int rounds) {
   bench::SetBenchThreads();
   TorchSide torch_side(size);
@@ -226,6 +243,85 @@ Comparison Compare(const Size& size, int rounds) {
   return out;
 }
 
+// ---------------------------------------------------------------------------
+// End to end on Reacher.
+
+// configs/main_reacher.toml's SFDQN: paper/base.toml's Reacher settings
+// with H 64, batch 64 and a 20,000-transition buffer.
+SfdqnConfig MainJobConfig(const char* engine) {
+  SfdqnConfig config;
+  config.engine = engine;
+  config.network.hidden = 64;
+  config.network.hidden_layers = 2;
+  config.train.batch_size = 64;
+  config.train.replay.capacity = 20000;
+  return config;
+}
+
+// A Reacher run at the main job's sizes with 2 finished policies in its
+// library, so that acting is GPI over 3 (the main job's third OLS
+// iteration).
+class ReacherRun {
+ public:
+  explicit ReacherRun(const char* engine)
+      : env_(std::move(MakeEnvironment("reacher").value())),
+        risk_(std::move(MakeRiskOperator("neutral").value())),
+        learner_(MainJobConfig(engine), env_->Spec()),
+        rng_(1) {
+    train_.epsilon = 0.05;
+    train_.log_every = 1 << 30;
+    train_.steps = 1000;
+    for (const std::vector<double>& w :
+         {std::vector<double>{1, 0, 0, 0}, std::vector<double>{0, 1, 0, 0}}) {
+      TrainTask(*env_, learner_, library_, w, *risk_, train_, rng_);
+      library_.Add(learner_.FinishTask());
+    }
+  }
+  // One task of `steps` environment steps (its BeginTask included).
+  void Train(int64_t steps) {
+    train_.steps = steps;
+    const std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+    TrainTask(*env_, learner_, library_, w, *risk_, train_, rng_);
+    learner_.FinishTask();
+  }
+
+ private:
+  std::unique_ptr<Environment> env_;
+  std::unique_ptr<RiskOperator> risk_;
+  SfdqnLearner learner_;
+  Library library_;
+  TrainTaskConfig train_;
+  Rng rng_;
+};
+
+void BM_SfdqnReacher(benchmark::State& state, const char* engine) {
+  bench::SetBenchThreads();
+  ReacherRun run(engine);
+  constexpr int64_t kSteps = 2000;
+  for (auto _ : state) run.Train(kSteps);
+  state.SetItemsProcessed(state.iterations() * kSteps);
+}
+
+// Steps per second of each engine, the best task of `rounds` interleaved
+// rounds of `steps`-step tasks: one of torch, then three of native (about
+// a tenth as long each), so that both see the machine's load alike.
+std::pair<double, double> CompareReacher(int rounds, int64_t steps) {
+  bench::SetBenchThreads();
+  ReacherRun torch_run("torch"), native_run("native");
+  double torch_rate = 0.0, native_rate = 0.0;
+  for (int r = 0; r < rounds; ++r) {
+    auto t0 = std::chrono::steady_clock::now();
+    torch_run.Train(steps);
+    torch_rate = std::max(torch_rate, steps / SecondsSince(t0));
+    for (int k = 0; k < 3; ++k) {
+      t0 = std::chrono::steady_clock::now();
+      native_run.Train(steps);
+      native_rate = std::max(native_rate, steps / SecondsSince(t0));
+    }
+  }
+  return {torch_rate, native_rate};
+}
+
 }  // namespace
 }  // namespace dsf
 
@@ -241,6 +337,13 @@ int main(int argc, char** argv) {
                                  dsf::BM_SfUpdate<dsf::NativeSide>, size)
         ->Unit(benchmark::kMicrosecond)
         ->MinTime(1.0);
+  }
+  for (const char* engine : {"torch", "native"}) {
+    benchmark::RegisterBenchmark(
+        (std::string("SfdqnReacher/") + engine).c_str(), dsf::BM_SfdqnReacher,
+        engine)
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(2);
   }
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
@@ -259,8 +362,16 @@ int main(int argc, char** argv) {
   std::printf("  %-6s %5s %5s %9s %9s %8s %8s %8s %8s %8s %8s\n", "", "", "",
               "us", "us", "torch", "GFLOP/s", "GFLOP/s", "peak", "of peak",
               "of peak");
+  // Both sizes first: the peak is the best 1024³ sgemm of all their rounds.
+  std::vector<dsf::Comparison> comparisons;
+  double peak = 0.0;
   for (const dsf::Size& size : kSizes) {
-    const dsf::Comparison c = dsf::Compare(size, kRounds);
+    comparisons.push_back(dsf::Compare(size, kRounds));
+    peak = std::max(peak, comparisons.back().peak_gflops);
+  }
+  for (size_t i = 0; i < comparisons.size(); ++i) {
+    const dsf::Size& size = kSizes[i];
+    const dsf::Comparison& c = comparisons[i];
     const double flops = dsf::FlopsOf(size);
     const double torch_gflops = flops / c.torch_seconds / 1e9;
     const double native_gflops = flops / c.native_seconds / 1e9;
@@ -269,9 +380,20 @@ int main(int argc, char** argv) {
         "%7.1f%%\n",
         size.name, size.batch, size.hidden, c.torch_seconds * 1e6,
         c.native_seconds * 1e6, c.torch_seconds / c.native_seconds,
-        torch_gflops, native_gflops, c.peak_gflops,
-        100.0 * torch_gflops / c.peak_gflops,
-        100.0 * native_gflops / c.peak_gflops);
+        torch_gflops, native_gflops, peak, 100.0 * torch_gflops / peak,
+        100.0 * native_gflops / peak);
   }
+
+  // End to end: environment step, GPI acting and one update per step.
+  constexpr int kReacherRounds = 5;
+  constexpr int64_t kReacherSteps = 2000;
+  const auto [torch_rate, native_rate] =
+      dsf::CompareReacher(kReacherRounds, kReacherSteps);
+  std::printf(
+      "\nSFDQN on Reacher at the main job's sizes (H 64, B 64, GPI over 3), "
+      "end to end: best task of %d interleaved rounds, %lld steps each\n"
+      "  torch %.0f steps/s, native %.0f steps/s, native/torch %.2fx\n",
+      kReacherRounds, static_cast<long long>(kReacherSteps), torch_rate,
+      native_rate, native_rate / torch_rate);
   return 0;
 }

@@ -1,7 +1,8 @@
-# One SF update: the native engine against libtorch, with their ratio
-# (sf_engine_bench.cc). Its own main, to print the comparison.
+# One SF update and SFDQN on Reacher: the native engine against libtorch,
+# with their ratio (sf_engine_bench.cc). Its own main, to print the
+# comparison.
 add_executable(sf_engine_bench sf_engine_bench.cc)
 target_include_directories(sf_engine_bench PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(sf_engine_bench PRIVATE dsf_agents dsf_nn_native
-                      benchmark::benchmark)
+target_link_libraries(sf_engine_bench PRIVATE dsf_algorithms dsf_envs
+                      dsf_agents dsf_nn_native benchmark::benchmark)
 dsf_torch_sources(sf_engine_bench sf_engine_bench.cc)
