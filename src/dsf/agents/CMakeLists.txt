@@ -22,6 +22,12 @@ dsf_torch_sources(dsf_agents_test policy_io_test.cc)
 dsf_test(dsf_replay_buffer_allocation_test
   SOURCES replay_buffer_allocation_test.cc
   DEPS dsf_agents)
+# SFDQN's native engine per step; replaces the global operator new.
+dsf_test(dsf_sfdqn_native_allocation_test
+  SOURCES sfdqn_native_allocation_test.cc
+  DEPS dsf_agents)
+dsf_torch_sources(dsf_sfdqn_native_allocation_test
+                  sfdqn_native_allocation_test.cc)
 # SFDQN (libtorch): its own binary, so its tests build and run apart.
 dsf_test(dsf_sfdqn_test
   SOURCES sfdqn_test.cc

@@ -1,0 +1,85 @@
+// Checks that SFDQN on the native engine allocates nothing per step once
+// warmed up (docs/design.md §10): Observe with its update (minibatch
+// sample, GPI target over a finished task, prioritized replay) and the
+// current policy's ψ for acting, by counting calls to the global operator
+// new. A binary of its own, so the replaced operator new sees no other
+// test.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <vector>
+
+#include "dsf/agents/sfdqn.h"
+
+namespace {
+std::atomic<long> allocations{0};
+}  // namespace
+
+// GCC 12 misreads the replaced operator new as a mismatch with free.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+void* operator new(std::size_t size) {
+  allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace dsf {
+namespace {
+
+// The main job's shapes (Reacher: obs 6, A 9, D 4; H 64, batch 64).
+TEST(SfdqnNativeHotPath, ObserveWithUpdatesAndActingAllocateNothing) {
+  EnvSpec spec;
+  spec.name = "reacher";
+  spec.obs_dim = 6;
+  spec.num_actions = 9;
+  spec.feature_dim = 4;
+  spec.gamma = 0.9;
+  SfdqnConfig config;
+  config.engine = "native";
+  config.network.hidden = 64;
+  config.train.batch_size = 64;
+  config.train.learning_starts = 100;
+  config.train.replay.capacity = 1000;  // small, so the ring wraps
+  config.train.replay.prioritized = true;
+  config.train.target_action = "gpi";
+  config.train.target_every = 50;
+  config.train.grad_clip = 1.0;
+  SfdqnLearner learner(config, spec);
+
+  Rng rng(1);
+  Observation s, s2;
+  s.x.assign(6, 0.0f);
+  s2.x.assign(6, 0.0f);
+  std::vector<double> phi(4);
+  auto step = [&](int k) {
+    for (float& x : s.x) x = static_cast<float>(rng.Uniform(-1, 1));
+    for (float& x : s2.x) x = static_cast<float>(rng.Uniform(-1, 1));
+    for (double& x : phi) x = rng.Uniform(-1, 1);
+    learner.Observe({s, k % 9, phi, s2, k % 50 == 0}, rng);
+  };
+  // A finished task (a GPI target network), then the warm-up of a second.
+  learner.BeginTask(std::vector<double>{1, 0, 0, 0});
+  for (int k = 0; k < 200; ++k) step(k);
+  std::unique_ptr<Policy> first = learner.FinishTask();
+  learner.BeginTask(std::vector<double>{0.1, 0.2, 0.3, 0.4});
+  std::vector<double> psi(9 * 4);
+  step(0);
+  learner.Current().Psi(s, psi);
+
+  const long before = allocations.load();
+  for (int k = 1; k <= 1500; ++k) {
+    step(k);
+    learner.Current().Psi(s, psi);
+  }
+  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_GT(learner.updates(), 1000);
+}
+
+}  // namespace
+}  // namespace dsf
