@@ -117,7 +117,7 @@ const Fractions& NativeSfPolicy::EvalFractions() const {
 }
 
 Status NativeSfPolicy::WriteFileBody(PolicyWriter& out) const {
-  // Kind 3 as the libtorch policy of these parameters writes it.
+  // Kind 3's body as the libtorch policy of these parameters writes it.
   const SfNetPolicy as_torch(SfNetworkFromNative(shape_, num_actions_, params_),
                              task_);
   return as_torch.WriteFileBody(out);
@@ -229,7 +229,7 @@ void DsfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
   for (int i = 0; i < a * d; ++i) out[i] = p[i];
 }
 
-// Policy files: kinds 3, 4 and 5 (agents/policy_io.h, the layouts in
+// Policy files: kinds 3, 4, 5 and 6 (agents/policy_io.h, the layouts in
 // deep_policy.h).
 
 namespace {
@@ -348,6 +348,29 @@ Status SfNetPolicy::WriteFileBody(PolicyWriter& out) const {
 
 StatusOr<std::unique_ptr<Policy>> SfNetPolicy::ReadFileBody(PolicyReader& in) {
   return ReadNetworkBody(NetworkBody::kSf, in);
+}
+
+StatusOr<std::unique_ptr<Policy>> NativeSfPolicy::ReadFileBody(
+    PolicyReader& in) {
+  // Kind 3's body, then the network's parameters in the native layout.
+  StatusOr<std::unique_ptr<Policy>> read =
+      ReadNetworkBody(NetworkBody::kSf, in);
+  if (!read.ok()) return read.status();
+  const auto& torch_policy = static_cast<const SfNetPolicy&>(**read);
+  const SfNetworkImpl& net = *torch_policy.network();
+  native::MlpShape shape;
+  shape.in = net.obs_dim();
+  shape.hidden = net.config().hidden;
+  shape.hidden_layers = net.config().hidden_layers;
+  shape.out = net.num_actions() * net.feature_dim();
+  auto params = std::make_shared<std::vector<float>>(shape.NumParams());
+  CopyToNative(net, *params);
+  auto policy = std::make_unique<NativeSfPolicy>(
+      shape, net.num_actions(), *params,
+      std::vector<double>(torch_policy.Task().begin(),
+                          torch_policy.Task().end()));
+  policy->Own(std::move(params));
+  return std::unique_ptr<Policy>(std::move(policy));
 }
 
 Status DsfNetPolicy::WriteFileBody(PolicyWriter& out) const {

@@ -80,11 +80,8 @@ void CopyToNative(const SfNetworkImpl& network, std::span<float> params);
 // forward on buffers allocated once (nn/native/mlp.h). While its task is
 // learned it views the learner's online parameters; FinishTask gives it
 // its own copy (Own). The batched library evaluator stacks libtorch
-// networks, so this policy is kOther to it (evaluated one by one). Its
-// policy file is kind 3, byte for byte the file of an SfNetPolicy with the
-// same parameters, which is what ReadPolicy gives back: a file of either
-// engine reads back everywhere. Psi reuses one scratch buffer: not
-// thread-safe (as the learner).
+// networks, so this policy is kOther to it (evaluated one by one). Psi
+// reuses one scratch buffer: not thread-safe (as the learner).
 class NativeSfPolicy final : public Policy {
  public:
   // REQUIRES: shape.out == num_actions · task.size(); params.size() ==
@@ -106,8 +103,16 @@ class NativeSfPolicy final : public Policy {
   void Quantiles(const Observation& s, std::span<double> out) const override;
   const Fractions& EvalFractions() const override;
 
-  uint32_t FileKind() const override { return SfNetPolicy::kFileKind; }
+  // Policy file kind 6 (agents/policy_io.h): the body of kind 3, byte for
+  // byte what an SfNetPolicy with these parameters writes (the libtorch
+  // archive included); only the tag differs, so that a file reads back as
+  // the engine's own policy class and a resumed or re-evaluated library
+  // computes exactly what the running one did. Every reader takes both
+  // kinds; a kind 6 file becomes kind 3 by rewriting the tag.
+  static constexpr uint32_t kFileKind = 6;
+  uint32_t FileKind() const override { return kFileKind; }
   Status WriteFileBody(PolicyWriter& out) const override;
+  static StatusOr<std::unique_ptr<Policy>> ReadFileBody(PolicyReader& in);
 
   const native::MlpShape& shape() const { return shape_; }
   std::span<const float> params() const { return params_; }

@@ -683,9 +683,11 @@ TEST(SfdqnNativeLearner, CurrentViewsTheOnlineNetworkAndFinishHandsACopy) {
   EXPECT_EQ(policy->Task()[1], 0.5);
 }
 
-// A native policy's file is byte for byte the torch policy's of the same
-// parameters, and reads back as one with the same ψ.
-TEST(SfdqnNativeLearner, PolicyFilesAreTheTorchEnginesFiles) {
+// A native policy's file is the torch policy's of the same parameters but
+// for its kind tag (6 instead of 3), and reads back as a native policy
+// with the same parameters bit for bit; rewriting the tag makes it a torch
+// policy with the same ψ.
+TEST(SfdqnNativeLearner, PolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
   SfdqnLearner learner(NativeConfig(), SmallSpec(3, 4, 2, 0.9));
   learner.BeginTask(std::vector<double>{0.3, 0.7});
   const Transitions data(30);
@@ -700,15 +702,37 @@ TEST(SfdqnNativeLearner, PolicyFilesAreTheTorchEnginesFiles) {
       SfNetworkFromNative(native_policy.shape(), 4, native_policy.params()),
       {0.3, 0.7});
   ASSERT_TRUE(WritePolicy(torch_policy, torch_file).ok());
-  EXPECT_EQ(native_file.str(), torch_file.str());
+  // magic (8 bytes), version (4), then the kind tag (4, little-endian)
+  std::string native_bytes = native_file.str();
+  const std::string torch_bytes = torch_file.str();
+  ASSERT_EQ(native_bytes.size(), torch_bytes.size());
+  EXPECT_EQ(native_bytes[12], char{NativeSfPolicy::kFileKind});
+  EXPECT_EQ(torch_bytes[12], char{SfNetPolicy::kFileKind});
+  EXPECT_EQ(native_bytes.substr(16), torch_bytes.substr(16));
 
   auto read = ReadPolicy(native_file);
   ASSERT_TRUE(read.ok()) << read.status().message();
-  EXPECT_EQ((*read)->Kind(), PolicyKind::kSfNet);
+  const auto* read_native = dynamic_cast<const NativeSfPolicy*>(read->get());
+  ASSERT_NE(read_native, nullptr);
+  EXPECT_EQ(read_native->shape(), native_policy.shape());
+  ASSERT_EQ(read_native->params().size(), native_policy.params().size());
+  EXPECT_EQ(
+      std::memcmp(read_native->params().data(), native_policy.params().data(),
+                  native_policy.params().size_bytes()),
+      0);
+  EXPECT_EQ(std::vector<double>(read_native->Task().begin(),
+                                read_native->Task().end()),
+            (std::vector<double>{0.3, 0.7}));
+
+  native_bytes[12] = char{SfNetPolicy::kFileKind};
+  std::stringstream retagged(native_bytes);
+  auto as_torch = ReadPolicy(retagged);
+  ASSERT_TRUE(as_torch.ok()) << as_torch.status().message();
+  EXPECT_EQ((*as_torch)->Kind(), PolicyKind::kSfNet);
   for (int k = 0; k < 5; ++k) {
     std::vector<double> want(8), got(8);
     policy->Psi(data.obs[k], want);
-    (*read)->Psi(data.obs[k], got);
+    (*as_torch)->Psi(data.obs[k], got);
     for (int i = 0; i < 8; ++i) {
       EXPECT_NEAR(got[i], want[i], 1e-6 * (1.0 + std::fabs(want[i])))
           << "observation " << k << " entry " << i;
