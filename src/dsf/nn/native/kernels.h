@@ -76,12 +76,11 @@ DSF_NATIVE_INLINE void DotRows(const float* rows, int k, const float* x, int n,
   for (; i < k; ++i) out[i] = Dot(rows + int64_t{i} * n, x, n);
 }
 
-// y [n] = Σ_i coef_i rows_i over rows [k, n] (overwritten), in one pass
-// over y per four rows.
+// y [n] = Σ_i coef_i rows_i over rows [k, n] (overwritten, never read),
+// in one pass over y per four rows. REQUIRES: k >= 1.
 DSF_NATIVE_INLINE void CombineRows(const float* rows, const float* coef, int k,
                                    int n, float* y) {
-  int i = 0;
-  for (; i < k; i += 4) {
+  for (int i = 0; i < k; i += 4) {
     // up to four rows at a time; rows past k read row 0 with weight 0
     const int left = k - i;
     const float* r0 = rows + int64_t{i} * n;
@@ -92,10 +91,16 @@ DSF_NATIVE_INLINE void CombineRows(const float* rows, const float* coef, int k,
     const float c1 = left > 1 ? coef[i + 1] : 0.0f;
     const float c2 = left > 2 ? coef[i + 2] : 0.0f;
     const float c3 = left > 3 ? coef[i + 3] : 0.0f;
-    const float keep = i == 0 ? 0.0f : 1.0f;
+    if (i == 0) {
 #pragma omp simd
-    for (int j = 0; j < n; ++j) {
-      y[j] = keep * y[j] + c0 * r0[j] + c1 * r1[j] + c2 * r2[j] + c3 * r3[j];
+      for (int j = 0; j < n; ++j) {
+        y[j] = c0 * r0[j] + c1 * r1[j] + c2 * r2[j] + c3 * r3[j];
+      }
+    } else {
+#pragma omp simd
+      for (int j = 0; j < n; ++j) {
+        y[j] += c0 * r0[j] + c1 * r1[j] + c2 * r2[j] + c3 * r3[j];
+      }
     }
   }
 }
