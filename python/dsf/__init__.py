@@ -26,11 +26,13 @@ if _os.path.isdir(_models):
     _os.environ.setdefault("DSF_MODELS_DIR", _models)
 
 from dsf._dsf import __version__, version_text  # noqa: E402
-from dsf._errors import (  # noqa: E402Error, FailedPrecondition, Internal, InvalidArgument,
-                         IoError, NotFound)
-from dsf.env import DsfEnv, DsfMOEnv, environments, make_env
-from dsf.run import Library, Run, load_run
-from dsf.commands import Sweep, learners, risks, sweep, train, transfer
+from dsf._errors import (  # noqa: E402
+    Error, FailedPrecondition, Internal, InvalidArgument,
+    IoError, NotFound)
+from dsf.env import DsfEnv, DsfMOEnv, environments, make_env  # noqa: E402
+from dsf.run import Library, Run, load_run  # noqa: E402
+from dsf.commands import (  # noqa: E402
+    Sweep, learners, risks, sweep, train, transfer)
 
 __all__ = [
     "DsfEnv", "DsfMOEnv", "Error", "FailedPrecondition", "Internal",

@@ -15,6 +15,14 @@ from conftest import run_cli
 ENVS = [e["name"] for e in dsf.environments()]
 
 
+def test_the_package_exports_every_name_it_lists():
+    missing = [name for name in dsf.__all__ if not hasattr(dsf, name)]
+    assert missing == []
+    assert issubclass(dsf.InvalidArgument, ValueError)
+    assert issubclass(dsf.NotFound, FileNotFoundError)
+    assert dsf.__version__ == "0.1.0"
+
+
 def test_registry_lists_the_environments():
     # the tabular and MuJoCo environments of docs/design.md §4
     assert {"deep_sea_treasure", "four_room", "reacher", "hopper",

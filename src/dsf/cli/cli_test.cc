@@ -67,7 +67,8 @@ TEST_F(DsfBinary, UnknownKeyListsTheValidKeysOfItsSection) {
   ExpectUserError(
       Dsf("train " + Config("env = \"deep_sea_treasure\"\nw = [0.5, 0.5]\n"
                             "[train]\nstep = 5\n")),
-      {"unknown key 'train.step'", "steps, epsilon, log_every"});
+      {"unknown key 'train.step'",
+       "steps, epsilon, epsilon_final, epsilon_decay_steps, log_every"});
   ExpectUserError(Dsf("train " + Valid("colour = \"red\"\n")),
                   {"unknown key 'colour'"});
   ExpectUserError(Dsf("train " + Valid() + " --set learner.tabular_sf.alpha=1"),
