@@ -8,8 +8,11 @@
 #ifndef DSF_PYTHON_BINDINGS_H_
 #define DSF_PYTHON_BINDINGS_H_
 
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
+#include <span>
 #include <stdexcept>
 #include <string>
 
@@ -40,6 +43,14 @@ template <typename T>
 T ValueOrThrow(StatusOr<T> result) {
   ThrowIfError(result.status());
   return std::move(result).value();
+}
+
+// A new 1-D numpy array holding a copy of x.
+template <typename T>
+pybind11::array_t<T> ToArray(std::span<const T> x) {
+  pybind11::array_t<T> out(static_cast<pybind11::ssize_t>(x.size()));
+  std::copy(x.begin(), x.end(), out.mutable_data());
+  return out;
 }
 
 void BindEnvironment(pybind11::module_& m);

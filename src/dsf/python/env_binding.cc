@@ -26,18 +26,6 @@ namespace py = pybind11;
 namespace dsf::python {
 namespace {
 
-py::array_t<float> ToArray(const std::vector<float>& x) {
-  py::array_t<float> out(static_cast<py::ssize_t>(x.size()));
-  std::copy(x.begin(), x.end(), out.mutable_data());
-  return out;
-}
-
-py::array_t<double> ToArray(std::span<const double> x) {
-  py::array_t<double> out(static_cast<py::ssize_t>(x.size()));
-  std::copy(x.begin(), x.end(), out.mutable_data());
-  return out;
-}
-
 class PyEnvironment {
  public:
   explicit PyEnvironment(const std::string& spec)
@@ -66,7 +54,7 @@ class PyEnvironment {
     }
     env_->Reset(rng_, &ts_);
     running_ = true;
-    return py::make_tuple(ToArray(ts_.obs.x), ts_.obs.state);
+    return py::make_tuple(ToArray<float>(ts_.obs.x), ts_.obs.state);
   }
 
   // (x, phi, terminated, truncated, state) after one action.
@@ -84,7 +72,7 @@ class PyEnvironment {
     }
     env_->Step(action, &ts_);
     running_ = !(ts_.terminated || ts_.truncated);
-    return py::make_tuple(ToArray(ts_.obs.x), ToArray(ts_.phi),
+    return py::make_tuple(ToArray<float>(ts_.obs.x), ToArray<double>(ts_.phi),
                           ts_.terminated, ts_.truncated, ts_.obs.state);
   }
 
@@ -104,7 +92,7 @@ class PyEnvironment {
     }
     Observation obs;
     tabular->Observe(state, &obs);
-    return ToArray(obs.x);
+    return ToArray<float>(obs.x);
   }
 
   // The control vector of an action; empty for the tabular environments.
@@ -115,7 +103,7 @@ class PyEnvironment {
           "action " + std::to_string(action) + " is not one of the " +
           std::to_string(n) + " actions 0.." + std::to_string(n - 1)));
     }
-    return ToArray(env_->ControlOf(action));
+    return ToArray<double>(env_->ControlOf(action));
   }
 
  private:

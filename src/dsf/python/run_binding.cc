@@ -28,12 +28,6 @@ namespace py = pybind11;
 namespace dsf::python {
 namespace {
 
-py::array_t<double> VectorArray(const std::vector<double>& v) {
-  py::array_t<double> out(static_cast<py::ssize_t>(v.size()));
-  std::copy(v.begin(), v.end(), out.mutable_data());
-  return out;
-}
-
 class PySavedRun {
  public:
   explicit PySavedRun(const std::string& run_dir)
@@ -150,15 +144,15 @@ class PySavedRun {
       t = std::move(result).value();
     }
     py::dict d;
-    d["w"] = VectorArray(t.w);
+    d["w"] = ToArray<double>(t.w);
     d["risk"] = t.risk;
     d["seed"] = t.seed;
     d["episodes"] = t.eval.episodes;
     d["predicted"] = t.eval.predicted;
     d["return"] = t.eval.scalar_return;
     d["bias"] = t.eval.bias;
-    d["discounted_return"] = VectorArray(t.eval.discounted_return);
-    d["undiscounted_return"] = VectorArray(t.eval.undiscounted_return);
+    d["discounted_return"] = ToArray<double>(t.eval.discounted_return);
+    d["undiscounted_return"] = ToArray<double>(t.eval.undiscounted_return);
     d["optimal_return"] = t.optimal_return.has_value()
                               ? py::object(py::float_(*t.optimal_return))
                               : py::object(py::none());
