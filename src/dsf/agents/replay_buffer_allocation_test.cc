@@ -10,20 +10,8 @@
 
 #include "dsf/agents/replay_buffer.h"
 
-namespace {
-std::atomic<long> allocations{0};
-}  // namespace
+#include "dsf/core/allocation_counter_test_util.h"
 
-// GCC 12 misreads the replaced operator new as a mismatch with free.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t size) {
-  allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace dsf {
 namespace {
@@ -43,7 +31,7 @@ long AllocationsOfSteps(bool prioritized, int steps) {
   buffer.Add(obs, 0, phi, next_obs, false);
   buffer.Sample(256, rng, &batch);
 
-  const long before = allocations.load();
+  const long before = testing::heap_allocations.load();
   for (int step = 0; step < steps; ++step) {
     buffer.Add(obs, step % 9, phi, next_obs, step % 50 == 0);
     buffer.Sample(256, rng, &batch);
@@ -52,7 +40,7 @@ long AllocationsOfSteps(bool prioritized, int steps) {
       buffer.UpdatePriorities(batch.indices, priorities);
     }
   }
-  return allocations.load() - before;
+  return testing::heap_allocations.load() - before;
 }
 
 TEST(ReplayBufferHotPath, UniformAddAndSampleAllocateNothing) {

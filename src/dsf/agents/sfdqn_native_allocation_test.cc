@@ -14,20 +14,8 @@
 
 #include "dsf/agents/sfdqn.h"
 
-namespace {
-std::atomic<long> allocations{0};
-}  // namespace
+#include "dsf/core/allocation_counter_test_util.h"
 
-// GCC 12 misreads the replaced operator new as a mismatch with free.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t size) {
-  allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace dsf {
 namespace {
@@ -72,12 +60,12 @@ TEST(SfdqnNativeHotPath, ObserveWithUpdatesAndActingAllocateNothing) {
   step(0);
   learner.Current().Psi(s, psi);
 
-  const long before = allocations.load();
+  const long before = testing::heap_allocations.load();
   for (int k = 1; k <= 1500; ++k) {
     step(k);
     learner.Current().Psi(s, psi);
   }
-  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_EQ(testing::heap_allocations.load() - before, 0);
   EXPECT_GT(learner.updates(), 1000);
 }
 

@@ -16,27 +16,8 @@
 #include "dsf/envs/tabular/random_mdp.h"
 #include "dsf/risk/risk_operator.h"
 
-namespace {
-std::atomic<long> allocations{0};
-std::atomic<long> frees{0};  // of non-null pointers
-}  // namespace
+#include "dsf/core/allocation_counter_test_util.h"
 
-// GCC 12 misreads the replaced operator new as a mismatch with free.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t size) {
-  allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  if (p != nullptr) frees.fetch_add(1, std::memory_order_relaxed);
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  if (p != nullptr) frees.fetch_add(1, std::memory_order_relaxed);
-  std::free(p);
-}
 
 namespace dsf {
 namespace {
@@ -57,7 +38,7 @@ long AllocationsOfHotPath(Environment& env, Learner& learner,
   env.Reset(rng, &current);
   long before = 0;
   for (int step = 0; step < warmup + steps; ++step) {
-    if (step == warmup) before = allocations.load();
+    if (step == warmup) before = testing::heap_allocations.load();
     const int action =
         rng.Bernoulli(0.3) ? rng.UniformInt(spec.num_actions)
                            : gpi.Choose(policies, current.obs, w, risk).action;
@@ -70,7 +51,7 @@ long AllocationsOfHotPath(Environment& env, Learner& learner,
       std::swap(current, next);
     }
   }
-  return allocations.load() - before;
+  return testing::heap_allocations.load() - before;
 }
 
 TEST(HotPath, TabularSfStepAllocatesNothing) {
@@ -152,7 +133,7 @@ TEST(HotPath, IqnActingKeepsNoMemoryPerStep) {
         std::swap(current, next);
       }
     }
-    return allocations.load() - frees.load();
+    return testing::heap_allocations.load() - testing::heap_frees.load();
   };
   const long live_after_warmup = steps(1000);
   const long live_after_more = steps(2000);

@@ -10,19 +10,8 @@
 #include <numbers>
 #include <string>
 
-// Counts every C++ heap allocation of the process, for the test that Step
-// allocates nothing.
-namespace {
-std::atomic<long> allocations{0};
-}  // namespace
+#include "dsf/core/allocation_counter_test_util.h"
 
-void* operator new(std::size_t size) {
-  allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace dsf {
 namespace {
@@ -36,7 +25,7 @@ std::unique_ptr<Reacher> MakeReacher() {
 // The fixture's guard: a test fails if MuJoCo raised any warning in the
 // environment's mjData (Step already aborts on one; this also catches a
 // warning that no Step reported).
-class ReacherTest : public testing::Test {
+class ReacherTest : public ::testing::Test {
  protected:
   void TearDown() override {
     const mjData& d = env_->data();
@@ -206,9 +195,9 @@ TEST_F(ReacherTest, StepAllocatesNothing) {
   Rng rng(13), actions(14);
   TimeStep ts;
   env_->Reset(rng, &ts);
-  const long before = allocations.load();
+  const long before = testing::heap_allocations.load();
   for (int t = 0; t < 49; ++t) env_->Step(actions.UniformInt(9), &ts);
-  EXPECT_EQ(allocations.load() - before, 0);
+  EXPECT_EQ(testing::heap_allocations.load() - before, 0);
 }
 
 TEST_F(ReacherTest, ResetNoiseComesFromTheGivenGenerator) {

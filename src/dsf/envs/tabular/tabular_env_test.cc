@@ -6,23 +6,13 @@
 #include <cstdlib>
 #include <new>
 
+#include "dsf/core/allocation_counter_test_util.h"
+
 namespace {
-// Counts heap allocations so a test can assert that Step allocates nothing.
-std::atomic<long> g_allocations{0};
 }  // namespace
 
 // GCC pairs these replacements with malloc/free and warns on a mismatch that
 // is not one: both are the global replacements below.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-#pragma GCC diagnostic pop
 
 namespace dsf {
 namespace {
@@ -132,9 +122,9 @@ TEST(TabularEnv, StepDoesNotAllocate) {
   Rng rng(5);
   TimeStep ts;
   env->Reset(rng, &ts);
-  const long before = g_allocations.load();
+  const long before = testing::heap_allocations.load();
   for (int i = 0; i < 10000; ++i) env->Step(0, &ts);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(testing::heap_allocations.load() - before, 0);
 }
 
 TEST(TabularEnvDeathTest, StepAfterTheEndAborts) {

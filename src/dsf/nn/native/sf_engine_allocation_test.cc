@@ -12,20 +12,8 @@
 
 #include "dsf/nn/native/sf_engine.h"
 
-namespace {
-std::atomic<long> allocations{0};
-}  // namespace
+#include "dsf/core/allocation_counter_test_util.h"
 
-// GCC 12 misreads the replaced operator new as a mismatch with free.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-void* operator new(std::size_t size) {
-  allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace dsf::native {
 namespace {
@@ -70,12 +58,12 @@ long AllocationsOfUpdates(int library_size, bool polyak, double grad_clip,
   engine.Update(batch, w, library, td_abs);
   engine.Psi(std::span<const float>(obs).first(6), psi);
 
-  const long before = allocations.load();
+  const long before = testing::heap_allocations.load();
   for (int k = 0; k < updates; ++k) {
     engine.Update(batch, w, library, td_abs);
     engine.Psi(std::span<const float>(obs).subspan(6 * (k % b), 6), psi);
   }
-  return allocations.load() - before;
+  return testing::heap_allocations.load() - before;
 }
 
 TEST(SfEngineHotPath, UpdateAndActingAllocateNothing) {
