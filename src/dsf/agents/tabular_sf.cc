@@ -126,6 +126,25 @@ std::vector<int> TabularSfLearner::ChangedLibraryMembers() const {
   return out;
 }
 
+std::span<double> TabularSfLearner::ActionValues(
+    const double* rows, std::span<const double> w) {
+  const int d = feature_dim_;
+  for (int b = 0; b < num_actions_; ++b) {
+    double q = 0.0;
+    for (int i = 0; i < d; ++i) q += rows[b * d + i] * w[i];
+    action_q_[b] = q;
+  }
+  return action_q_;
+}
+
+int TabularSfLearner::Argmax(std::span<const double> q) {
+  int best = 0;
+  for (int b = 1; b < static_cast<int>(q.size()); ++b) {
+    if (q[b] > q[best]) best = b;
+  }
+  return best;
+}
+
 void TabularSfLearner::UpdateMember(int i, const Transition& t) {
   TabularSfPolicy* member = writable_[i];
   if (member == nullptr) return;
@@ -141,16 +160,7 @@ void TabularSfLearner::UpdateMember(int i, const Transition& t) {
     // a'_i = argmax_b ψ_i(s', b)ᵀw_i, lowest index among ties
     const double* next =
         psi + static_cast<size_t>(t.next_obs.state) * num_actions_ * d;
-    int best = 0;
-    double best_q = -INFINITY;
-    for (int b = 0; b < num_actions_; ++b) {
-      double q = 0.0;
-      for (int k = 0; k < d; ++k) q += next[b * d + k] * wi[k];
-      if (q > best_q) {
-        best_q = q;
-        best = b;
-      }
-    }
+    const int best = Argmax(ActionValues(next, wi));
     for (int k = 0; k < d; ++k) {
       row[k] += alpha * (t.phi[k] + gamma_ * next[best * d + k] - row[k]);
     }
@@ -240,12 +250,7 @@ double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
   // with the GPI target q(b) = max over the library and this policy of
   // ψ_i(s', b)ᵀw, the action GpiArgmax picks
   const double* next = psi + static_cast<size_t>(s2) * num_actions_ * d;
-  double* q = action_q_.data();  // [A]
-  for (int b = 0; b < num_actions_; ++b) {
-    const double* cand = next + static_cast<size_t>(b) * d;
-    q[b] = 0.0;
-    for (int i = 0; i < d; ++i) q[b] += cand[i] * w[i];
-  }
+  double* q = ActionValues(next, w_).data();  // [A]
   if (gpi_target_ && !library_.empty()) {
     // max_i ψ_i(s', b)ᵀw of the library: frozen during the task, so each
     // state's row is computed once (NaN: not yet) and read from then on
@@ -263,11 +268,8 @@ double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
     }
     for (int b = 0; b < num_actions_; ++b) q[b] = std::max(q[b], lib[b]);
   }
-  int best_action = 0;
-  for (int b = 1; b < num_actions_; ++b) {
-    if (q[b] > q[best_action]) best_action = b;
-  }
-  const double* best = next + static_cast<size_t>(best_action) * d;
+  const double* best =
+      next + static_cast<size_t>(Argmax(action_q_)) * d;
 
   // ψ(s,a) += α [φ + γ ψ(s', a') − ψ(s,a)], read before write (s' may be s).
   for (int i = 0; i < d; ++i) {

@@ -128,6 +128,11 @@ class TabularSfLearner final : public Learner {
   std::unique_ptr<TabularReplay> replay_;    // replay.per_step > 0
   Observation replayed_next_;                // s' of a replayed transition
 
+  // ψ(s, b)ᵀw for every action b of the rows ψ(s, ·) [A*D], into
+  // action_q_; and the first index of a maximum.
+  std::span<double> ActionValues(const double* rows, std::span<const double> w);
+  static int Argmax(std::span<const double> q);
+
   // update_library: member i's own update from the transition.
   void UpdateMember(int i, const Transition& t);
 
