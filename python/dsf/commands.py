@@ -178,6 +178,10 @@ def _assignments(values) -> list[str]:
             f"overrides: give a dict or a list of 'key=value' strings, not "
             f"the string {values!r}")
     if not isinstance(values, Mapping):
+        if not isinstance(values, (list, tuple)):
+            raise InvalidArgument(
+                f"overrides: give a dict or a list of 'key=value' strings, "
+                f"not {type(values).__name__}")
         return [str(v) for v in values]
     out: list[str] = []
 

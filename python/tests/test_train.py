@@ -61,6 +61,8 @@ def test_bad_configs_raise_the_cli_messages(dsf_binary, tmp_path):
         dsf.train(SF_RUN, resume=tmp_path)
     with pytest.raises(dsf.InvalidArgument, match="overrides"):
         dsf.train(SF_RUN, overrides="seed=1")
+    with pytest.raises(dsf.InvalidArgument, match="overrides"):
+        dsf.train(SF_RUN, overrides=7)
 
 
 def test_an_existing_run_needs_overwrite(tmp_path):
