@@ -18,7 +18,7 @@ if(NOT DSF_CBLAS_INCLUDE_DIR)
 endif()
 
 dsf_library(dsf_nn_native
-  SOURCES kernels.cc mlp.cc optim.cc sf_engine.cc
+  SOURCES kernels.cc mlp.cc optim.cc sf_engine.cc dsf_net.cc dsf_td_loss.cc
   DEPS dsf_core ${OPENBLAS_LIBRARY})
 target_include_directories(dsf_nn_native PRIVATE ${DSF_CBLAS_INCLUDE_DIR})
 # `#pragma omp simd` on the fused loops (kernels.h) lets GCC vectorize a
@@ -37,3 +37,10 @@ dsf_torch_sources(dsf_nn_native_test mlp_test.cc optim_test.cc
 dsf_test(dsf_nn_native_allocation_test
   SOURCES sf_engine_allocation_test.cc
   DEPS dsf_nn_native)
+
+# The native DSF network, its loss and the DSFDQN update, checked against
+# DsfNetworkImpl, nn/dsf_loss.h and DsfdqnLearner's update (dsf_agents).
+dsf_test(dsf_nn_native_dsf_test
+  SOURCES dsf_net_test.cc
+  DEPS dsf_nn_native dsf_nn)
+dsf_torch_sources(dsf_nn_native_dsf_test dsf_net_test.cc)

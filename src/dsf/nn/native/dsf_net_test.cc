@@ -1,0 +1,191 @@
+// The native DSF network and its loss against libtorch: the forward
+// against DsfNetworkImpl, and every parameter's gradient of the quantile
+// loss (each form, fixed and sampled fractions, κ = 1 and κ = 0) against
+// autograd through DsfNetworkImpl and nn/dsf_loss.h.
+#include "dsf/nn/native/dsf_net.h"
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "dsf/nn/dsf_loss.h"
+#include "dsf/nn/native/dsf_td_loss.h"
+#include "dsf/nn/native/dsf_torch_test_util.h"
+#include "dsf/nn/native/torch_test_util.h"
+#include "dsf/nn/threads.h"
+
+namespace dsf::native {
+namespace {
+
+using testing::ExpectCloseRelative;
+using testing::RandomVector;
+using testing::View;
+
+// D = 6: the head's rows go four at a time and then one by one.
+constexpr int kB = 8, kO = 6, kA = 5, kD = 6, kH = 16, kC = 8, kN = 5, kM = 7;
+
+DsfShape Shape() {
+  return {.obs = kO, .actions = kA, .features = kD, .hidden = kH,
+          .cosines = kC};
+}
+
+class DsfNetTest : public ::testing::Test {
+ protected:
+  void SetUp() override { SetTorchThreads(1, 1); }
+};
+
+TEST_F(DsfNetTest, LayoutIsTheModulesParameters) {
+  const DsfShape shape = Shape();
+  DsfNetwork net = testing::TorchDsfNetwork(
+      shape, std::vector<float>(shape.NumParams(), 0.0f));
+  int64_t total = 0;
+  for (const torch::Tensor& p : net->parameters()) total += p.numel();
+  EXPECT_EQ(total, shape.NumParams());
+  EXPECT_EQ(shape.WeightOffset(DsfShape::kTorso), 0);
+  EXPECT_EQ(shape.BiasOffset(DsfShape::kTorso), kH * kO);
+  EXPECT_EQ(shape.WeightOffset(DsfShape::kEmbedding), kH * kO + kH);
+  EXPECT_EQ(shape.WeightOffset(DsfShape::kHead),
+            kH * (kO + 1) + kH * (kC + 1) + kH * (kH + 1));
+}
+
+TEST_F(DsfNetTest, ForwardMatchesDsfNetwork) {
+  const DsfShape shape = Shape();
+  Rng rng(3);
+  std::vector<float> params(shape.NumParams());
+  InitDsfNet(shape, rng, params);
+  DsfNetwork net = testing::TorchDsfNetwork(shape, params);
+  const std::vector<float> obs = RandomVector(rng, kB * kO, -2.0, 2.0);
+  const std::vector<float> tau = RandomVector(rng, kB * kN, 0.0, 1.0);
+  std::vector<int64_t> action(kB);
+  for (int64_t& a : action) a = rng.UniformInt(kA);
+
+  std::vector<float> e(kB * kH);
+  DsfTorso(shape, params, obs.data(), kB, e.data());
+  DsfActivations acts(shape, kB * kN);
+  DsfFeatures(shape, params, e.data(), tau.data(), kB, kN, acts);
+  std::vector<float> all(kB * kN * kA * kD);
+  DsfHeadAll(shape, params, acts.features(), kB * kN, all.data());
+  std::vector<float> taken(kB * kN * kD);
+  DsfHeadTaken(shape, params, acts.features(), kB, kN, action.data(),
+               taken.data());
+
+  torch::NoGradGuard no_grad;
+  const torch::Tensor obs_t = View(obs, {kB, kO});
+  const torch::Tensor tau_t = View(tau, {kB, kN});
+  const torch::Tensor q = net->forward(obs_t, tau_t);  // [B, N, A, D]
+  const torch::Tensor a_t =
+      torch::tensor(action, torch::kInt64).view({kB, 1, 1, 1});
+  ExpectCloseRelative("Embed(obs)", e, net->Embed(obs_t), 1e-6);
+  ExpectCloseRelative("forward(obs, tau)", all, q, 1e-5);
+  ExpectCloseRelative("forward(obs, tau)[b, :, action_b]", taken,
+                      q.gather(2, a_t.expand({kB, kN, 1, kD})).squeeze(2),
+                      1e-5);
+}
+
+struct LossCase {
+  DsfTdLossKind kind;
+  DsfLossKind torch_kind;
+  bool sampled;  // τ̂ ~ U(0,1) (IQN) rather than the midpoints (QR-DQN)
+  double kappa;
+  const char* name;
+};
+
+std::string CaseName(const ::testing::TestParamInfo<LossCase>& info) {
+  return info.param.name;
+}
+
+class DsfNetLossTest : public ::testing::TestWithParam<LossCase> {
+ protected:
+  void SetUp() override { SetTorchThreads(1, 1); }
+};
+
+// The loss of the taken actions' quantiles against random targets, its
+// gradient through the network: native against autograd.
+TEST_P(DsfNetLossTest, GradientsMatchAutograd) {
+  const LossCase& c = GetParam();
+  const DsfShape shape = Shape();
+  Rng rng(11);
+  std::vector<float> params(shape.NumParams());
+  InitDsfNet(shape, rng, params);
+  const std::vector<float> obs = RandomVector(rng, kB * kO, -2.0, 2.0);
+  std::vector<float> tau(kB * kN);
+  for (int s = 0; s < kB; ++s) {
+    for (int k = 0; k < kN; ++k) {
+      tau[s * kN + k] = c.sampled ? static_cast<float>(rng.Uniform())
+                                  : (2.0f * k + 1.0f) / (2.0f * kN);
+    }
+  }
+  // targets around the network's outputs (|δ| on both sides of κ)
+  const std::vector<float> target = RandomVector(rng, kB * kM * kD, -1.5, 1.5);
+  const std::vector<float> mass(kB * kM, 1.0f / kM);
+  const std::vector<float> w = RandomVector(rng, kD, -1.0, 1.0);
+  const std::vector<float> weights = RandomVector(rng, kB, 0.5, 1.5);
+  std::vector<int64_t> action(kB);
+  for (int64_t& a : action) a = rng.UniformInt(kA);
+
+  // native: forward, loss, backward
+  std::vector<float> e(kB * kH);
+  DsfTorso(shape, params, obs.data(), kB, e.data());
+  DsfActivations acts(shape, kB * kN);
+  DsfFeatures(shape, params, e.data(), tau.data(), kB, kN, acts);
+  std::vector<float> pred(kB * kN * kD);
+  DsfHeadTaken(shape, params, acts.features(), kB, kN, action.data(),
+               pred.data());
+  const DsfTdLossShape ls{.batch = kB, .fractions = kN, .targets = kM,
+                          .features = kD};
+  std::vector<float> sample_loss(kB), g(pred.size()),
+      scratch(ls.ScratchSize());
+  const double loss = DsfTdLoss(c.kind, ls, pred, tau, target, mass, w,
+                                weights, c.kappa, sample_loss, g, scratch);
+  std::vector<float> grad(shape.NumParams());
+  DsfBackwardScratch bs(shape, kB, kB * kN);
+  DsfBackwardTaken(shape, params, obs.data(), e.data(), kB, kN, action.data(),
+                   acts, g.data(), bs, grad);
+
+  // libtorch: DsfdqnLearner::Update's loss on the same quantiles
+  DsfNetwork net = testing::TorchDsfNetwork(shape, params);
+  const torch::Tensor q = net->forward(View(obs, {kB, kO}),
+                                       View(tau, {kB, kN}));  // [B, N, A, D]
+  const torch::Tensor a_t =
+      torch::tensor(action, torch::kInt64).view({kB, 1, 1, 1});
+  const torch::Tensor pred_t =
+      q.gather(2, a_t.expand({kB, kN, 1, kD})).squeeze(2);  // [B, N, D]
+  pred_t.retain_grad();
+  const torch::Tensor sample_t = DsfSampleLoss(
+      c.torch_kind, pred_t, View(tau, {kB, kN}), View(target, {kB, kM, kD}),
+      View(mass, {kB, kM}), View(w, {kD}), c.kappa);  // [B]
+  const torch::Tensor loss_t =
+      WeightedMeanLoss(sample_t, View(weights, {kB}));
+  loss_t.backward();
+
+  EXPECT_NEAR(loss, loss_t.item<double>(), 1e-5 * std::abs(loss_t.item<double>()));
+  ExpectCloseRelative("sample loss", sample_loss, sample_t, 1e-5);
+  ExpectCloseRelative("grad of pred", g, pred_t.grad(), 1e-5);
+  testing::ExpectDsfGradientsClose(shape, grad, *net, 1e-5);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Forms, DsfNetLossTest,
+    ::testing::Values(
+        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, false, 1.0,
+                 "BothFixed"},
+        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, true, 1.0,
+                 "BothSampled"},
+        LossCase{DsfTdLossKind::kMarginal, DsfLossKind::kMarginal, false, 1.0,
+                 "MarginalFixed"},
+        LossCase{DsfTdLossKind::kMarginal, DsfLossKind::kMarginal, true, 1.0,
+                 "MarginalSampled"},
+        LossCase{DsfTdLossKind::kProjected, DsfLossKind::kProjected, false,
+                 1.0, "ProjectedFixed"},
+        LossCase{DsfTdLossKind::kProjected, DsfLossKind::kProjected, true, 1.0,
+                 "ProjectedSampled"},
+        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, true, 0.0,
+                 "BothSampledPinball"},
+        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, false, 0.3,
+                 "BothFixedKappa03"}),
+    CaseName);
+
+}  // namespace
+}  // namespace dsf::native
