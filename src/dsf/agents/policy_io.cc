@@ -110,10 +110,21 @@ double DefaultEntry(const PolicyTableShape& shape,
                     std::span<const double> table) {
   const uint64_t r = shape.RowSize();
   std::unordered_map<uint64_t, uint64_t> counts;
+  // constant rows come in long runs of one value (the unvisited states'
+  // init): count a run's rows at once instead of one hash lookup each
+  uint64_t run_bits = 0, run_rows = 0;
   for (uint64_t s = 0; s < shape.s; ++s) {
     const std::span<const double> row = table.subspan(s * r, r);
-    if (RowIsConstant(row, Bits(row[0]))) ++counts[Bits(row[0])];
+    const uint64_t bits = Bits(row[0]);
+    if (!RowIsConstant(row, bits)) continue;
+    if (run_rows > 0 && bits != run_bits) {
+      counts[run_bits] += run_rows;
+      run_rows = 0;
+    }
+    run_bits = bits;
+    ++run_rows;
   }
+  if (run_rows > 0) counts[run_bits] += run_rows;
   uint64_t best_bits = Bits(0.0), best_count = 0;
   for (const auto& [bits, count] : counts) {
     if (count > best_count || (count == best_count && bits < best_bits)) {

@@ -18,7 +18,7 @@ void TabularReplayConfig::Fields(FieldVisitor& v) {
            .max = 1000.0});
   v.Field("capacity", capacity,
           {.help = "transitions kept, shared by every task (a ring; 37 "
-                   "bytes each at d = 3, plus 32 bytes per slot rounded up "
+                   "bytes each at d = 3, plus 16 bytes per slot rounded up "
                    "to a power of two when prioritized)",
            .min = 1.0});
   v.Field("prioritized", prioritized,
@@ -41,7 +41,7 @@ TabularReplay::TabularReplay(const TabularReplayConfig& config,
       next_state_(config.capacity),
       terminated_(config.capacity),
       phi_(static_cast<size_t>(config.capacity) * feature_dim),
-      tree_(config.prioritized ? config.capacity : 1) {
+      tree_(config.prioritized ? config.capacity : 1, /*track_min=*/false) {
   DSF_CHECK_GE(config.capacity, 1);
   DSF_CHECK_GE(feature_dim, 1);
 }
@@ -88,7 +88,7 @@ double TabularReplay::BytesFor(const TabularReplayConfig& config,
   if (config.prioritized) {
     double leaves = 1;
     while (leaves < c) leaves *= 2;
-    bytes += 2.0 * 2.0 * leaves * sizeof(double);
+    bytes += 2.0 * leaves * sizeof(double);  // the sums only
   }
   return bytes;
 }

@@ -180,8 +180,33 @@ void TabularSfLearner::BeginTask(std::span<const double> w) {
   current_ = std::make_unique<TabularSfPolicy>(
       num_states_, num_actions_, feature_dim_, w_, config_.init);
   counts_.assign(pairs, 0);
+  if (config_.warm_start == "gpi") WarmStartFromLibrary();
   if (gpi_target_ && !library_.empty()) {
     library_q_.assign(pairs, std::numeric_limits<double>::quiet_NaN());
+  }
+}
+
+void TabularSfLearner::WarmStartFromLibrary() {
+  const size_t row = static_cast<size_t>(num_actions_) * feature_dim_;
+  double* psi = current_->mutable_psi_table().data();
+  Observation s;
+  for (s.state = 0; s.state < num_states_; ++s.state) {
+    // the member attaining max_i max_b ψ_i(s, b)ᵀw (the lowest i of ties)
+    const Policy* best = nullptr;
+    double best_q = -INFINITY;
+    for (const Policy* member : library_) {
+      member->Psi(s, member_psi_);
+      const std::span<const double> q = ActionValues(member_psi_.data(), w_);
+      const double top = q[Argmax(q)];
+      if (best == nullptr || top > best_q) {
+        best = member;
+        best_q = top;
+      }
+    }
+    if (best == nullptr) return;  // an empty library: init everywhere
+    best->Psi(s, member_psi_);
+    std::copy(member_psi_.begin(), member_psi_.end(),
+              psi + static_cast<size_t>(s.state) * row);
   }
 }
 

@@ -133,6 +133,10 @@ class TabularSfLearner final : public Learner {
   std::span<double> ActionValues(const double* rows, std::span<const double> w);
   static int Argmax(std::span<const double> q);
 
+  // warm_start = "gpi": each state's rows of the new policy from the
+  // library member best at s for w_.
+  void WarmStartFromLibrary();
+
   // update_library: member i's own update from the transition.
   void UpdateMember(int i, const Transition& t);
 

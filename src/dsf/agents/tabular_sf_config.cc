@@ -26,6 +26,14 @@ void TabularSfConfig::Fields(FieldVisitor& v) {
                    "too, with the same transition under its own task's "
                    "target and step size lr (SFOLS reference: true; needs "
                    "lr_power = 0)"});
+  v.Field("warm_start", warm_start,
+          {.help = "the new policy's ψ at the start of a task: none = init "
+                   "everywhere; gpi = each state's ψ(s, ·) copied from the "
+                   "library member with the highest max_b ψ_i(s, b)ᵀw, so "
+                   "the first greedy policy is the library's GPI policy "
+                   "(the SFOLS reference copies the whole member whose CCS "
+                   "vector is best at w)",
+           .choices = {"none", "gpi"}});
   v.BeginSection("replay",
                  "replayed updates from past transitions (SFOLS reference: "
                  "5 per step, prioritized)");

@@ -24,6 +24,12 @@ struct TabularSfConfig {
   // Also update the library member that attained a step's GPI choice, with
   // the same transition under its own task (the SFOLS reference).
   bool update_library = false;
+  // The new policy's ψ at BeginTask: "none" = `init` everywhere; "gpi" =
+  // each state's rows ψ(s, ·) copied from the library member with the
+  // highest max_b ψ_i(s, b)ᵀw, so the first greedy policy is the library's
+  // GPI policy for w (the SFOLS reference copies one whole member, the
+  // CCS vector best at w).
+  std::string warm_start = "none";
   // Replayed updates from a buffer of past transitions (the SFOLS
   // reference: 5 per step, prioritized by max(|δᵀw|, 0.01)).
   TabularReplayConfig replay;

@@ -259,5 +259,52 @@ TEST(TabularSfLearner, UpdatesTheLibraryMemberThatAttainedTheGpiChoice) {
   }
 }
 
+// warm_start = "gpi" on the 3-state chain with w = (0.3, 0.7), two members:
+//   A: ψ_A(0, ·) = left (1, 0), right (0, 0)  → max q(0) = 0.3
+//      ψ_A(1, ·) = left (0, 0), right (0, 0.5) → max q(1) = 0.35
+//   B: ψ_B(0, ·) = left (0, 0), right (0, 0.2) → max q(0) = 0.14
+//      ψ_B(1, ·) = left (2, 0), right (0, 0)   → max q(1) = 0.6
+// and every ψ(2, ·) = 0 (a tie: the first member, A). So the new policy
+// starts with A's rows at states 0 and 2 and B's at state 1; with "none"
+// every entry is init = 0.25.
+TEST(TabularSfLearner, WarmStartCopiesEachStatesRowsFromTheBestMember) {
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  std::vector<double> a(12, 0.0), b(12, 0.0);
+  a[(0 * 2 + 0) * 2 + 0] = 1.0;
+  a[(1 * 2 + 1) * 2 + 1] = 0.5;
+  b[(0 * 2 + 1) * 2 + 1] = 0.2;
+  b[(1 * 2 + 0) * 2 + 0] = 2.0;
+  TabularSfPolicy member_a(3, 2, 2, {1.0, 0.0}, a);
+  TabularSfPolicy member_b(3, 2, 2, {0.0, 1.0}, b);
+  for (const std::string warm : {"gpi", "none"}) {
+    TabularSfConfig config;
+    config.init = 0.25;
+    config.warm_start = warm;
+    TabularSfLearner learner(config, spec);
+    learner.UseLibrary(std::vector<Policy*>{&member_a, &member_b});
+    learner.BeginTask(std::vector<double>{0.3, 0.7});
+    const auto t = learner.current_policy().psi_table();
+    const std::vector<double> got(t.begin(), t.end());
+    SCOPED_TRACE(warm);
+    if (warm == "none") {
+      EXPECT_EQ(got, std::vector<double>(12, 0.25));
+    } else {
+      std::vector<double> want(a);
+      std::copy(b.begin() + 4, b.begin() + 8, want.begin() + 4);
+      EXPECT_EQ(got, want);
+    }
+  }
+  // an empty library (the first task): init everywhere
+  TabularSfConfig config;
+  config.init = 0.25;
+  config.warm_start = "gpi";
+  TabularSfLearner learner(config, spec);
+  learner.UseLibrary({});
+  learner.BeginTask(std::vector<double>{0.3, 0.7});
+  const auto t = learner.current_policy().psi_table();
+  EXPECT_EQ(std::vector<double>(t.begin(), t.end()),
+            std::vector<double>(12, 0.25));
+}
+
 }  // namespace
 }  // namespace dsf
