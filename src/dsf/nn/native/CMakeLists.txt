@@ -19,7 +19,8 @@ endif()
 
 dsf_library(dsf_nn_native
   SOURCES kernels.cc mlp.cc optim.cc sf_engine.cc dsf_net.cc dsf_td_loss.cc
-  DEPS dsf_core ${OPENBLAS_LIBRARY})
+          dsf_engine.cc
+  DEPS dsf_core dsf_risk ${OPENBLAS_LIBRARY})
 target_include_directories(dsf_nn_native PRIVATE ${DSF_CBLAS_INCLUDE_DIR})
 # `#pragma omp simd` on the fused loops (kernels.h) lets GCC vectorize a
 # float sum in an order of its choosing, without OpenMP's runtime and
@@ -41,6 +42,11 @@ dsf_test(dsf_nn_native_allocation_test
 # The native DSF network, its loss and the DSFDQN update, checked against
 # DsfNetworkImpl, nn/dsf_loss.h and DsfdqnLearner's update (dsf_agents).
 dsf_test(dsf_nn_native_dsf_test
-  SOURCES dsf_net_test.cc
-  DEPS dsf_nn_native dsf_nn)
-dsf_torch_sources(dsf_nn_native_dsf_test dsf_net_test.cc)
+  SOURCES dsf_net_test.cc dsf_engine_test.cc
+  DEPS dsf_nn_native dsf_nn dsf_agents)
+dsf_torch_sources(dsf_nn_native_dsf_test dsf_net_test.cc dsf_engine_test.cc)
+
+# Replaces the global operator new, so it runs alone.
+dsf_test(dsf_nn_native_dsf_allocation_test
+  SOURCES dsf_engine_allocation_test.cc
+  DEPS dsf_nn_native dsf_distributional)

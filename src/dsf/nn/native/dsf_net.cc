@@ -286,4 +286,19 @@ void DsfBackwardTaken(const DsfShape& shape, std::span<const float> params,
        gp + shape.WeightOffset(t));
 }
 
+// ---------------------------------------------------------------------------
+
+DsfSingleForward::DsfSingleForward(const DsfShape& shape, int max_fractions)
+    : shape_(shape), e_(shape.hidden), acts_(shape, max_fractions) {}
+
+void DsfSingleForward::Quantiles(std::span<const float> params,
+                                 const float* obs, const float* tau, int k,
+                                 float* out) {
+  DSF_CHECK_GE(k, 1);
+  DSF_CHECK_LE(k, acts_.max_rows());
+  DsfTorso(shape_, params, obs, 1, e_.data());
+  DsfFeatures(shape_, params, e_.data(), tau, 1, k, acts_);
+  DsfHeadAll(shape_, params, acts_.features(), k, out);
+}
+
 }  // namespace dsf::native

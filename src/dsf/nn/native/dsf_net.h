@@ -120,6 +120,23 @@ void DsfBackwardTaken(const DsfShape& shape, std::span<const float> params,
                       const float* g, DsfBackwardScratch& scratch,
                       std::span<float> grad);
 
+// One observation's quantiles at up to max_fractions fractions, for acting
+// and evaluation (a policy's batch-1 forward), on buffers allocated once.
+class DsfSingleForward {
+ public:
+  DsfSingleForward(const DsfShape& shape, int max_fractions);
+  // out [k, A·D] = D_τ(s, ·) of obs [O] at tau [k] (rows along τ).
+  // REQUIRES: 1 <= k <= max_fractions.
+  void Quantiles(std::span<const float> params, const float* obs,
+                 const float* tau, int k, float* out);
+  const DsfShape& shape() const { return shape_; }
+
+ private:
+  DsfShape shape_;
+  std::vector<float> e_;  // [H]
+  DsfActivations acts_;   // max_fractions rows
+};
+
 }  // namespace dsf::native
 
 #endif  // DSF_NN_NATIVE_DSF_NET_H_

@@ -84,6 +84,25 @@ TEST_F(DsfNetTest, ForwardMatchesDsfNetwork) {
                       1e-5);
 }
 
+TEST_F(DsfNetTest, SingleForwardMatchesDsfNetwork) {
+  const DsfShape shape = Shape();
+  Rng rng(4);
+  std::vector<float> params(shape.NumParams());
+  InitDsfNet(shape, rng, params);
+  DsfNetwork net = testing::TorchDsfNetwork(shape, params);
+  DsfSingleForward one(shape, kN);
+  for (int k : {1, kN}) {
+    const std::vector<float> obs = RandomVector(rng, kO, -2.0, 2.0);
+    const std::vector<float> tau = RandomVector(rng, k, 0.0, 1.0);
+    std::vector<float> out(k * kA * kD);
+    one.Quantiles(params, obs.data(), tau.data(), k, out.data());
+    torch::NoGradGuard no_grad;
+    ExpectCloseRelative("forward(obs [1, O], tau [1, k])", out,
+                        net->forward(View(obs, {1, kO}), View(tau, {1, k})),
+                        1e-5);
+  }
+}
+
 struct LossCase {
   DsfTdLossKind kind;
   DsfLossKind torch_kind;

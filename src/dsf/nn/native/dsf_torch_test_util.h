@@ -61,6 +61,25 @@ inline void ExpectDsfTensorsClose(const DsfShape& shape,
   }
 }
 
+// Each native parameter tensor within tol of the named libtorch one,
+// elementwise.
+inline void ExpectDsfAbsoluteClose(const DsfShape& shape,
+                                   std::span<const float> native,
+                                   const torch::nn::Module& net, double tol) {
+  const auto named = net.named_parameters();
+  ASSERT_EQ(named.size(), size_t{2} * DsfShape::kLayers);
+  for (int l = 0; l < DsfShape::kLayers; ++l) {
+    for (int k = 0; k < 2; ++k) {
+      const auto& item = named[2 * l + k];
+      const int64_t offset =
+          k == 0 ? shape.WeightOffset(l) : shape.BiasOffset(l);
+      ExpectCloseAbsolute(item.key(),
+                          native.subspan(offset, item.value().numel()),
+                          item.value(), tol);
+    }
+  }
+}
+
 inline void ExpectDsfGradientsClose(const DsfShape& shape,
                                     std::span<const float> native,
                                     const torch::nn::Module& net, double rel) {
