@@ -19,7 +19,7 @@ endif()
 
 dsf_library(dsf_nn_native
   SOURCES kernels.cc mlp.cc optim.cc sf_engine.cc dsf_net.cc dsf_td_loss.cc
-          dsf_engine.cc
+          dsf_engine.cc fraction_proposal.cc
   DEPS dsf_core dsf_risk ${OPENBLAS_LIBRARY})
 target_include_directories(dsf_nn_native PRIVATE ${DSF_CBLAS_INCLUDE_DIR})
 # `#pragma omp simd` on the fused loops (kernels.h) lets GCC vectorize a
@@ -50,3 +50,15 @@ dsf_torch_sources(dsf_nn_native_dsf_test dsf_net_test.cc dsf_engine_test.cc)
 dsf_test(dsf_nn_native_dsf_allocation_test
   SOURCES dsf_engine_allocation_test.cc
   DEPS dsf_nn_native dsf_distributional)
+
+# The FQF fraction proposal (fraction_proposal.h), checked against
+# FractionProposalNetImpl, FractionLoss and torch::optim::Adam; its
+# allocation test replaces the global operator new, so it runs alone.
+dsf_test(dsf_nn_native_fraction_proposal_test
+  SOURCES fraction_proposal_test.cc
+  DEPS dsf_nn_native dsf_nn)
+dsf_torch_sources(dsf_nn_native_fraction_proposal_test
+                  fraction_proposal_test.cc)
+dsf_test(dsf_nn_native_fraction_proposal_allocation_test
+  SOURCES fraction_proposal_allocation_test.cc
+  DEPS dsf_nn_native)
