@@ -150,6 +150,8 @@ SfdqnLearner::SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec)
     s.polyak = config_.train.target_update == "polyak";
     s.polyak_rate = config_.train.polyak;
     s.target_every = config_.train.target_every;
+    // "gpi": the library's values of each replay slot, cached per task
+    if (gpi_target_) s.library_cache_slots = config_.train.replay.capacity;
     native_ = std::make_unique<native::SfEngine>(s);
     return;
   }
@@ -214,6 +216,10 @@ void SfdqnLearner::Observe(const Transition& t, Rng& rng) {
   DSF_CHECK_MSG(
       t.action >= 0 && t.action < num_actions_,
       "action " << t.action << " outside [0, " << num_actions_ << ")");
+  // the slot's transition changes: its cached library values go
+  if (native_ != nullptr && gpi_target_) {
+    native_->InvalidateLibraryCacheSlot(replay_.next_slot());
+  }
   replay_.Add(t.obs.x, t.action, t.phi, t.next_obs.x, t.terminated);
   if (replay_.size() < config_.train.learning_starts) return;
   if (replay_.next_slot() % config_.train.update_every != 0) return;

@@ -58,6 +58,7 @@ void SfdqnLearner::NativeBeginTask() {
   Rng init(TaskSeed(config_.train.seed, task_index_));
   ++task_index_;
   native_->Reset(init);
+  native_->InvalidateLibraryCache();  // a new w, perhaps a larger library
   updates_ = 0;
   native_current_ = std::make_unique<NativeSfPolicy>(
       native_->shape(), num_actions_, native_->online(), w_);
@@ -67,9 +68,15 @@ void SfdqnLearner::NativeBeginTask() {
 void SfdqnLearner::NativeUpdate(Rng& rng) {
   const int b = config_.train.batch_size;
   replay_.Sample(b, rng, &batch_);
+  // The slots name the transitions for the cache of the finished
+  // networks' values ("gpi" only).
+  const std::span<const int64_t> slots =
+      gpi_target_ ? std::span<const int64_t>(batch_.indices).first(b)
+                  : std::span<const int64_t>();
   const native::SfBatch batch{batch_.obs,        batch_.action,
                               batch_.phi,        batch_.next_obs,
-                              batch_.terminated, batch_.weights};
+                              batch_.terminated, batch_.weights,
+                              slots};
   // a' over the finished networks ("gpi"; none for "own") and the online
   // one; td_abs into the priorities' scratch.
   native_->Update(batch, w_float_, native_library_,
@@ -99,6 +106,7 @@ void SfdqnLearner::NativeClear() {
   native_finished_.clear();
   native_library_.clear();
   w_float_.clear();
+  native_->InvalidateLibraryCache();
 }
 
 // ---------------------------------------------------------------------------
@@ -207,6 +215,9 @@ Status SfdqnLearner::NativeRestoreState(std::istream& in) {
   updates_ = updates;
   const Status replay = replay_.Restore(in);
   if (!replay.ok()) return fail(replay);
+  // Not saved: rebuilt as the restored run samples its slots, with the
+  // values the lost cache held (sf_engine.h).
+  native_->InvalidateLibraryCache();
   return Status::Ok();
 }
 

@@ -788,6 +788,110 @@ TEST(SfdqnNativeLearner, SaveRestoreContinueIsBitIdenticalToNeverStopping) {
   }
 }
 
+bool SameBits(std::span<const float> x, std::span<const float> y) {
+  return x.size() == y.size() &&
+         std::memcmp(x.data(), y.data(), x.size_bytes()) == 0;
+}
+
+// The learner caches its GPI target's library values per replay slot
+// (nn/native/sf_engine.h); an engine fed the same minibatches without
+// slots recomputes them for every row. Through three tasks (no library,
+// one, two finished networks) on a 120-transition ring that wraps in the
+// second task, with prioritized replay, both hold the same bits.
+TEST(SfdqnNativeLearner, CachedGpiTargetsTrainAsRecomputingThem) {
+  const EnvSpec spec = SmallSpec(3, 4, 2, 0.9);
+  SfdqnConfig config = NativeConfig();
+  config.train.target_action = "gpi";
+  config.train.replay.capacity = 120;
+  config.train.replay.prioritized = true;
+  const Transitions data(300);
+  SfdqnLearner learner(config, spec);
+
+  // The reference: the learner's update loop (Observe, Update) by hand.
+  native::SfEngineSettings settings = learner.native_engine().settings();
+  EXPECT_EQ(settings.library_cache_slots, 120);
+  settings.library_cache_slots = 0;
+  native::SfEngine reference(settings);
+  ReplayBuffer replay(config.train.replay, 3, 2);
+  ReplayBuffer::Batch batch;
+  std::vector<float> td_abs(config.train.batch_size);
+  std::vector<std::unique_ptr<Policy>> finished;
+  std::vector<std::span<const float>> library;
+
+  Rng rng_learner(3), rng_reference(3), unused(0);
+  const std::vector<std::vector<double>> tasks = {
+      {0.2, 0.8}, {0.9, 0.1}, {-0.5, 1.0}};
+  for (int task = 0; task < 3; ++task) {
+    learner.BeginTask(tasks[task]);
+    reference.Reset(unused);
+    std::ranges::copy(learner.native_engine().online(),
+                      reference.online().begin());
+    std::ranges::copy(learner.native_engine().target(),
+                      reference.target().begin());
+    const std::vector<float> w(tasks[task].begin(), tasks[task].end());
+    for (int k = 100 * task; k < 100 * task + 100; ++k) {
+      learner.Observe({data.obs[k], data.actions[k], data.phis[k],
+                       data.next[k], data.terms[k]},
+                      rng_learner);
+      replay.Add(data.obs[k].x, data.actions[k], data.phis[k],
+                 data.next[k].x, data.terms[k]);
+      if (replay.size() < config.train.learning_starts) continue;
+      replay.Sample(config.train.batch_size, rng_reference, &batch);
+      reference.Update({batch.obs, batch.action, batch.phi, batch.next_obs,
+                        batch.terminated, batch.weights},
+                       w, library, td_abs);
+      replay.UpdatePriorities(batch.indices, td_abs);
+    }
+    ASSERT_EQ(learner.updates(), reference.updates()) << "task " << task;
+    EXPECT_TRUE(SameBits(learner.native_engine().online(), reference.online()))
+        << "online, task " << task;
+    EXPECT_TRUE(SameBits(learner.native_engine().target(), reference.target()))
+        << "target, task " << task;
+    finished.push_back(learner.FinishTask());
+    library.push_back(
+        dynamic_cast<const NativeSfPolicy&>(*finished.back()).params());
+  }
+  EXPECT_GT(learner.native_engine().library_rows_computed(), 0);
+  EXPECT_LT(learner.native_engine().library_rows_computed(),
+            reference.library_rows_computed() / 2);
+}
+
+// A run saved with a warm cache, after its ring wrapped, and resumed into
+// a fresh learner (the cache rebuilt as slots are sampled again) goes on
+// bit for bit as the uninterrupted one, into the next task too.
+TEST(SfdqnNativeLearner, ResumeAfterARingWrapRebuildsTheCacheBitForBit) {
+  const EnvSpec spec = SmallSpec(3, 4, 2, 0.9);
+  SfdqnConfig config = NativeConfig();
+  config.train.target_action = "gpi";
+  config.train.replay.capacity = 120;
+  const Transitions data(300);
+  SfdqnLearner a(config, spec);
+  Rng rng(5);
+  a.BeginTask(std::vector<double>{0.2, 0.8});
+  data.Feed(a, 0, 80, rng);
+  std::unique_ptr<Policy> first = a.FinishTask();
+  a.BeginTask(std::vector<double>{0.9, 0.1});
+  data.Feed(a, 80, 180, rng);  // the ring wraps at 120
+  std::stringstream state;
+  ASSERT_TRUE(a.SaveState(state).ok());
+  Rng rng_b = rng;
+  auto finish = [&](SfdqnLearner& learner, Rng& r) {
+    data.Feed(learner, 180, 230, r);
+    std::unique_ptr<Policy> second = learner.FinishTask();
+    learner.BeginTask(std::vector<double>{-0.5, 1.0});
+    data.Feed(learner, 230, 300, r);
+  };
+  finish(a, rng);
+  SfdqnLearner b(config, spec);
+  const Status restored = b.RestoreState(state);
+  ASSERT_TRUE(restored.ok()) << restored.message();
+  finish(b, rng_b);
+  EXPECT_EQ(b.updates(), a.updates());
+  EXPECT_TRUE(SameBits(a.native_engine().online(), b.native_engine().online()));
+  EXPECT_TRUE(SameBits(a.native_engine().target(), b.native_engine().target()));
+  EXPECT_TRUE(SameBits(a.native_engine().adam().m, b.native_engine().adam().m));
+}
+
 TEST(SfdqnNativeLearner, RestoreRefusesTheOtherEnginesState) {
   const EnvSpec spec = SmallSpec(3, 4, 2, 0.9);
   SfdqnConfig config = NativeConfig();

@@ -73,7 +73,8 @@ SfEngine::SfEngine(const SfEngineSettings& settings)
       grad_(shape_.NumParams()),
       adam_(shape_.NumParams()),
       online_acts_(shape_, 2 * settings.batch_size),
-      side_acts_(shape_, settings.batch_size) {
+      side_acts_(shape_, settings.batch_size),
+      chunk_acts_(shape_, kLibraryChunk) {
   CheckMlpShape(shape_);
   DSF_CHECK_GE(settings.num_actions, 1);
   DSF_CHECK_GE(settings.feature_dim, 1);
@@ -82,6 +83,7 @@ SfEngine::SfEngine(const SfEngineSettings& settings)
   DSF_CHECK_LE(settings.gamma, 1.0);
   DSF_CHECK_GE(settings.huber, 0.0);
   DSF_CHECK_GE(settings.target_every, 1);
+  DSF_CHECK_GE(settings.library_cache_slots, 0);
   const int b = settings.batch_size;
   const int a = settings.num_actions;
   const int d = settings.feature_dim;
@@ -90,7 +92,6 @@ SfEngine::SfEngine(const SfEngineSettings& settings)
   w_weight_.resize(size_t{1} * a * h);
   w_bias_.resize(a);
   q_.resize(size_t{1} * b * a);
-  q_other_.resize(size_t{1} * b * a);
   next_action_.resize(b);
   next_action64_.resize(b);
   psi_target_.resize(size_t{1} * b * d);
@@ -100,6 +101,51 @@ SfEngine::SfEngine(const SfEngineSettings& settings)
   d_hidden_.resize(size_t{1} * b * h);
   d_scratch_.resize(size_t{1} * b * h);
   one_scratch_.resize(size_t{2} * h);
+  chunk_x_.resize(size_t{1} * kLibraryChunk * settings.obs_dim);
+  chunk_q_.resize(size_t{1} * kLibraryChunk * a);
+  chunk_best_.resize(size_t{1} * kLibraryChunk * a);
+  lib_best_.resize(size_t{1} * b * a);
+  rows_.resize(b);
+  const int64_t slots = settings.library_cache_slots;
+  cache_values_.resize(static_cast<size_t>(slots * a));
+  cache_state_.assign(static_cast<size_t>(slots), 0);
+  cache_w_.resize(d);
+  cache_library_.reserve(64);
+}
+
+namespace {
+// cache_state_ values.
+constexpr uint8_t kUnknown = 0;  // not computed for the cache's w, library
+constexpr uint8_t kPending = 1;  // computed by the update in progress
+constexpr uint8_t kValid = 2;
+}  // namespace
+
+void SfEngine::InvalidateLibraryCache() {
+  std::fill(cache_state_.begin(), cache_state_.end(), kUnknown);
+  cache_library_.clear();
+}
+
+void SfEngine::InvalidateLibraryCacheSlot(int64_t slot) {
+  DSF_CHECK_MSG(slot >= 0 && slot < settings_.library_cache_slots,
+                "slot " << slot << " outside [0, "
+                        << settings_.library_cache_slots << ")");
+  cache_state_[slot] = kUnknown;
+}
+
+void SfEngine::CheckCacheKey(std::span<const float> w,
+                             std::span<const std::span<const float>> library) {
+  bool same = cache_library_.size() == library.size() && !library.empty();
+  for (size_t i = 0; same && i < library.size(); ++i) {
+    same = cache_library_[i] == library[i].data();
+  }
+  same = same && std::equal(w.begin(), w.end(), cache_w_.begin());
+  if (same) return;
+  InvalidateLibraryCache();
+  std::copy(w.begin(), w.end(), cache_w_.begin());
+  // capacity reserved: allocates only for a library of more than 64
+  for (const std::span<const float> p : library) {
+    cache_library_.push_back(p.data());
+  }
 }
 
 void SfEngine::Reset(Rng& rng) {
@@ -120,7 +166,7 @@ float SfEngine::Update(const SfBatch& batch, std::span<const float> w,
 
 DSF_NATIVE_CLONES
 void SfEngine::ScalarizedQ(std::span<const float> params, const float* h,
-                           std::span<const float> w, float* q) {
+                           std::span<const float> w, int rows, float* q) {
   const int a = settings_.num_actions;
   const int d = settings_.feature_dim;
   const int hd = settings_.hidden;
@@ -139,10 +185,43 @@ void SfEngine::ScalarizedQ(std::span<const float> params, const float* h,
     }
     w_bias_[act] = wb;
   }
-  // q [B, A] = h W_wᵀ + b_w
-  const int b = settings_.batch_size;
-  Gemm(false, true, b, a, hd, 1.0f, h, w_weight_.data(), 0.0f, q);
-  Bias(w_bias_.data(), q, b, a);
+  // q [rows, A] = h W_wᵀ + b_w
+  Gemm(false, true, rows, a, hd, 1.0f, h, w_weight_.data(), 0.0f, q);
+  Bias(w_bias_.data(), q, rows, a);
+}
+
+void SfEngine::LibraryBest(std::span<const std::span<const float>> library,
+                           std::span<const float> w, const float* next_obs,
+                           const int* rows, int count) {
+  const int o = settings_.obs_dim;
+  const int a = settings_.num_actions;
+  const int last_hidden = shape_.hidden_layers - 1;
+  for (int k0 = 0; k0 < count; k0 += kLibraryChunk) {
+    // Always kLibraryChunk rows, the unused ones zero: a row's values do
+    // not depend on which rows share its chunk.
+    const int n = std::min(kLibraryChunk, count - k0);
+    std::fill(chunk_x_.begin(), chunk_x_.end(), 0.0f);
+    for (int j = 0; j < n; ++j) {
+      std::memcpy(chunk_x_.data() + int64_t{j} * o,
+                  next_obs + int64_t{rows[k0 + j]} * o, sizeof(float) * o);
+    }
+    for (size_t i = 0; i < library.size(); ++i) {
+      MlpHiddenForward(shape_, library[i], chunk_x_.data(), kLibraryChunk,
+                       chunk_acts_);
+      float* q = i == 0 ? chunk_best_.data() : chunk_q_.data();
+      ScalarizedQ(library[i], chunk_acts_.hidden(last_hidden), w,
+                  kLibraryChunk, q);
+      if (i == 0) continue;
+      for (size_t k = 0; k < chunk_q_.size(); ++k) {
+        chunk_best_[k] = std::max(chunk_best_[k], chunk_q_[k]);
+      }
+    }
+    for (int j = 0; j < n; ++j) {
+      std::memcpy(lib_best_.data() + int64_t{rows[k0 + j]} * a,
+                  chunk_best_.data() + int64_t{j} * a, sizeof(float) * a);
+    }
+  }
+  library_rows_computed_ += count;
 }
 
 DSF_NATIVE_CLONES
@@ -186,6 +265,18 @@ float SfEngine::ComputeGradient(const SfBatch& batch, std::span<const float> w,
   for (const std::span<const float> p : library) {
     DSF_CHECK_EQ(static_cast<int64_t>(p.size()), shape_.NumParams());
   }
+  const bool cached = !batch.slot.empty() && !library.empty();
+  if (!batch.slot.empty()) {
+    DSF_CHECK_EQ(batch.slot.size(), static_cast<size_t>(b));
+    DSF_CHECK_MSG(settings_.library_cache_slots > 0,
+                  "a batch with replay slots needs library_cache_slots > 0");
+    for (int r = 0; r < b; ++r) {
+      DSF_CHECK_MSG(
+          batch.slot[r] >= 0 && batch.slot[r] < settings_.library_cache_slots,
+          "slot " << batch.slot[r] << " outside [0, "
+                  << settings_.library_cache_slots << ")");
+    }
+  }
 
   // The online network on [s; s'] [2B, O] at once.
   std::memcpy(x2_.data(), batch.obs.data(), sizeof(float) * b * o);
@@ -195,14 +286,36 @@ float SfEngine::ComputeGradient(const SfBatch& batch, std::span<const float> w,
   const float* h_s = online_acts_.hidden(last_hidden);  // [B, H]
   const float* h_next = h_s + int64_t{b} * hd;          // [B, H]
 
-  // a' = argmax_b max_i ψ_i(s', b)ᵀw (Eq. 2; one network: its greedy action)
-  ScalarizedQ(online_, h_next, w, q_.data());  // [B, A]
-  for (const std::span<const float> params : library) {
-    MlpHiddenForward(shape_, params, batch.next_obs.data(), b, side_acts_);
-    ScalarizedQ(params, side_acts_.hidden(last_hidden), w,
-                q_other_.data());  // [B, A]
-    for (size_t k = 0; k < q_.size(); ++k) {
-      q_[k] = std::max(q_[k], q_other_[k]);
+  // a' = argmax_b max(ψ(s', b)ᵀw, L(s', b)) with L(s', b) = max_i
+  // ψ_i(s', b)ᵀw over the library (Eq. 2; no library: the greedy action).
+  ScalarizedQ(online_, h_next, w, b, q_.data());  // [B, A]
+  if (cached) {
+    // L of the slots not cached yet (each once), into the cache.
+    CheckCacheKey(w, library);
+    int count = 0;
+    for (int r = 0; r < b; ++r) {
+      uint8_t& state = cache_state_[batch.slot[r]];
+      if (state != kUnknown) continue;
+      state = kPending;
+      rows_[count++] = r;
+    }
+    LibraryBest(library, w, batch.next_obs.data(), rows_.data(), count);
+    for (int k = 0; k < count; ++k) {
+      const int64_t slot = batch.slot[rows_[k]];
+      std::memcpy(cache_values_.data() + slot * a,
+                  lib_best_.data() + int64_t{rows_[k]} * a, sizeof(float) * a);
+      cache_state_[slot] = kValid;
+    }
+  } else if (!library.empty()) {
+    for (int r = 0; r < b; ++r) rows_[r] = r;
+    LibraryBest(library, w, batch.next_obs.data(), rows_.data(), b);
+  }
+  if (!library.empty()) {
+    for (int r = 0; r < b; ++r) {
+      const float* lib = cached ? cache_values_.data() + batch.slot[r] * a
+                                : lib_best_.data() + int64_t{r} * a;
+      float* qr = q_.data() + int64_t{r} * a;
+      for (int act = 0; act < a; ++act) qr[act] = std::max(qr[act], lib[act]);
     }
   }
   for (int r = 0; r < b; ++r) {

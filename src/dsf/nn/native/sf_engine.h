@@ -19,6 +19,17 @@
 // of the chosen action's head; the output layer's gradient is written only
 // where the taken actions' rows are. No heap allocation after the
 // constructor (sf_engine_allocation_test.cc).
+//
+// The library's share of a', L(s', b) = max_i ψ_i(s', b)ᵀw, is frozen
+// while w and the library are: with library_cache_slots > 0 and the
+// batch's replay slots given, L is kept per slot, computed the first time
+// a slot is sampled and reused until InvalidateLibraryCache (w or the
+// library changed; it is also detected from w and the library's addresses)
+// or InvalidateLibraryCacheSlot (the slot was overwritten). L of a row is
+// always computed the same way, kLibraryChunk rows per matrix product with
+// the rest of the chunk zero, cached or not, so cached and uncached
+// updates agree bit for bit (sf_engine_test.cc), and a cache rebuilt after
+// a resume holds what the lost one did.
 #ifndef DSF_NN_NATIVE_SF_ENGINE_H_
 #define DSF_NN_NATIVE_SF_ENGINE_H_
 
@@ -65,7 +76,13 @@ struct SfEngineSettings {
   double polyak_rate = 0.005;  // θ' ← (1 − rate) θ' + rate θ each update
   int64_t target_every = 500;  // hard: updates between target copies
   AdamSettings adam;           // torch's Adam defaults
+  // Replay slots whose library values L(s', ·) [A] are cached for GPI
+  // target actions (the replay capacity); 0 = no cache.
+  int64_t library_cache_slots = 0;
 };
+
+// Rows per matrix product of the library's forward for GPI targets.
+inline constexpr int kLibraryChunk = 16;
 
 // Views of a minibatch (ReplayBuffer::Batch's arrays), B rows.
 struct SfBatch {
@@ -75,6 +92,9 @@ struct SfBatch {
   std::span<const float> next_obs;    // [B·O]
   std::span<const float> terminated;  // [B] 1 = no bootstrap
   std::span<const float> weights;     // [B] importance weights
+  // [B] replay slots in [0, library_cache_slots) naming each row's
+  // transition, for the library cache; empty: no cache.
+  std::span<const int64_t> slot = {};
 };
 
 // The online and target networks of one task, their gradient and Adam
@@ -108,6 +128,15 @@ class SfEngine {
   // updates the target network.
   void Step();
 
+  // Forgets every cached library value (w or the library changed, the
+  // replay buffer was replaced), or that of one slot (its transition was
+  // overwritten). REQUIRES: 0 <= slot < library_cache_slots.
+  void InvalidateLibraryCache();
+  void InvalidateLibraryCacheSlot(int64_t slot);
+  // Rows whose library values were computed since construction (cache
+  // misses, or every row of every uncached update with a library).
+  int64_t library_rows_computed() const { return library_rows_computed_; }
+
   // ψ(s, ·) [A·D] (action, feature) of the online network for one
   // observation obs [O], for acting.
   void Psi(std::span<const float> obs, std::span<float> out);
@@ -131,10 +160,19 @@ class SfEngine {
   std::span<const float> td_target() const { return y_; }
 
  private:
-  // q [B, A] = h W_wᵀ + b_w for last hidden activations h [B, H], with the
-  // output layer of `params` contracted with w first (W_w [A, H], b_w [A]).
+  // q [rows, A] = h W_wᵀ + b_w for last hidden activations h [rows, H],
+  // with the output layer of `params` contracted with w first (W_w [A, H],
+  // b_w [A]).
   void ScalarizedQ(std::span<const float> params, const float* h,
-                   std::span<const float> w, float* q);
+                   std::span<const float> w, int rows, float* q);
+  // lib_best_ row rows[k] = max_i ψ_i(s'_{rows[k]}, ·)ᵀw [A] over the
+  // library for k < count, kLibraryChunk rows per forward.
+  void LibraryBest(std::span<const std::span<const float>> library,
+                   std::span<const float> w, const float* next_obs,
+                   const int* rows, int count);
+  // Invalidates the cache unless w and the library are those it holds.
+  void CheckCacheKey(std::span<const float> w,
+                     std::span<const std::span<const float>> library);
   // out [B·D] = ψ(·, action_b) of `params` from last hidden activations h
   // [B, H]: only the D rows of each sample's action.
   void HeadAt(std::span<const float> params, const float* h,
@@ -149,12 +187,11 @@ class SfEngine {
   int64_t updates_ = 0;
 
   MlpActivations online_acts_;          // 2B rows: s, then s'
-  MlpActivations side_acts_;            // B rows: library and target nets on s'
+  MlpActivations side_acts_;            // B rows: the target net on s'
   std::vector<float> x2_;               // [2B, O] s then s'
   std::vector<float> w_weight_;         // [A, H]
   std::vector<float> w_bias_;           // [A]
   std::vector<float> q_;                // [B, A]
-  std::vector<float> q_other_;          // [B, A]
   std::vector<int> next_action_;        // [B]
   std::vector<int64_t> next_action64_;  // [B]
   std::vector<float> psi_target_;       // [B·D]
@@ -164,6 +201,19 @@ class SfEngine {
   std::vector<float> d_hidden_;         // [B, H]
   std::vector<float> d_scratch_;        // [B, H]
   std::vector<float> one_scratch_;      // [2H] batch-1 forward
+
+  // The library's values L(s', ·): of this update's rows, and per slot.
+  MlpActivations chunk_acts_;             // kLibraryChunk rows
+  std::vector<float> chunk_x_;            // [kLibraryChunk, O]
+  std::vector<float> chunk_q_;            // [kLibraryChunk, A]
+  std::vector<float> chunk_best_;         // [kLibraryChunk, A]
+  std::vector<float> lib_best_;           // [B, A]
+  std::vector<int> rows_;                 // [B] rows to compute
+  std::vector<float> cache_values_;       // [slots, A]
+  std::vector<uint8_t> cache_state_;      // [slots] kUnknown, kPending, kValid
+  std::vector<float> cache_w_;            // [D] w of the cached values
+  std::vector<const float*> cache_library_;  // their library's parameters
+  int64_t library_rows_computed_ = 0;
 };
 
 }  // namespace dsf::native

@@ -20,9 +20,11 @@ namespace {
 
 // Allocations of `updates` updates (each followed by one acting ψ) after
 // one warm-up update, at the main job's shapes (Reacher: obs 6, A 9, D 4;
-// H 64, batch 64), with a GPI library of `library_size` networks.
+// H 64, batch 64), with a GPI library of `library_size` networks; `cached`:
+// its values cached for 200 replay slots, each update drawing 64 of them
+// (misses, hits and duplicates) after overwriting one.
 long AllocationsOfUpdates(int library_size, bool polyak, double grad_clip,
-                          int updates) {
+                          int updates, bool cached = false) {
   SfEngineSettings settings;
   settings.obs_dim = 6;
   settings.num_actions = 9;
@@ -33,6 +35,8 @@ long AllocationsOfUpdates(int library_size, bool polyak, double grad_clip,
   settings.grad_clip = grad_clip;
   settings.lr_decay_updates = 10;
   settings.target_every = 3;
+  constexpr int kSlots = 200;
+  if (cached) settings.library_cache_slots = kSlots;
   SfEngine engine(settings);
   Rng rng(1);
   engine.Reset(rng);
@@ -52,7 +56,15 @@ long AllocationsOfUpdates(int library_size, bool polyak, double grad_clip,
   for (float& x : phi) x = static_cast<float>(rng.Uniform(-1, 1));
   for (int r = 0; r < b; ++r) action[r] = r % 9;
   terminated[5] = 1.0f;
-  const SfBatch batch{obs, action, phi, next_obs, terminated, weights};
+  std::vector<int64_t> slot(b);
+  auto draw_slots = [&] {
+    for (int64_t& x : slot) x = rng.UniformInt(kSlots);
+  };
+  draw_slots();
+  const SfBatch batch{obs,        action,  phi,
+                      next_obs,   terminated, weights,
+                      cached ? std::span<const int64_t>(slot)
+                             : std::span<const int64_t>()};
   const std::vector<float> w = {0.1f, 0.2f, 0.3f, 0.4f};
   std::vector<float> psi(9 * 4);
   engine.Update(batch, w, library, td_abs);
@@ -60,6 +72,10 @@ long AllocationsOfUpdates(int library_size, bool polyak, double grad_clip,
 
   const long before = testing::heap_allocations.load();
   for (int k = 0; k < updates; ++k) {
+    if (cached) {
+      engine.InvalidateLibraryCacheSlot(k % kSlots);
+      draw_slots();
+    }
     engine.Update(batch, w, library, td_abs);
     engine.Psi(std::span<const float>(obs).subspan(6 * (k % b), 6), psi);
   }
@@ -72,6 +88,10 @@ TEST(SfEngineHotPath, UpdateAndActingAllocateNothing) {
 
 TEST(SfEngineHotPath, GpiTargetPolyakAndClippingAllocateNothing) {
   EXPECT_EQ(AllocationsOfUpdates(3, true, 0.5, 50), 0);
+}
+
+TEST(SfEngineHotPath, CachedGpiTargetAllocatesNothing) {
+  EXPECT_EQ(AllocationsOfUpdates(3, false, 0.0, 50, /*cached=*/true), 0);
 }
 
 }  // namespace

@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -305,6 +308,167 @@ TEST_F(SfEngineTest, PsiOfOneObservationEqualsLibtorch) {
 }
 
 // Hand-computed: κ = 1, B = 2, D = 2, weights 1 and 3.
+// A replay pool of `slots` transitions for the library cache tests.
+struct Pool {
+  Pool(const SfEngineSettings& s, int slots, Rng& rng) : settings(s) {
+    for (int k = 0; k < slots; ++k) Write(k, rng);
+  }
+  // A fresh transition in slot k (the ring overwriting it).
+  void Write(int k, Rng& rng) {
+    const int o = settings.obs_dim, d = settings.feature_dim;
+    if (action.size() <= size_t(k)) {
+      obs.resize(size_t(k + 1) * o);
+      next_obs.resize(size_t(k + 1) * o);
+      phi.resize(size_t(k + 1) * d);
+      action.resize(k + 1);
+      terminated.resize(k + 1);
+    }
+    for (int i = 0; i < o; ++i) {
+      obs[k * o + i] = float(rng.Uniform(-2, 2));
+      next_obs[k * o + i] = float(rng.Uniform(-2, 2));
+    }
+    for (int i = 0; i < d; ++i) phi[k * d + i] = float(rng.Uniform(-2, 2));
+    action[k] = rng.UniformInt(settings.num_actions);
+    terminated[k] = rng.Bernoulli(0.1) ? 1.0f : 0.0f;
+  }
+  // B slots drawn uniformly with replacement, gathered into the batch.
+  void Sample(Rng& rng) {
+    const int b = settings.batch_size, o = settings.obs_dim;
+    const int d = settings.feature_dim;
+    const int n = static_cast<int>(action.size());
+    b_obs.resize(size_t(b) * o);
+    b_next.resize(size_t(b) * o);
+    b_phi.resize(size_t(b) * d);
+    b_action.resize(b);
+    b_term.resize(b);
+    b_weights.assign(b, 1.0f);
+    b_slot.resize(b);
+    for (int r = 0; r < b; ++r) {
+      const int k = rng.UniformInt(n);
+      b_slot[r] = k;
+      std::copy_n(obs.begin() + k * o, o, b_obs.begin() + r * o);
+      std::copy_n(next_obs.begin() + k * o, o, b_next.begin() + r * o);
+      std::copy_n(phi.begin() + k * d, d, b_phi.begin() + r * d);
+      b_action[r] = action[k];
+      b_term[r] = terminated[k];
+      b_weights[r] = 0.5f + float(k % 3) * 0.25f;
+    }
+  }
+  SfBatch View(bool with_slots) const {
+    return {b_obs,  b_action,  b_phi,
+            b_next, b_term,    b_weights,
+            with_slots ? std::span<const int64_t>(b_slot)
+                       : std::span<const int64_t>()};
+  }
+  SfEngineSettings settings;
+  std::vector<float> obs, next_obs, phi, terminated;
+  std::vector<int64_t> action;
+  std::vector<float> b_obs, b_next, b_phi, b_term, b_weights;
+  std::vector<int64_t> b_action, b_slot;
+};
+
+bool SameBits(std::span<const float> x, std::span<const float> y) {
+  return x.size() == y.size() &&
+         std::memcmp(x.data(), y.data(), x.size_bytes()) == 0;
+}
+
+// The GPI target's library values cached per replay slot give the updates
+// that recomputing them for every row gives, bit for bit: over updates
+// that resample cached slots (duplicates within a batch included), after
+// slots are overwritten (a ring wrap) and after a task change (a new w and
+// a larger library, noticed without being told). An engine told nothing of
+// the overwritten slots drifts away, so the comparison can fail.
+void ExpectCachedEqualsUncached(SfEngineSettings settings, int slots) {
+  settings.library_cache_slots = slots;
+  SfEngine cached(settings), uncached(settings), stale(settings);
+  Rng init(21);
+  cached.Reset(init);
+  std::copy(cached.online().begin(), cached.online().end(),
+            uncached.online().begin());
+  std::copy(cached.online().begin(), cached.online().end(),
+            uncached.target().begin());
+  std::copy(cached.online().begin(), cached.online().end(),
+            stale.online().begin());
+  std::copy(cached.online().begin(), cached.online().end(),
+            stale.target().begin());
+  const int64_t p = cached.shape().NumParams();
+  std::vector<std::vector<float>> nets(2, std::vector<float>(p));
+  for (std::vector<float>& net : nets) InitMlp(cached.shape(), init, net);
+
+  Rng rng(22);
+  Pool pool(settings, slots, rng);
+  std::vector<float> td_a(settings.batch_size), td_b(settings.batch_size);
+  std::vector<float> td_c(settings.batch_size);
+  const int d = settings.feature_dim;
+  std::vector<float> w1(d), w2(d);
+  for (int i = 0; i < d; ++i) {
+    w1[i] = float(rng.Uniform(-1, 1));
+    w2[i] = float(rng.Uniform(-1, 1));
+  }
+  auto run = [&](std::span<const float> w,
+                 const std::vector<std::span<const float>>& library,
+                 int updates, const char* phase) {
+    for (int k = 0; k < updates; ++k) {
+      pool.Sample(rng);
+      cached.Update(pool.View(true), w, library, td_a);
+      uncached.Update(pool.View(false), w, library, td_b);
+      stale.Update(pool.View(true), w, library, td_c);
+      ASSERT_TRUE(std::equal(cached.next_action().begin(),
+                             cached.next_action().end(),
+                             uncached.next_action().begin()))
+          << phase << ", update " << k;
+      ASSERT_TRUE(SameBits(cached.online(), uncached.online()))
+          << phase << ", update " << k;
+      ASSERT_TRUE(SameBits(cached.target(), uncached.target()))
+          << phase << ", update " << k;
+      ASSERT_TRUE(SameBits(td_a, td_b)) << phase << ", update " << k;
+    }
+  };
+
+  // One finished network: each slot's values computed once.
+  const std::vector<std::span<const float>> one = {nets[0]};
+  run(w1, one, 12, "first task");
+  EXPECT_LE(cached.library_rows_computed(), slots);
+  EXPECT_EQ(uncached.library_rows_computed(), 12 * settings.batch_size);
+  EXPECT_TRUE(SameBits(stale.online(), cached.online()));
+
+  // The ring overwrites a third of the slots.
+  for (int k = 0; k < slots; k += 3) {
+    pool.Write(k, rng);
+    cached.InvalidateLibraryCacheSlot(k);
+  }
+  run(w1, one, 12, "after the ring wrap");
+  EXPECT_FALSE(SameBits(stale.online(), cached.online()))
+      << "stale library values did not change a single target action";
+
+  // The next task: another w, two finished networks.
+  const int64_t before = cached.library_rows_computed();
+  const std::vector<std::span<const float>> two = {nets[0], nets[1]};
+  run(w2, two, 12, "second task");
+  EXPECT_GT(cached.library_rows_computed(), before);
+  EXPECT_LE(cached.library_rows_computed(), before + slots);
+}
+
+TEST_F(SfEngineTest, CachedLibraryTargetsEqualUncachedBitForBit) {
+  // Small: B 32 over 48 slots (a chunk of 16 rows and its zero padding).
+  ExpectCachedEqualsUncached(Settings(), 48);
+}
+
+// FourRoom's shape at the Reacher hyper-parameters (obs 14, A 4, D 3; H
+// 256 × 2, B 256), OpenBLAS on two threads.
+TEST_F(SfEngineTest, CachedLibraryTargetsEqualUncachedAtPaperSizes) {
+  SetTorchThreads(1, 2);
+  SfEngineSettings s;
+  s.obs_dim = 14;
+  s.num_actions = 4;
+  s.feature_dim = 3;
+  s.hidden = 256;
+  s.hidden_layers = 2;
+  s.batch_size = 256;
+  ExpectCachedEqualsUncached(s, 600);
+  SetTorchThreads(1, 1);
+}
+
 TEST(SfHuberTdLoss, MatchesHandComputedValues) {
   const std::vector<float> psi = {0.5f, 3.0f, -2.0f, 0.0f};
   const std::vector<float> target = {0.0f, 0.0f, 0.0f, 0.25f};
