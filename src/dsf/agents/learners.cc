@@ -176,6 +176,18 @@ const std::vector<LearnerEntry>& Registry() {
        .fields = [](LearnerConfig& c,
                     FieldVisitor& v) { c.tabular_dsf.Fields(v); },
        .needs_states = true,
+       .validate =
+           [](const LearnerConfig& c) {
+             if (c.tabular_dsf.update_library &&
+                 c.tabular_dsf.lr_power != 0) {
+               return Status::InvalidArgument(
+                   "learner.tabular_dsf.update_library = true updates "
+                   "earlier policies with the constant step size lr, so it "
+                   "needs learner.tabular_dsf.lr_power = 0 (it is " +
+                   std::to_string(c.tabular_dsf.lr_power) + ")");
+             }
+             return Status::Ok();
+           },
        .policy_quantiles =
            [](const LearnerConfig& c) { return c.tabular_dsf.num_quantiles; },
        .footprint =
@@ -183,6 +195,13 @@ const std::vector<LearnerEntry>& Registry() {
              f.Table(double(spec.num_states) * spec.num_actions *
                          spec.feature_dim * c.tabular_dsf.num_quantiles,
                      "states x actions x features x quantiles");
+             if (c.tabular_dsf.target_action == "gpi") {
+               f.Table(double(spec.num_states) * spec.num_actions,
+                       "the library's DGPI values, states x actions");
+             }
+             if (c.tabular_dsf.replay.per_step > 0) {
+               f.TabularReplayBuffer(c.tabular_dsf.replay);
+             }
            },
        .make =
            [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,

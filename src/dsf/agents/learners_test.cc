@@ -242,6 +242,39 @@ TEST(EstimateLearnerFootprint, CountsTablesByHand) {
   EXPECT_EQ(EstimateLearnerFootprint(c, spec).bytes, 28800.0 * 8 + 900 * 8);
 }
 
+TEST(EstimateLearnerFootprint, CountsTheTabularDsfReplayAndLibraryValues) {
+  EnvSpec spec = ContinuousSpec();
+  spec.num_states = 100;
+  LearnerConfig c;
+  c.kind = "tabular_dsf";
+  c.tabular_dsf.num_quantiles = 8;
+  c.tabular_dsf.target_action = "gpi";
+  c.tabular_dsf.replay.per_step = 5;
+  c.tabular_dsf.replay.capacity = 1000;
+  // the table above; the DGPI values 900 doubles + 900 visit counts; the
+  // replay 1000 · (3 int32 + 1 byte + 4 doubles) + the sum tree's 2 · 1024
+  // doubles
+  EXPECT_EQ(EstimateLearnerFootprint(c, spec).bytes,
+            28800.0 * 8 + 900 * 8 + 900.0 * 8 + 900 * 8 +
+                1000.0 * (12 + 1 + 32) + 2.0 * 1024 * 8);
+}
+
+TEST(ValidateLearner, TabularDsfUpdateLibraryNeedsAConstantStepSize) {
+  EnvSpec spec = ContinuousSpec();
+  spec.num_states = 100;
+  LearnerConfig c;
+  c.kind = "tabular_dsf";
+  c.tabular_dsf.update_library = true;
+  c.tabular_dsf.lr_power = 0.6;
+  const Status s = ValidateLearner(c, spec, nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("needs learner.tabular_dsf.lr_power = 0"),
+            std::string::npos)
+      << s.message();
+  c.tabular_dsf.lr_power = 0.0;
+  EXPECT_TRUE(ValidateLearner(c, spec, nullptr).ok());
+}
+
 TEST(ValidateLearner, RefusesAFootprintAboveTheLimitNamingItsParts) {
   LearnerConfig c;
   c.kind = "sfdqn";

@@ -152,6 +152,9 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
   column_.resize(num_quantiles_);
   member_quantiles_.resize(static_cast<size_t>(num_actions_) * block);
   action_values_.resize(num_actions_);
+  if (config.replay.per_step > 0) {
+    replay_ = std::make_unique<TabularReplay>(config.replay, feature_dim_);
+  }
 }
 
 void TabularDsfLearner::BeginTask(std::span<const double> w) {
@@ -162,9 +165,41 @@ void TabularDsfLearner::BeginTask(std::span<const double> w) {
       num_states_, num_actions_, feature_dim_, num_quantiles_, w_,
       config_.init);
   counts_.assign(pairs, 0);
+  if (config_.warm_start == "gpi") WarmStartFromLibrary();
   if (gpi_target_ && !library_.empty()) {
     library_values_.assign(static_cast<size_t>(num_states_) * num_actions_,
                            std::numeric_limits<double>::quiet_NaN());
+  }
+}
+
+void TabularDsfLearner::WarmStartFromLibrary() {
+  const size_t row = static_cast<size_t>(num_actions_) * num_quantiles_ *
+                     feature_dim_;  // [A*N*D]
+  const size_t block = static_cast<size_t>(num_quantiles_) * feature_dim_;
+  double* table = current_->mutable_quantile_table().data();
+  Observation s;
+  for (s.state = 0; s.state < num_states_; ++s.state) {
+    // the member attaining max_i max_b φ[D_i(s, b)ᵀw] (the lowest i of
+    // ties); its sorted quantiles are copied
+    const Policy* best = nullptr;
+    double best_value = -INFINITY;
+    for (const Policy* member : library_) {
+      member->Quantiles(s, member_quantiles_);
+      for (int b = 0; b < num_actions_; ++b) {
+        const double v = risk_values_.RiskValue(
+            std::span<const double>(member_quantiles_.data() + b * block,
+                                    block),
+            w_);
+        if (best == nullptr || v > best_value) {
+          best = member;
+          best_value = v;
+        }
+      }
+    }
+    if (best == nullptr) return;  // an empty library: init everywhere
+    best->Quantiles(s, member_quantiles_);
+    std::copy(member_quantiles_.begin(), member_quantiles_.end(),
+              table + static_cast<size_t>(s.state) * row);
   }
 }
 
@@ -186,18 +221,62 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   DSF_CHECK_MSG(s >= 0 && s < num_states_, "state " << s << " out of range");
   DSF_CHECK_MSG(t.action >= 0 && t.action < num_actions_,
                 "action " << t.action << " out of range");
+  const int s2 = t.next_obs.state;
+  DSF_CHECK_MSG(t.terminated || (s2 >= 0 && s2 < num_states_),
+                "next state " << s2 << " out of range");
+  const size_t sa = static_cast<size_t>(s) * num_actions_ + t.action;
+  const double td =
+      Step(*current_, w_, s, t.action, t.phi, t.terminated, t.next_obs,
+           gpi_target_,
+           StepSize(config_.lr, config_.lr_power, counts_[sa]++));
+  if (config_.update_library && t.gpi_policy >= 0 &&
+      t.gpi_policy < static_cast<int>(writable_.size()) &&
+      writable_[t.gpi_policy] != nullptr) {
+    // member i's own update under its task (a'_i = its own best action),
+    // at the constant step size lr
+    TabularDsfPolicy& member = *writable_[t.gpi_policy];
+    Step(member, member.Task(), s, t.action, t.phi, t.terminated,
+         t.next_obs, /*with_library=*/false, config_.lr);
+    changed_[t.gpi_policy] = 1;
+    // the library's cached DGPI values of s no longer hold
+    if (!library_values_.empty()) {
+      library_values_[static_cast<size_t>(s) * num_actions_] =
+          std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+  if (replay_ == nullptr) return;
+
+  // store the step with its |δᵀw|, then replay (as tabular_sf)
+  replay_->Add(s, t.action, t.phi, t.terminated ? s : s2, t.terminated, td);
+  for (int k = 0; k < config_.replay.per_step; ++k) {
+    const int64_t i = replay_->Sample(rng);
+    replayed_next_.state = replay_->next_state(i);
+    const int rs = replay_->state(i), ra = replay_->action(i);
+    const size_t rsa = static_cast<size_t>(rs) * num_actions_ + ra;
+    const double delta =
+        Step(*current_, w_, rs, ra, replay_->phi(i), replay_->terminated(i),
+             replayed_next_, gpi_target_,
+             StepSize(config_.lr, config_.lr_power, counts_[rsa]++));
+    replay_->SetPriority(i, delta);
+  }
+}
+
+double TabularDsfLearner::Step(TabularDsfPolicy& policy,
+                               std::span<const double> w, int s, int a,
+                               std::span<const double> phi, bool terminated,
+                               const Observation& next_obs, bool with_library,
+                               double alpha) {
   const int n = num_quantiles_;
   const int d = feature_dim_;
   const size_t block_size = static_cast<size_t>(n) * d;
-  double* table = current_->mutable_quantile_table().data();
-  const size_t sa = static_cast<size_t>(s) * num_actions_ + t.action;
+  double* table = policy.mutable_quantile_table().data();
+  const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
   const std::span<double> pred(table + sa * block_size, block_size);  // [N*D]
-  const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
 
-  if (t.terminated) {
+  if (terminated) {
     // Terminal: the target distribution is the point mass at φ.
     for (int j = 0; j < n; ++j) {
-      for (int i = 0; i < d; ++i) target_[j * d + i] = t.phi[i];  // [M*D]
+      for (int i = 0; i < d; ++i) target_[j * d + i] = phi[i];  // [M*D]
     }
   } else {
     // a' = argmax_b φ[D(s', b)ᵀw] (Algorithm 1, l. 15), lowest index among
@@ -205,32 +284,31 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
     // stored. With the GPI target each action's value is the largest over
     // the library (its members' quantiles at these fractions) and this
     // policy: the action DGPI picks.
-    const int s2 = t.next_obs.state;
-    DSF_CHECK_MSG(s2 >= 0 && s2 < num_states_,
-                  "next state " << s2 << " out of range");
+    const int s2 = next_obs.state;
     const double* next =
         table + static_cast<size_t>(s2) * num_actions_ * block_size;
     double* values = action_values_.data();
     for (int b = 0; b < num_actions_; ++b) {
       values[b] = risk_values_.RiskValue(
-          std::span<const double>(next + b * block_size, block_size), w_);
+          std::span<const double>(next + b * block_size, block_size), w);
     }
-    if (gpi_target_ && !library_.empty()) {
-      // the library's DGPI values at s': frozen during the task, so each
+    if (with_library && !library_.empty()) {
+      // the library's DGPI values at s': frozen during the task (but for
+      // update_library's own updates, which reset a state's row), so each
       // state's row is computed once (NaN: not yet)
       double* lib =
           library_values_.data() + static_cast<size_t>(s2) * num_actions_;
       if (std::isnan(lib[0])) {
         for (int b = 0; b < num_actions_; ++b) lib[b] = -INFINITY;
         for (const Policy* member : library_) {
-          member->Quantiles(t.next_obs, member_quantiles_);
+          member->Quantiles(next_obs, member_quantiles_);
           for (int b = 0; b < num_actions_; ++b) {
             lib[b] = std::max(
                 lib[b], risk_values_.RiskValue(
                             std::span<const double>(
                                 member_quantiles_.data() + b * block_size,
                                 block_size),
-                            w_));
+                            w));
           }
         }
       }
@@ -247,10 +325,19 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
     // Target samples φ + γ D_{τ̂_j}(s', a') [M*D].
     for (int j = 0; j < n; ++j) {
       for (int i = 0; i < d; ++i) {
-        target_[j * d + i] = t.phi[i] + gamma_ * target_[j * d + i];
+        target_[j * d + i] = phi[i] + gamma_ * target_[j * d + i];
       }
     }
   }
+
+  // δᵀw: the target's mean (masses 1/M) minus the prediction's (1/N).
+  double td = 0.0;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < d; ++i) {
+      td += (target_[j * d + i] - pred[j * d + i]) * w[i];
+    }
+  }
+  td /= n;
 
   // ∂J/∂D(s, a) of the configured loss [N*D] (docs/design.md §5.2).
   if (use_marginal_ && config_.kappa == 0.0) {
@@ -265,7 +352,7 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
     for (double& g : grad_) g = 0.0;
   }
   if (use_projected_) {
-    ProjectedQuantileLoss(pred, fractions_.tau_hat, target_, target_mass_, w_,
+    ProjectedQuantileLoss(pred, fractions_.tau_hat, target_, target_mass_, w,
                           config_.kappa, grad_projected_);
     for (size_t k = 0; k < block_size; ++k) grad_[k] += grad_projected_[k];
   }
@@ -273,23 +360,58 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   // One gradient step, then the monotone rearrangement (docs/design.md §6).
   for (size_t k = 0; k < block_size; ++k) pred[k] -= alpha * grad_[k];
   SortQuantileColumns(pred, n, d);
+  return td;
 }
 
 void TabularDsfLearner::UseLibrary(std::span<Policy* const> library) {
+  const bool reads_members = gpi_target_ || config_.warm_start == "gpi";
   for (const Policy* member : library) {
     // the members' quantiles are valued at this learner's fractions
-    DSF_CHECK_MSG(!gpi_target_ || (member->NumQuantiles() == num_quantiles_ &&
-                                   !member->FractionsDependOnState()),
-                  "the GPI target needs library members with "
+    DSF_CHECK_MSG(!reads_members ||
+                      (member->NumQuantiles() == num_quantiles_ &&
+                       !member->FractionsDependOnState()),
+                  "the GPI target and the warm start need library members "
+                  "with "
                       << num_quantiles_ << " fixed quantiles, got "
                       << member->NumQuantiles());
   }
   library_.assign(library.begin(), library.end());
+  writable_.clear();
+  for (Policy* member : library) {
+    auto* table = dynamic_cast<TabularDsfPolicy*>(member);
+    const bool fits = table != nullptr &&
+                      table->num_states() == num_states_ &&
+                      table->NumActions() == num_actions_ &&
+                      table->FeatureDim() == feature_dim_ &&
+                      table->NumQuantiles() == num_quantiles_;
+    writable_.push_back(fits ? table : nullptr);
+  }
+  changed_.assign(library.size(), 0);
+}
+
+std::vector<int> TabularDsfLearner::ChangedLibraryMembers() const {
+  std::vector<int> out;
+  for (size_t i = 0; i < changed_.size(); ++i) {
+    if (changed_[i]) out.push_back(static_cast<int>(i));
+  }
+  return out;
 }
 
 std::unique_ptr<Policy> TabularDsfLearner::FinishTask() {
   DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
   return std::move(current_);
+}
+
+// Checkpoints are taken between tasks (docs/design.md §9), when the buffer
+// is the learner's whole state: the policies hold the tables.
+Status TabularDsfLearner::SaveState(std::ostream& out) const {
+  if (replay_ == nullptr) return Status::Ok();
+  return replay_->Save(out);
+}
+
+Status TabularDsfLearner::RestoreState(std::istream& in) {
+  if (replay_ == nullptr) return Status::Ok();
+  return replay_->Restore(in);
 }
 
 }  // namespace dsf

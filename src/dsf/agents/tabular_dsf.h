@@ -15,6 +15,7 @@
 #include "dsf/agents/policy.h"
 #include "dsf/agents/table_buffer.h"
 #include "dsf/agents/tabular_dsf_config.h"
+#include "dsf/agents/tabular_replay.h"
 #include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/risk/bin_weight_cache.h"
@@ -99,6 +100,13 @@ class TabularDsfLearner final : public Learner {
   const Policy& Current() const override;
   void Observe(const Transition& t, Rng& rng) override;
   std::unique_ptr<Policy> FinishTask() override;
+  std::vector<int> ChangedLibraryMembers() const override;
+  // With replay: the buffer (shared by every task); else nothing.
+  Status SaveState(std::ostream& out) const override;
+  Status RestoreState(std::istream& in) override;
+
+  // The replay buffer, or nullptr without replay.
+  const TabularReplay* replay() const { return replay_.get(); }
 
   // The policy being learned (its quantile table). REQUIRES: inside a task.
   const TabularDsfPolicy& current_policy() const;
@@ -133,6 +141,24 @@ class TabularDsfLearner final : public Learner {
   std::vector<double> member_quantiles_;      // [A*N*D] scratch
   std::vector<double> action_values_;         // [A] scratch
   std::vector<double> library_values_;        // [S*A] per state on first use
+  // update_library: the members this learner can update (tabular DSF
+  // policies of N quantiles; nullptr for others) and which it has changed
+  std::vector<TabularDsfPolicy*> writable_;
+  std::vector<char> changed_;
+  std::unique_ptr<TabularReplay> replay_;     // replay.per_step > 0
+  Observation replayed_next_;                 // s' of a replayed transition
+
+  // One quantile-regression step of policy's block (s, a) at step size
+  // alpha toward φ + γ(1 − term) D(s', a'), a' the best action at s' for
+  // w of policy (with_library: over the library too, the cached DGPI
+  // values of task w_). Returns δᵀw before the step, δ the difference of
+  // the target's and the prediction's means.
+  double Step(TabularDsfPolicy& policy, std::span<const double> w, int s,
+              int a, std::span<const double> phi, bool terminated,
+              const Observation& next_obs, bool with_library, double alpha);
+  // warm_start = "gpi": each state's blocks of the new policy from the
+  // library member best at s for w_.
+  void WarmStartFromLibrary();
 };
 
 }  // namespace dsf

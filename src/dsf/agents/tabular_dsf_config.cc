@@ -34,6 +34,24 @@ void TabularDsfConfig::Fields(FieldVisitor& v) {
                    "bootstrapping from this policy's D(s', a') (as SFOLS's "
                    "gpi target)",
            .choices = {"own", "gpi"}});
+  v.Field("update_library", update_library,
+          {.help = "when the DGPI action of a step came from an earlier "
+                   "policy of the library, update that policy's D(s, a) "
+                   "too, with the same transition under its own task's "
+                   "target and step size lr (as tabular_sf's; needs "
+                   "lr_power = 0)"});
+  v.Field("warm_start", warm_start,
+          {.help = "the new policy's quantiles at the start of a task: none "
+                   "= init everywhere; gpi = each state's D(s, ·) copied "
+                   "from the library member with the highest max_b "
+                   "φ[D_i(s, b)ᵀw], so the first greedy policy is the "
+                   "library's DGPI policy",
+           .choices = {"none", "gpi"}});
+  v.BeginSection("replay",
+                 "replayed updates from past transitions, prioritized by "
+                 "the mean TD error |δᵀw| (as tabular_sf's)");
+  replay.Fields(v);
+  v.EndSection();
 }
 
 }  // namespace dsf

@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "dsf/agents/tabular_replay.h"
 #include "dsf/core/fields.h"
 
 namespace dsf {
@@ -22,6 +23,16 @@ struct TabularDsfConfig {
   // "gpi" = the DGPI action at s' over the library and this policy,
   // bootstrapping from this policy's D(s', a').
   std::string target_action = "own";
+  // Also update the library member that attained a step's DGPI choice,
+  // with the same transition under its own task (as tabular_sf's).
+  bool update_library = false;
+  // The new policy's quantiles at BeginTask: "none" = `init` everywhere;
+  // "gpi" = each state's blocks D(s, ·) copied from the library member
+  // with the highest max_b φ[D_i(s, b)ᵀw] (as tabular_sf's).
+  std::string warm_start = "none";
+  // Replayed updates from a buffer of past transitions, prioritized by
+  // max(|δᵀw|, floor) with δ the mean TD error (as tabular_sf's).
+  TabularReplayConfig replay;
   void Fields(FieldVisitor& v);
 };
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -289,6 +290,171 @@ TEST(TabularDsfLearner, GpiTargetTakesTheLibrarysActionAndThisPolicysD) {
     EXPECT_NEAR(q[(0 * 2 + 1) * 2 + 0], target == "own" ? 0.35 : 0.25, 1e-15);
     EXPECT_NEAR(q[(0 * 2 + 1) * 2 + 1], target == "own" ? 0.05 : 0.15, 1e-15);
   }
+}
+
+// update_library with one quantile per feature (pinball loss: each
+// feature moves by ±α/2 toward its target): the step 0 --right--> 1 with
+// φ = (0, 0) had its DGPI action from member 0, whose task is w_0 = (0, 1)
+// and whose D_0(1, ·) is left (0, 0.729), right (0, 0.9). Its own target
+// takes a' = right (0.9 > 0.729 under w_0): 0.9 · (0, 0.9) = (0, 0.81)
+// (a' = left would give (0, 0.6561)). From D_0(0, right) = (0.3, 0.7) at
+// α = 0.1: (0.3 − 0.05, 0.7 + 0.05) = (0.25, 0.75), and the member is
+// reported changed. Without the option, or when this policy attained the
+// choice (gpi_policy = -1), the member stays (0.3, 0.7).
+TEST(TabularDsfLearner, UpdatesTheLibraryMemberThatAttainedTheDgpiChoice) {
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  const auto neutral = MakeRiskOperator("neutral");
+  ASSERT_TRUE(neutral.ok());
+  const std::vector<double> phi = {0.0, 0.0};
+  for (const bool update : {true, false}) {
+    for (const int chosen : {0, -1}) {
+      std::vector<double> table(3 * 2 * 1 * 2, 0.0);
+      table[(1 * 2 + 0) * 2 + 1] = 0.729;
+      table[(1 * 2 + 1) * 2 + 1] = 0.9;
+      table[(0 * 2 + 1) * 2 + 0] = 0.3;
+      table[(0 * 2 + 1) * 2 + 1] = 0.7;
+      TabularDsfPolicy member(3, 2, 2, 1, {0.0, 1.0}, table);
+      TabularDsfConfig config;
+      config.num_quantiles = 1;
+      config.lr = 0.1;
+      config.kappa = 0.0;
+      config.update_library = update;
+      TabularDsfLearner learner(config, spec, **neutral);
+      learner.UseLibrary(std::vector<Policy*>{&member});
+      learner.BeginTask(std::vector<double>{0.3, 0.7});
+      Rng rng(0);
+      Transition t{State(0), 1, phi, State(1), false};
+      t.gpi_policy = chosen;
+      learner.Observe(t, rng);
+      const auto block = member.Block(0, 1);
+      SCOPED_TRACE(::testing::Message() << update << " " << chosen);
+      const bool changed = update && chosen == 0;
+      EXPECT_NEAR(block[0], changed ? 0.25 : 0.3, 1e-15);
+      EXPECT_NEAR(block[1], changed ? 0.75 : 0.7, 1e-15);
+      EXPECT_EQ(learner.ChangedLibraryMembers(),
+                changed ? std::vector<int>{0} : std::vector<int>{});
+    }
+  }
+}
+
+// warm_start = "gpi" with one quantile per feature, w = (0.3, 0.7) and two
+// members (neutral: the value of a block is its mean, here the block):
+//   A: D_A(0, ·) = left (1, 0), right (0, 0)  → max value at 0: 0.3
+//      D_A(1, ·) = left (0, 0), right (0, 0.5) → 0.35
+//   B: D_B(0, ·) = left (0, 0), right (0, 0.2) → 0.14
+//      D_B(1, ·) = left (2, 0), right (0, 0)   → 0.6
+// and D(2, ·) = 0 for both (a tie: A). The new policy starts with A's
+// blocks at states 0 and 2 and B's at state 1; "none" leaves init = 0.25.
+TEST(TabularDsfLearner, WarmStartCopiesEachStatesBlocksFromTheBestMember) {
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  const auto neutral = MakeRiskOperator("neutral");
+  ASSERT_TRUE(neutral.ok());
+  std::vector<double> a(12, 0.0), b(12, 0.0);
+  a[(0 * 2 + 0) * 2 + 0] = 1.0;
+  a[(1 * 2 + 1) * 2 + 1] = 0.5;
+  b[(0 * 2 + 1) * 2 + 1] = 0.2;
+  b[(1 * 2 + 0) * 2 + 0] = 2.0;
+  TabularDsfPolicy member_a(3, 2, 2, 1, {1.0, 0.0}, a);
+  TabularDsfPolicy member_b(3, 2, 2, 1, {0.0, 1.0}, b);
+  for (const std::string warm : {"gpi", "none"}) {
+    TabularDsfConfig config;
+    config.num_quantiles = 1;
+    config.init = 0.25;
+    config.warm_start = warm;
+    TabularDsfLearner learner(config, spec, **neutral);
+    learner.UseLibrary(std::vector<Policy*>{&member_a, &member_b});
+    learner.BeginTask(std::vector<double>{0.3, 0.7});
+    const auto t = learner.current_policy().quantile_table();
+    const std::vector<double> got(t.begin(), t.end());
+    SCOPED_TRACE(warm);
+    if (warm == "none") {
+      EXPECT_EQ(got, std::vector<double>(12, 0.25));
+    } else {
+      std::vector<double> want(a);
+      std::copy(b.begin() + 4, b.begin() + 8, want.begin() + 4);
+      EXPECT_EQ(got, want);
+    }
+  }
+}
+
+// One step with one replay, by hand (one quantile, pinball loss, α = 0.5,
+// w = (0.6, 0.4)): a terminal transition with φ = (1, 0) from D = 0. The
+// live step moves feature 0 by α/2 toward 1 (0.25) and leaves feature 1 at
+// its target 0 (a tie has no gradient); its δᵀw = 1 · 0.6 = 0.6. The
+// buffer holds only that transition, so the replay steps it again: (0.5,
+// 0), and its priority becomes |δᵀw| = 0.75 · 0.6 = 0.45.
+TEST(TabularDsfLearner, ReplaysAStoredTransitionAfterEachStep) {
+  const auto neutral = MakeRiskOperator("neutral");
+  ASSERT_TRUE(neutral.ok());
+  TabularDsfConfig config;
+  config.num_quantiles = 1;
+  config.lr = 0.5;
+  config.kappa = 0.0;
+  config.replay.per_step = 1;
+  config.replay.capacity = 4;
+  TabularDsfLearner learner(config, TinySpec(2, 2, 2, 0.9), **neutral);
+  learner.BeginTask(std::vector<double>{0.6, 0.4});
+  Rng rng(0);
+  const std::vector<double> phi = {1.0, 0.0};
+  learner.Observe({State(0), 1, phi, State(1), true}, rng);
+  const auto block = learner.current_policy().Block(0, 1);
+  EXPECT_DOUBLE_EQ(block[0], 0.5);
+  EXPECT_DOUBLE_EQ(block[1], 0.0);
+  ASSERT_NE(learner.replay(), nullptr);
+  EXPECT_EQ(learner.replay()->size(), 1);
+  EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.45);
+}
+
+// Two tasks on a 4-state MDP of random transitions with replay, the GPI
+// target, update_library and the warm start: the second task from a
+// learner restored after the first (its library the first task's policy,
+// copied) equals the uninterrupted one, quantiles and library member alike.
+TEST(TabularDsfLearner, ReplayStateResumesBitForBit) {
+  const auto neutral = MakeRiskOperator("neutral");
+  ASSERT_TRUE(neutral.ok());
+  TabularDsfConfig config;
+  config.num_quantiles = 4;
+  config.target_action = "gpi";
+  config.update_library = true;
+  config.warm_start = "gpi";
+  config.replay.per_step = 3;
+  config.replay.capacity = 64;
+  const EnvSpec spec = TinySpec(4, 2, 2, 0.9);
+  const auto table_of = [](const Policy& p) {
+    const auto t = static_cast<const TabularDsfPolicy&>(p).quantile_table();
+    return std::vector<double>(t.begin(), t.end());
+  };
+  const auto run_task = [&](TabularDsfLearner& learner, Rng& rng,
+                            std::vector<double> w) {
+    learner.BeginTask(w);
+    for (int k = 0; k < 200; ++k) {
+      const int s = rng.UniformInt(4), a = rng.UniformInt(2);
+      const int s2 = rng.UniformInt(4);
+      const std::vector<double> phi = {rng.Uniform(), rng.Uniform()};
+      Transition t{State(s), a, phi, State(s2), k % 17 == 16};
+      t.gpi_policy = k % 3 == 0 ? 0 : -1;
+      learner.Observe(t, rng);
+    }
+    return learner.FinishTask();
+  };
+  TabularDsfLearner first(config, spec, **neutral);
+  Rng rng(11);
+  first.UseLibrary({});
+  const std::unique_ptr<Policy> policy = run_task(first, rng, {1.0, 0.0});
+  std::stringstream state;
+  ASSERT_TRUE(first.SaveState(state).ok());
+  TabularDsfLearner restored(config, spec, **neutral);
+  ASSERT_TRUE(restored.RestoreState(state).ok());
+  TabularDsfPolicy member_a(4, 2, 2, 4, {1.0, 0.0}, table_of(*policy));
+  TabularDsfPolicy member_b(4, 2, 2, 4, {1.0, 0.0}, table_of(*policy));
+  first.UseLibrary(std::vector<Policy*>{&member_a});
+  restored.UseLibrary(std::vector<Policy*>{&member_b});
+  Rng rng_copy = rng;
+  EXPECT_EQ(table_of(*run_task(first, rng, {0.3, 0.7})),
+            table_of(*run_task(restored, rng_copy, {0.3, 0.7})));
+  EXPECT_EQ(table_of(member_a), table_of(member_b));
+  EXPECT_NE(table_of(member_a), table_of(*policy));  // it was updated
+  EXPECT_EQ(first.ChangedLibraryMembers(), std::vector<int>{0});
 }
 
 }  // namespace
