@@ -28,11 +28,11 @@ namespace {
 
 // Rows of `width` floats in `values`; aborts with the sizes unless whole.
 int RowsOf(std::span<const float> values, int width, const char* name) {
-  DSF_CHECK_MSG(values.size() % static_cast<size_t>(width) == 0 &&
-                    !values.empty(),
-                name << " has " << values.size()
-                     << " floats: not a whole, non-zero number of rows of "
-                     << width << " (row-major [rows, " << width << "])");
+  DSF_CHECK_MSG(
+      values.size() % static_cast<size_t>(width) == 0 && !values.empty(),
+      name << " has " << values.size()
+           << " floats: not a whole, non-zero number of rows of " << width
+           << " (row-major [rows, " << width << "])");
   return static_cast<int>(values.size() / static_cast<size_t>(width));
 }
 
@@ -135,9 +135,9 @@ void FractionLossGradient(std::span<const float> z_edges,
                                << " (the interior edges) or [B, N+1] = "
                                << b * (n + 1) << " (every edge)");
   DSF_CHECK_MSG(d_interior.size() == b * interior,
-                "d_interior has " << d_interior.size()
-                                  << " floats, not [B, N−1] = "
-                                  << b * interior);
+                "d_interior has "
+                    << d_interior.size()
+                    << " floats, not [B, N−1] = " << b * interior);
   const bool all_edges = z_edges.size() != b * interior;
   const size_t stride = all_edges ? n + 1 : interior;
   const size_t first = all_edges ? 1 : 0;
@@ -166,8 +166,8 @@ void FractionsBackward(const ProposalOutput& fwd,
                                   << " floats, the forward's interior edges "
                                   << "are [" << rows << ", " << n - 1 << "]");
   DSF_CHECK_MSG(d_logits.size() == static_cast<size_t>(rows) * n,
-                "d_logits has " << d_logits.size() << " floats, not ["
-                                << rows << ", " << n << "]");
+                "d_logits has " << d_logits.size() << " floats, not [" << rows
+                                << ", " << n << "]");
   DSF_CHECK_GE(entropy_coef, 0.0);
   // ∂L/∂H_b = −entropy_coef / B; through H = −Σ p log p that is +c/B on
   // p ⊙ log p

@@ -88,23 +88,22 @@ class ProposalOutput {
                                std::span<const float>, ProposalOutput&);
   friend class FractionProposal;
   std::span<const float> Rows(const std::vector<float>& v, int width) const {
-    return std::span<const float>(v).first(static_cast<size_t>(rows_) *
-                                            width);
+    return std::span<const float>(v).first(static_cast<size_t>(rows_) * width);
   }
 
   ProposalShape shape_;
   int n_;
   int max_rows_;
   int rows_ = 0;
-  MlpActivations acts_;         // [rows, hidden] twice
-  std::vector<float> log_p_;    // [rows, N] logits, then log p in place
-  std::vector<float> p_;        // [rows, N]
-  std::vector<float> cum_;      // [rows, N−1]
-  std::vector<float> tau_;      // [rows, N+1]
-  std::vector<float> interior_; // [rows, N−1]
-  std::vector<float> tau_hat_;  // [rows, N]
-  std::vector<float> mass_;     // [rows, N]
-  std::vector<float> entropy_;  // [rows]
+  MlpActivations acts_;          // [rows, hidden] twice
+  std::vector<float> log_p_;     // [rows, N] logits, then log p in place
+  std::vector<float> p_;         // [rows, N]
+  std::vector<float> cum_;       // [rows, N−1]
+  std::vector<float> tau_;       // [rows, N+1]
+  std::vector<float> interior_;  // [rows, N−1]
+  std::vector<float> tau_hat_;   // [rows, N]
+  std::vector<float> mass_;      // [rows, N]
+  std::vector<float> entropy_;   // [rows]
 };
 
 // The proposal of the parameters `params` (layout above) for the states
@@ -198,8 +197,8 @@ class FractionProposal {
  private:
   FractionProposalSettings settings_;
   ProposalShape shape_;
-  std::vector<float> params_;     // [P]
-  std::vector<float> grad_;       // [P]
+  std::vector<float> params_;  // [P]
+  std::vector<float> grad_;    // [P]
   AdamState adam_;
   ProposalOutput train_;          // the last Forward
   std::vector<float> embedding_;  // [B, H] its input

@@ -43,8 +43,9 @@ FractionProposalSettings Settings(int h, int hidden, int n, int batch,
 FractionProposalNet TorchProposal(const ProposalShape& shape,
                                   std::span<const float> params) {
   FractionProposalNet net(
-      shape.embedding, FractionProposalConfig{.hidden = shape.hidden,
-                                              .num_fractions = shape.fractions});
+      shape.embedding,
+      FractionProposalConfig{.hidden = shape.hidden,
+                             .num_fractions = shape.fractions});
   const MlpShape mlp = shape.mlp();
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> p = net->parameters();
@@ -63,7 +64,8 @@ FractionProposalNet TorchProposal(const ProposalShape& shape,
 
 std::vector<float> Values(const torch::Tensor& t) {
   const torch::Tensor c = t.detach().contiguous();
-  return std::vector<float>(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  return std::vector<float>(c.data_ptr<float>(),
+                            c.data_ptr<float>() + c.numel());
 }
 
 // Every output of a native forward against FractionProposalNetImpl's:
@@ -101,11 +103,11 @@ torch::Tensor TakenScalarized(DsfNetwork& net, const torch::Tensor& e,
 TEST_F(FractionProposalTest, LayoutIsTheOrderOfFractionProposalNetParameters) {
   const ProposalShape shape{.embedding = 16, .hidden = 12, .fractions = 5};
   const MlpShape mlp = shape.mlp();
-  FractionProposalNet net(16, FractionProposalConfig{.hidden = 12,
-                                                     .num_fractions = 5});
+  FractionProposalNet net(
+      16, FractionProposalConfig{.hidden = 12, .num_fractions = 5});
   const auto named = net->named_parameters();
   ASSERT_EQ(named.size(), 6u);
-  const char* names[6] = {"mlp.0.weight", "mlp.0.bias", "mlp.2.weight",
+  const char* names[6] = {"mlp.0.weight", "mlp.0.bias",   "mlp.2.weight",
                           "mlp.2.bias",   "mlp.4.weight", "mlp.4.bias"};
   int64_t offset = 0;
   for (int l = 0; l < 3; ++l) {
@@ -247,7 +249,8 @@ TEST_F(FractionProposalTest, GradientsEqualLibtorchAutogradOfTheFractionLoss) {
     torch::manual_seed(c.n);
     DsfNetwork dsf(obs, a, d, DsfNetworkConfig{.hidden = h, .num_cosines = 16});
     Rng rng(100 + c.n);
-    const torch::Tensor s = View(RandomVector(rng, b * obs, -2.0, 2.0), {b, obs});
+    const torch::Tensor s =
+        View(RandomVector(rng, b * obs, -2.0, 2.0), {b, obs});
     std::vector<int64_t> actions(b);
     for (int64_t& x : actions) x = rng.UniformInt(a);
     const torch::Tensor action = torch::tensor(actions, torch::kInt64);
@@ -256,7 +259,8 @@ TEST_F(FractionProposalTest, GradientsEqualLibtorchAutogradOfTheFractionLoss) {
 
     FractionProposal proposal(Settings(h, hidden, c.n, b, c.entropy_coef));
     proposal.Reset(rng);
-    FractionProposalNet net = TorchProposal(proposal.shape(), proposal.params());
+    FractionProposalNet net =
+        TorchProposal(proposal.shape(), proposal.params());
 
     // libtorch: the oracle
     const ProposedFractions f = net->forward(e);
@@ -293,7 +297,8 @@ TEST_F(FractionProposalTest, AdamStepsEqualTheTorchProposalOptimizer) {
     FractionProposal proposal(settings);
     Rng rng(7);
     proposal.Reset(rng);
-    FractionProposalNet net = TorchProposal(proposal.shape(), proposal.params());
+    FractionProposalNet net =
+        TorchProposal(proposal.shape(), proposal.params());
     torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(lr));
     for (int step = 0; step < 2; ++step) {
       SCOPED_TRACE(::testing::Message() << "step " << step + 1);
@@ -440,9 +445,8 @@ TEST_F(FractionProposalDeathTest, BadShapesAbortWithTheSizes) {
   EXPECT_DEATH(ProposeFractions(proposal.shape(), wrong, e, out),
                "proposal params has 100 floats, the net \\(H 5, hidden 6, N "
                "3\\) has 99");
-  ProposalOutput other(ProposalShape{.embedding = h, .hidden = 6,
-                                     .fractions = n + 1},
-                       b);
+  ProposalOutput other(
+      ProposalShape{.embedding = h, .hidden = 6, .fractions = n + 1}, b);
   EXPECT_DEATH(proposal.Evaluate(e, other), "made for another proposal shape");
   // backward before a forward, or with the wrong gradient shape
   EXPECT_DEATH(proposal.Backward(std::vector<float>(b * (n - 1))),
