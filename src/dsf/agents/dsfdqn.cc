@@ -188,6 +188,16 @@ Status ValidateDsfdqnConfig(const DsfdqnConfig& config) {
     return Status::InvalidArgument("dsfdqn.loss \"" + config.loss +
                                    "\" is not both, marginal or projected");
   }
+  if (config.engine != "torch" && config.engine != "native") {
+    return Status::InvalidArgument("dsfdqn.engine \"" + config.engine +
+                                   "\" is not torch or native");
+  }
+  if (config.engine == "native" && config.fractions == "proposed") {
+    return Status::InvalidArgument(
+        "dsfdqn.engine = \"native\" runs fixed and sampled fractions, not "
+        "fractions = \"proposed\" (FQF): set dsfdqn.engine = \"torch\" for "
+        "proposed fractions, or fractions = \"fixed\" or \"sampled\"");
+  }
   if (config.fractions == "proposed") {
     if (config.proposal.num_fractions != config.num_quantiles) {
       return Status::InvalidArgument(
@@ -236,6 +246,43 @@ DsfdqnLearner::DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
   DSF_CHECK_GE(num_actions_, 1);
   DSF_CHECK_GE(feature_dim_, 1);
   fractions_ = MakeFractionStrategy(config, risk);
+  if (config_.engine == "native") {
+    const Fractions eval = FixedFractions(config_.eval_quantiles);
+    native_eval_risk_ =
+        std::make_unique<BinWeightCache>(risk, eval.tau, eval.tau_hat);
+    native::DsfEngineSettings s;
+    s.obs_dim = obs_dim_;
+    s.num_actions = num_actions_;
+    s.feature_dim = feature_dim_;
+    s.hidden = config_.network.hidden;
+    s.num_cosines = config_.network.num_cosines;
+    s.batch_size = config_.train.batch_size;
+    s.num_quantiles = config_.num_quantiles;
+    s.target_quantiles = config_.target_quantiles;
+    s.eval_quantiles = config_.eval_quantiles;
+    s.sampled = fractions_->kind() == FractionKind::kSampled;
+    s.loss = loss_kind_ == DsfLossKind::kMarginal
+                 ? native::DsfTdLossKind::kMarginal
+                 : (loss_kind_ == DsfLossKind::kProjected
+                        ? native::DsfTdLossKind::kProjected
+                        : native::DsfTdLossKind::kBoth);
+    s.kappa = config_.kappa;
+    s.gamma = gamma_;
+    s.lr = config_.train.lr;
+    s.lr_end = config_.train.lr_end;
+    s.lr_decay_updates = config_.train.lr_decay_updates;
+    s.grad_clip = config_.train.grad_clip;
+    s.polyak = config_.train.target_update == "polyak";
+    s.polyak_rate = config_.train.polyak;
+    s.target_every = config_.train.target_every;
+    native_ = std::make_unique<native::DsfEngine>(s, *native_eval_risk_);
+    native_sample_loss_.resize(config_.train.batch_size);
+  }
+}
+
+const native::DsfEngine& DsfdqnLearner::native_engine() const {
+  DSF_CHECK_MSG(native_ != nullptr, "learner.dsfdqn.engine is not native");
+  return *native_;
 }
 
 void DsfdqnLearner::MakeNetworks(FractionStrategy& fractions) {
@@ -257,6 +304,7 @@ void DsfdqnLearner::CacheParams() {
 void DsfdqnLearner::BeginTask(std::span<const double> w) {
   DSF_CHECK_EQ(w.size(), static_cast<size_t>(feature_dim_));
   w_.assign(w.begin(), w.end());
+  if (native_ != nullptr) return NativeBeginTask();
   w_tensor_ = torch::tensor(w_, torch::kFloat64).to(torch::kFloat32);
   SeedTorchForTask(config_.train.seed, tasks_);
   ++tasks_;
@@ -268,11 +316,17 @@ void DsfdqnLearner::BeginTask(std::span<const double> w) {
 
 const Policy& DsfdqnLearner::Current() const {
   DSF_CHECK_MSG(in_task_, "no task in progress: call BeginTask");
+  if (native_ != nullptr) return *native_current_;
   return *current_;
 }
 
 const Policy& DsfdqnLearner::ActingPolicy(Rng& rng) {
   DSF_CHECK_MSG(in_task_, "no task in progress: call BeginTask");
+  if (native_ != nullptr) {
+    if (native_acting_ == nullptr) return *native_current_;
+    native_acting_->ResampleFractions(rng);
+    return *native_acting_;
+  }
   if (acting_ == nullptr) return *current_;
   // fresh τ for this action (IQN); Current() is left as it is
   acting_->ResampleFractions(rng);
@@ -292,6 +346,9 @@ void DsfdqnLearner::Observe(const Transition& t, Rng& rng) {
 
 torch::Tensor DsfdqnLearner::TargetActions(const torch::Tensor& next_obs) {
   DSF_CHECK_MSG(in_task_, "TargetActions outside a task");
+  DSF_CHECK_MSG(native_ == nullptr,
+                "TargetActions is the torch engine's; the native engine's "
+                "a' of the last update is native_engine().next_action()");
   torch::NoGradGuard no_grad;
   const torch::Tensor e = online_->Embed(next_obs);  // [B, H]
   return TargetActions(next_obs, e, fractions_->EvalFractions(e));
@@ -320,6 +377,7 @@ torch::Tensor DsfdqnLearner::TargetActions(
 
 void DsfdqnLearner::Update(Rng& rng) {
   DSF_CHECK_MSG(in_task_, "Update outside a task");
+  if (native_ != nullptr) return NativeUpdate(rng);
   const int64_t b = config_.train.batch_size;
   replay_.Sample(static_cast<int>(b), rng, &batch_);
   const BatchTensors t = ViewBatch(batch_, obs_dim_, feature_dim_);
@@ -383,12 +441,14 @@ void DsfdqnLearner::Update(Rng& rng) {
 void DsfdqnLearner::set_learning_rate(double lr) {
   DSF_CHECK_MSG(in_task_, "set_learning_rate outside a task");
   DSF_CHECK_GT(lr, 0.0);
+  if (native_ != nullptr) return native_->set_lr(lr);
   SetLearningRate(*optimizer_, lr);
 }
 
 std::unique_ptr<Policy> DsfdqnLearner::FinishTask() {
   DSF_CHECK_MSG(in_task_, "FinishTask without BeginTask");
   in_task_ = false;
+  if (native_ != nullptr) return NativeFinishTask();
   finished_.push_back(online_);
   fractions_->FinishTask();
   finished_params_.push_back(online_params_);

@@ -34,12 +34,14 @@
 
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/dsfdqn_config.h"
+#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/agents/learner.h"
 #include "dsf/agents/replay_buffer.h"
 #include "dsf/core/rng.h"
 #include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/nn/dsf_loss.h"
+#include "dsf/nn/native/dsf_engine.h"
 #include "dsf/nn/networks.h"
 #include "dsf/risk/bin_weight_cache.h"
 
@@ -203,6 +205,15 @@ class FractionStrategy {
 std::unique_ptr<FractionStrategy> MakeFractionStrategy(
     const DsfdqnConfig& config, const RiskOperator& risk);
 
+// With engine = "native" (docs/design.md §5.2, §10) the networks, the
+// update and acting live in a native::DsfEngine (nn/native/dsf_engine.h):
+// the same update from the same Rng draws, without libtorch. Current() is
+// a NativeDsfPolicy viewing the engine's online parameters (IQN's acting
+// view another one, resampled before every greedy action), FinishTask gives
+// it its own copy; online(), target(), proposal() and TargetActions are
+// refused. Its state has its own magic ("DSFDQNNT") and each engine's
+// restore names the other's state. Fixed and sampled fractions only
+// (ValidateDsfdqnConfig).
 class DsfdqnLearner final : public Learner {
  public:
   // REQUIRES: ValidateDsfdqnConfig(config).ok(); spec has obs_dim,
@@ -243,7 +254,12 @@ class DsfdqnLearner final : public Learner {
   // ("gpi"). REQUIRES: inside a task.
   torch::Tensor TargetActions(const torch::Tensor& next_obs);
 
-  // REQUIRES (all but replay, updates, tasks): inside a task.
+  // The native engine (engine = "native"). REQUIRES: native().
+  bool native() const { return native_ != nullptr; }
+  const native::DsfEngine& native_engine() const;
+
+  // REQUIRES (all but replay, updates, tasks): inside a task; the torch
+  // engine.
   DsfNetwork& online() { return online_; }
   DsfNetwork& target() { return target_; }
   // Empty unless fractions == "proposed".
@@ -264,6 +280,20 @@ class DsfdqnLearner final : public Learner {
   void MakeNetworks(FractionStrategy& fractions);
   // The parameter views and the policies of the online network.
   void CacheParams();
+  // The native engine's share of BeginTask, Update, FinishTask, SaveState
+  // and RestoreState (dsfdqn_native.cc).
+  void NativeBeginTask();
+  void NativeUpdate(Rng& rng);
+  std::unique_ptr<Policy> NativeFinishTask();
+  Status NativeSaveState(std::ostream& out) const;
+  Status NativeRestoreState(std::istream& in);
+  // SaveState's magic strings of the two engines; OK for this engine's
+  // magic, an error naming the engine of the other's.
+  static constexpr char kTorchStateMagic[8] = {'D', 'S', 'F', 'D',
+                                               'Q', 'N', 'S', 'T'};
+  static constexpr char kNativeStateMagic[8] = {'D', 'S', 'F', 'D',
+                                                'Q', 'N', 'N', 'T'};
+  Status CheckStateMagic(const char* magic) const;
   // The shape a saved state records and a restoring learner must have
   // (dsfdqn_state.cc): obs, actions, features, hidden, cosines, the three
   // quantile counts, the fraction kind, the proposal's hidden width.
@@ -305,6 +335,19 @@ class DsfdqnLearner final : public Learner {
   torch::Tensor TargetActions(const torch::Tensor& next_obs,
                               const torch::Tensor& online_embedding,
                               const ProposedFractions& online_fractions);
+
+  // engine = "native": the operator at the K midpoints (the target
+  // action's values), the engine (null for torch), the current and IQN
+  // acting policies, the finished networks' parameters (the GPI target set
+  // views them when target_action = "gpi"), per-sample losses, w in float.
+  std::unique_ptr<BinWeightCache> native_eval_risk_;
+  std::unique_ptr<native::DsfEngine> native_;
+  std::unique_ptr<NativeDsfPolicy> native_current_;
+  std::unique_ptr<NativeDsfPolicy> native_acting_;
+  std::vector<std::shared_ptr<const std::vector<float>>> native_finished_;
+  std::vector<std::span<const float>> native_library_;
+  std::vector<float> native_sample_loss_;
+  std::vector<float> w_float_;
 
   // Finished networks and their tasks, for target_action = "gpi" (their
   // proposal nets, for "proposed", are kept by fractions_).

@@ -33,6 +33,11 @@ void DsfdqnConfig::Fields(FieldVisitor& v) {
           {.help = "Huber threshold κ of the quantile loss (paper: 1); 0 = "
                    "pinball loss",
            .min = 0.0});
+  v.Field("engine", engine,
+          {.help = "torch: libtorch networks and optimizer; native: the same "
+                   "update without libtorch on preallocated buffers (fixed "
+                   "and sampled fractions)",
+           .choices = {"torch", "native"}});
   v.BeginSection("proposal",
                  "FQF fraction proposal net (fractions = \"proposed\")");
   proposal.Fields(v);

@@ -26,6 +26,11 @@ struct DsfdqnConfig {
   int eval_quantiles = 32;
   double kappa = 1.0;               // Huber threshold κ of the quantile loss
   FractionProposalConfig proposal;  // "proposed" only; N is num_quantiles
+  // "torch": libtorch networks, autograd and torch::optim::Adam; "native":
+  // the same update on preallocated float32 buffers with direct sgemm
+  // calls (nn/native/dsf_engine.h, docs/design.md §5.2, §10), fixed and
+  // sampled fractions
+  std::string engine = "torch";
   void Fields(FieldVisitor& v);
 };
 

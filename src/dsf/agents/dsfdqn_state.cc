@@ -12,6 +12,8 @@
 //   if in task: f64 × D w, archives online, target, Adam, then the kind's
 //            modules (FQF: proposal net, its Adam)
 //   the replay buffer (ReplayBuffer::Save)
+//
+// The native engine's (dsfdqn_native.cc) has its own magic, "DSFDQNNT".
 #include <array>
 #include <cstring>
 #include <iterator>
@@ -54,7 +56,23 @@ std::array<int32_t, 10> DsfdqnLearner::StateShape() const {
           config_.proposal.hidden};
 }
 
+Status DsfdqnLearner::CheckStateMagic(const char* magic) const {
+  const bool native = native_ != nullptr;
+  const char* want = native ? kNativeStateMagic : kTorchStateMagic;
+  const char* other = native ? kTorchStateMagic : kNativeStateMagic;
+  if (std::memcmp(magic, want, 8) == 0) return Status::Ok();
+  if (std::memcmp(magic, other, 8) == 0) {
+    const char* engine = native ? "torch" : "native";
+    return Status::InvalidArgument(
+        std::string("this DSFDQN state is of the ") + engine +
+        " engine: restore it into a learner with learner.dsfdqn.engine = \"" +
+        engine + "\"");
+  }
+  return Status::InvalidArgument("not a DSFDQN learner state");
+}
+
 Status DsfdqnLearner::SaveState(std::ostream& out) const {
+  if (native_ != nullptr) return NativeSaveState(out);
   out.write(kMagic, sizeof(kMagic));
   Put(out, kVersion);
   for (int32_t s : StateShape()) Put(out, s);
@@ -83,11 +101,11 @@ Status DsfdqnLearner::SaveState(std::ostream& out) const {
 }
 
 Status DsfdqnLearner::RestoreState(std::istream& in) {
+  if (native_ != nullptr) return NativeRestoreState(in);
   char magic[sizeof(kMagic)];
   in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
-    return Status::InvalidArgument("not a DSFDQN learner state");
-  }
+  if (!in) return Status::InvalidArgument("not a DSFDQN learner state");
+  DSF_RETURN_IF_ERROR(CheckStateMagic(magic));
   uint32_t version = 0;
   if (!Get(in, &version) || version != kVersion) {
     return Status::InvalidArgument(

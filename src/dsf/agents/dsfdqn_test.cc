@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -14,6 +15,8 @@
 #include "dsf/agents/deep_test_util.h"
 #include "dsf/agents/deep_training.h"
 #include "dsf/agents/learners.h"
+#include "dsf/agents/native_dsf_policy.h"
+#include "dsf/agents/policy_io.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/distributional/distance.h"
 #include "dsf/envs/tabular/oracles.h"
@@ -552,16 +555,26 @@ constexpr double kPsiP95Tolerance = 0.045;  // 1.4 × 0.032
 constexpr double kW1P95Tolerance = 0.05;    // 1.4 × 0.036
 constexpr double kMaxTolerance = 0.085;     // 1.4 × 0.061 and 0.060
 
-void ExpectLearnsTheDistributions(const std::string& fractions) {
+struct Tolerances {
+  double psi_p95 = kPsiP95Tolerance;
+  double w1_p95 = kW1P95Tolerance;
+  double max = kMaxTolerance;
+};
+
+void ExpectLearnsTheDistributions(const std::string& fractions,
+                                  const std::string& engine = "torch",
+                                  const Tolerances& tol = {}) {
   const std::vector<double> w = {0.3, 0.7};
   const std::vector<double> w_prime = {0.7, -0.3};
   Mdp mdp = MakeMdp(/*seed=*/106, /*variants=*/1);
-  const Accuracy acc = TrainAndMeasure(mdp, AccuracyConfig(fractions),
-                                       kAccuracyBudget, w, w_prime);
+  DsfdqnConfig config = AccuracyConfig(fractions);
+  config.engine = engine;
+  const Accuracy acc =
+      TrainAndMeasure(mdp, config, kAccuracyBudget, w, w_prime);
   std::printf(
-      "%s: |ψ error|/range p95 %.4f max %.4f mean %.4f (worst entry %d), "
+      "%s %s: |ψ error|/range p95 %.4f max %.4f mean %.4f (worst entry %d), "
       "W1/range p95 %.4f max %.4f mean %.4f (worst entry %d)\n",
-      fractions.c_str(), acc.psi_p95, acc.psi_error, acc.psi_mean,
+      engine.c_str(), fractions.c_str(), acc.psi_p95, acc.psi_error, acc.psi_mean,
       acc.psi_worst, acc.w1_p95, acc.w1, acc.w1_mean, acc.w1_worst);
   ::testing::Test::RecordProperty("p95_psi_error_over_range",
                                   std::to_string(acc.psi_p95));
@@ -570,10 +583,10 @@ void ExpectLearnsTheDistributions(const std::string& fractions) {
   ::testing::Test::RecordProperty("p95_w1_over_range",
                                   std::to_string(acc.w1_p95));
   ::testing::Test::RecordProperty("max_w1_over_range", std::to_string(acc.w1));
-  EXPECT_LE(acc.psi_p95, kPsiP95Tolerance);
-  EXPECT_LE(acc.w1_p95, kW1P95Tolerance);
-  EXPECT_LE(acc.psi_error, kMaxTolerance);
-  EXPECT_LE(acc.w1, kMaxTolerance);
+  EXPECT_LE(acc.psi_p95, tol.psi_p95);
+  EXPECT_LE(acc.w1_p95, tol.w1_p95);
+  EXPECT_LE(acc.psi_error, tol.max);
+  EXPECT_LE(acc.w1, tol.max);
 }
 
 TEST_F(DsfdqnTest, FixedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
@@ -596,23 +609,31 @@ TEST_F(DsfdqnTest, ProposedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
 // 2.03-2.39 with "projected", a ratio of 8.4-15.7 (seed 2 lowest), so the
 // bound 4 leaves a factor 2. Were the marginal term of "both" to learn
 // nothing of feature 1, both runs would be the "projected" run (ratio ≈ 1).
-TEST_F(DsfdqnTest, ProjectedLossAloneDoesNotTransferToAnOrthogonalTask) {
+void ExpectProjectedLossAloneDoesNotTransfer(const std::string& engine,
+                                             double min_ratio) {
   const std::vector<double> w = {1.0, 0.0};
   const std::vector<double> w_prime = {0.0, 1.0};
   const Budget budget = {.transitions = 100000,
                          .phases = {{1000, 1e-3}, {500, 2.5e-4}}};
   Mdp mdp_both = MakeMdp(), mdp_projected = MakeMdp();
-  const Accuracy both = TrainAndMeasure(mdp_both, SmallConfig("fixed", "both"),
-                                        budget, w, w_prime);
-  const Accuracy projected = TrainAndMeasure(
-      mdp_projected, SmallConfig("fixed", "projected"), budget, w, w_prime);
-  std::printf("w' error / ψ range: both %.4f, projected %.4f\n",
-              both.w_prime_error, projected.w_prime_error);
+  DsfdqnConfig both_config = SmallConfig("fixed", "both");
+  DsfdqnConfig projected_config = SmallConfig("fixed", "projected");
+  both_config.engine = projected_config.engine = engine;
+  const Accuracy both =
+      TrainAndMeasure(mdp_both, both_config, budget, w, w_prime);
+  const Accuracy projected =
+      TrainAndMeasure(mdp_projected, projected_config, budget, w, w_prime);
+  std::printf("%s: w' error / ψ range: both %.4f, projected %.4f\n",
+              engine.c_str(), both.w_prime_error, projected.w_prime_error);
   ::testing::Test::RecordProperty("both_w_prime_error",
                                   std::to_string(both.w_prime_error));
   ::testing::Test::RecordProperty("projected_w_prime_error",
                                   std::to_string(projected.w_prime_error));
-  EXPECT_GE(projected.w_prime_error, 4.0 * both.w_prime_error);
+  EXPECT_GE(projected.w_prime_error, min_ratio * both.w_prime_error);
+}
+
+TEST_F(DsfdqnTest, ProjectedLossAloneDoesNotTransferToAnOrthogonalTask) {
+  ExpectProjectedLossAloneDoesNotTransfer("torch", 4.0);
 }
 
 // ---------------------------------------------------------------------------
@@ -620,6 +641,19 @@ TEST_F(DsfdqnTest, ProjectedLossAloneDoesNotTransferToAnOrthogonalTask) {
 
 std::vector<torch::Tensor> Parameters(DsfdqnLearner& learner) {
   std::vector<torch::Tensor> out;
+  if (learner.native()) {
+    // online, target and Adam's moments of the native engine
+    const native::DsfEngine& e = learner.native_engine();
+    for (std::span<const float> v :
+         {e.online(), e.target(), std::span<const float>(e.adam().m),
+          std::span<const float>(e.adam().v)}) {
+      out.push_back(torch::from_blob(const_cast<float*>(v.data()),
+                                     {static_cast<int64_t>(v.size())},
+                                     torch::kFloat32)
+                        .clone());
+    }
+    return out;
+  }
   for (const auto& p : learner.online()->parameters()) out.push_back(p.clone());
   for (const auto& p : learner.target()->parameters()) out.push_back(p.clone());
   if (learner.proposal()) {
@@ -670,10 +704,12 @@ TEST_F(DsfdqnTest, LearningRateFallsLinearlyWithinATask) {
 // before, and the second bootstraps with the GPI action over both, so the
 // finished network (and its proposal net) is part of the state.
 void ExpectResumesBitForBit(const std::string& fractions,
-                            bool finished_task = false) {
+                            bool finished_task = false,
+                            const std::string& engine = "torch") {
   Mdp mdp = MakeMdp();
   const auto risk = Risk("neutral");
   DsfdqnConfig config = SmallConfig(fractions);
+  config.engine = engine;
   config.network.hidden = 32;
   config.train.batch_size = 32;
   config.train.target_every = 30;  // a hard copy inside the continuation
@@ -727,6 +763,7 @@ void ExpectResumesBitForBit(const std::string& fractions,
   run(restored, restored_rng);
 
   EXPECT_EQ(restored.updates(), learner.updates());
+  EXPECT_EQ(restored.last_loss(), learner.last_loss());
   EXPECT_EQ(learner.updates(), finished_task ? 120 : 151);
   const std::vector<torch::Tensor> a = Parameters(learner);
   const std::vector<torch::Tensor> b = Parameters(restored);
@@ -746,6 +783,176 @@ TEST_F(DsfdqnTest, ProposedFractionsResumeBitForBit) {
 
 TEST_F(DsfdqnTest, ProposedFractionsResumeBitForBitWithAFinishedTask) {
   ExpectResumesBitForBit("proposed", /*finished_task=*/true);
+}
+
+// ---------------------------------------------------------------------------
+// The native engine (engine = "native", nn/native/dsf_engine.h): its update
+// is checked against this learner's libtorch functions in
+// dsf_nn_native_dsf_test; here the learner around it.
+
+// The acceptance test of the torch engine, on the native engine, with the
+// torch engine's bounds. Measured on train seed 0, OpenBLAS SkylakeX:
+// fixed ψ p95 0.023, ψ max 0.061, W1 p95 0.034, W1 max 0.067.
+TEST_F(DsfdqnTest, NativeFixedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
+  ExpectLearnsTheDistributions("fixed", "native");
+}
+
+TEST_F(DsfdqnTest,
+       NativeSampledFractionsLearnOraclePsiAndMonteCarloQuantiles) {
+  ExpectLearnsTheDistributions("sampled", "native");
+}
+
+// The transfer test on the native engine, with the torch engine's bound.
+TEST_F(DsfdqnTest, NativeProjectedLossAloneDoesNotTransferToAnOrthogonalTask) {
+  ExpectProjectedLossAloneDoesNotTransfer("native", 4.0);
+}
+
+TEST_F(DsfdqnTest, NativeSampledFractionsResumeBitForBit) {
+  ExpectResumesBitForBit("sampled", false, "native");
+}
+
+TEST_F(DsfdqnTest, NativeFixedFractionsResumeBitForBitWithAFinishedTask) {
+  ExpectResumesBitForBit("fixed", /*finished_task=*/true, "native");
+}
+
+TEST_F(DsfdqnTest, NativeSampledFractionsResumeBitForBitWithAFinishedTask) {
+  ExpectResumesBitForBit("sampled", /*finished_task=*/true, "native");
+}
+
+// Each engine's restore names the other's state.
+TEST_F(DsfdqnTest, EachEngineRefusesTheOthersState) {
+  const auto risk = Risk("neutral");
+  DsfdqnConfig config = SmallConfig("sampled");
+  config.network.hidden = 8;
+  config.train.replay.capacity = 16;
+  const EnvSpec spec = testing::TinySpec(2, 2, 1, 0.9);
+  for (const char* engine : {"torch", "native"}) {
+    SCOPED_TRACE(engine);
+    DsfdqnConfig saved_config = config;
+    saved_config.engine = engine;
+    DsfdqnLearner saved(saved_config, spec, *risk);
+    saved.BeginTask(std::vector<double>{1.0});
+    std::stringstream state;
+    ASSERT_TRUE(saved.SaveState(state).ok());
+    const std::string other = std::string(engine) == "torch" ? "native" : "torch";
+    DsfdqnConfig other_config = config;
+    other_config.engine = other;
+    DsfdqnLearner restoring(other_config, spec, *risk);
+    const Status s = restoring.RestoreState(state);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.message().find(std::string("learner.dsfdqn.engine = \"") +
+                               engine + "\""),
+              std::string::npos)
+        << s.message();
+  }
+}
+
+TEST_F(DsfdqnTest, NativeEngineRefusesProposedFractionsNamingTheTorchEngine) {
+  DsfdqnConfig config = SmallConfig("proposed");
+  config.engine = "native";
+  const Status s = ValidateDsfdqnConfig(config);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("dsfdqn.engine = \"torch\""), std::string::npos)
+      << s.message();
+  config.engine = "cuda";
+  config.fractions = "fixed";
+  EXPECT_FALSE(ValidateDsfdqnConfig(config).ok());
+  config.engine = "native";
+  EXPECT_TRUE(ValidateDsfdqnConfig(config).ok());
+}
+
+// A native policy's file is the torch policy's of the same parameters but
+// for its kind tag (7 instead of 4), and reads back as a native policy with
+// the same parameters bit for bit; rewriting the tag makes it a torch
+// policy with the same quantiles.
+TEST_F(DsfdqnTest, NativePolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
+  Mdp mdp = MakeMdp();
+  const auto risk = Risk("neutral");
+  DsfdqnConfig config = SmallConfig("sampled");
+  config.engine = "native";
+  config.network.hidden = 16;
+  config.train.batch_size = 8;
+  config.train.learning_starts = 20;
+  DsfdqnLearner learner(config, mdp.spec, *risk);
+  learner.BeginTask(std::vector<double>{0.3, 0.7});
+  Rng rng(4);
+  Collect(mdp, learner, 60, rng);
+  const std::unique_ptr<Policy> policy = learner.FinishTask();
+  const auto& native_policy = dynamic_cast<const NativeDsfPolicy&>(*policy);
+
+  std::stringstream native_file, torch_file;
+  ASSERT_TRUE(WritePolicy(*policy, native_file).ok());
+  const DsfNetPolicy torch_policy(
+      DsfNetworkFromNative(native_policy.shape(), native_policy.params()),
+      {0.3, 0.7}, config.eval_quantiles);
+  ASSERT_TRUE(WritePolicy(torch_policy, torch_file).ok());
+  // magic (8 bytes), version (4), then the kind tag (4, little-endian)
+  std::string native_bytes = native_file.str();
+  const std::string torch_bytes = torch_file.str();
+  ASSERT_EQ(native_bytes.size(), torch_bytes.size());
+  EXPECT_EQ(native_bytes[12], char{NativeDsfPolicy::kFileKind});
+  EXPECT_EQ(torch_bytes[12], char{DsfNetPolicy::kFileKindMidpoints});
+  EXPECT_EQ(native_bytes.substr(16), torch_bytes.substr(16));
+
+  auto read = ReadPolicy(native_file);
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  const auto* read_native = dynamic_cast<const NativeDsfPolicy*>(read->get());
+  ASSERT_NE(read_native, nullptr);
+  EXPECT_EQ(read_native->shape(), native_policy.shape());
+  EXPECT_EQ(read_native->NumQuantiles(), config.eval_quantiles);
+  ASSERT_EQ(read_native->params().size(), native_policy.params().size());
+  EXPECT_EQ(
+      std::memcmp(read_native->params().data(), native_policy.params().data(),
+                  native_policy.params().size_bytes()),
+      0);
+
+  native_bytes[12] = char{DsfNetPolicy::kFileKindMidpoints};
+  std::stringstream retagged(native_bytes);
+  auto as_torch = ReadPolicy(retagged);
+  ASSERT_TRUE(as_torch.ok()) << as_torch.status().message();
+  EXPECT_EQ((*as_torch)->Kind(), PolicyKind::kDsfNet);
+  const int n = mdp.spec.num_actions * config.eval_quantiles *
+                mdp.spec.feature_dim;
+  const int a_d = mdp.spec.num_actions * mdp.spec.feature_dim;
+  for (int s = 0; s < 5; ++s) {
+    const Observation obs = OneHot(s, mdp.spec.num_states);
+    std::vector<double> want(n), got(n), psi_want(a_d), psi_got(a_d);
+    policy->Quantiles(obs, want);
+    (*as_torch)->Quantiles(obs, got);
+    policy->Psi(obs, psi_want);
+    (*as_torch)->Psi(obs, psi_got);
+    for (int i = 0; i < n; ++i) {
+      EXPECT_NEAR(got[i], want[i], 1e-5 * (1.0 + std::fabs(want[i])))
+          << "state " << s << " quantile entry " << i;
+    }
+    for (int i = 0; i < a_d; ++i) {
+      EXPECT_NEAR(psi_got[i], psi_want[i], 1e-5 * (1.0 + std::fabs(psi_want[i])))
+          << "state " << s << " psi entry " << i;
+    }
+  }
+}
+
+// IQN acting: the acting view draws K sorted fractions with edges k/K per
+// greedy action, as SampledFractions draws them; Current() stays at the
+// midpoints.
+TEST_F(DsfdqnTest, NativeSampledActingViewResamplesAsSampledFractions) {
+  const auto risk = Risk("neutral");
+  DsfdqnConfig config = SmallConfig("sampled");
+  config.engine = "native";
+  config.network.hidden = 8;
+  config.train.replay.capacity = 16;
+  const EnvSpec spec = testing::TinySpec(2, 2, 1, 0.9);
+  DsfdqnLearner learner(config, spec, *risk);
+  learner.BeginTask(std::vector<double>{1.0});
+  Rng rng(12), want_rng(12);
+  const Policy& acting = learner.ActingPolicy(rng);
+  const Fractions want = SampledFractions(config.eval_quantiles, want_rng);
+  EXPECT_EQ(acting.EvalFractions().tau_hat, want.tau_hat);
+  EXPECT_EQ(acting.EvalFractions().tau, want.tau);
+  EXPECT_TRUE(acting.FractionsVary());
+  EXPECT_EQ(learner.Current().EvalFractions().tau_hat,
+            FixedFractions(config.eval_quantiles).tau_hat);
+  EXPECT_FALSE(learner.Current().FractionsVary());
 }
 
 TEST_F(DsfdqnTest, RestoreRefusesAStateOfAnotherShape) {

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/agents/tabular_dsf.h"
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/core/check.h"
@@ -52,6 +53,9 @@ const std::vector<PolicyFileKind>& FileKinds() {
         {.tag = DsfNetPolicy::kFileKindProposed,
          .name = "DSF network with a fraction proposal net",
          .read = &DsfNetPolicy::ReadProposedFileBody},
+        {.tag = NativeDsfPolicy::kFileKind,
+         .name = "DSF network of the native engine",
+         .read = &NativeDsfPolicy::ReadFileBody},
     };
     for (size_t i = 0; i < k.size(); ++i) {
       DSF_CHECK_MSG(k[i].tag != 0, "policy file kind 0 is reserved");
