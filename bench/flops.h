@@ -61,6 +61,22 @@ inline double SgemmPeakGflops() {
   return peak;
 }
 
+// FLOPs of one SF update as the libtorch update counts them (2 per
+// multiply-add of its matmuls; sfdqn_bench.cc's UpdateFlops): the online
+// forward on s and its backward, the online forward on s' scalarized by w,
+// the target forward on s'.
+inline double SfUpdateFlops(int b, int o, int a, int d, int h, int layers) {
+  const double body = double(o) * h + double(layers - 1) * h * h;
+  const double full = body + double(h) * a * d;
+  const double forward = 2.0 * b * full;
+  const double backward =
+      2.0 * b * full +
+      2.0 * b * (double(layers - 1) * h * h + double(h) * a * d);
+  const double scalarized =
+      2.0 * b * (body + double(h) * a) + 2.0 * double(a) * d * h;
+  return forward + backward + scalarized + forward;
+}
+
 inline void ReportFlops(benchmark::State& state, double flops_per_iteration) {
   const double peak = SgemmPeakGflops();
   state.counters["GFLOP/s"] = benchmark::Counter(
