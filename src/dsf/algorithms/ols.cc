@@ -63,6 +63,14 @@ void OlsConfig::Fields(FieldVisitor& v) {
   v.Field("obsolete_tol", obsolete_tol,
           {.help = "tolerance of remove_obsolete's comparisons",
            .min = 0.0});
+  v.Field("priority", priority,
+          {.help = "priority of a queued corner weight w_c: optimistic = its "
+                   "optimistic improvement (Algorithm 4, SFOLS); gpi = "
+                   "GPI-LS (Alegre et al. 2023): max over the value vectors "
+                   "G of the library's (D)GPI policy at every queued weight "
+                   "of uᵀw_c, minus the CCS's best value at w_c, evaluated "
+                   "before each pick (eval.episodes episodes per weight)",
+           .choices = {"optimistic", "gpi"}});
   v.Field("duplicate_tol", duplicate_tol,
           {.help = "a value vector within this max-norm distance of one in "
                    "the CCS is a duplicate and does not join it",
@@ -95,6 +103,45 @@ Ols::Ols(int d, const OlsConfig& config, std::vector<double> lo,
   DSF_CHECK_EQ(hi_.size(), static_cast<size_t>(d_));
   DSF_CHECK_EQ(state_.vectors.size(), state_.weights.size());
   DSF_CHECK_EQ(state_.visited.size(), state_.visited_values.size());
+}
+
+std::vector<std::vector<double>> Ols::GpiPriorityWeights() const {
+  std::vector<std::vector<double>> out;
+  if (state_.pending.has_value() || Done()) return out;
+  for (const QueuedWeight& q : state_.queue) {
+    if (std::isfinite(q.priority)) out.push_back(q.w);
+  }
+  return out;
+}
+
+Status Ols::SetGpiPriorities(std::span<const std::vector<double>> gpi_values) {
+  if (state_.pending.has_value() || Done()) return Status::Ok();
+  const std::vector<std::vector<double>> weights = GpiPriorityWeights();
+  if (gpi_values.size() != weights.size()) {
+    return Status::InvalidArgument(
+        "OLS: " + std::to_string(gpi_values.size()) +
+        " GPI value vectors for " + std::to_string(weights.size()) +
+        " queued weights");
+  }
+  for (const std::vector<double>& u : gpi_values) {
+    if (u.size() != static_cast<size_t>(d_) || !AllFinite(u)) {
+      return Status::InvalidArgument("OLS: the GPI value vector " +
+                                     FormatWeights(u) + " is not " +
+                                     std::to_string(d_) + " finite numbers");
+    }
+  }
+  size_t j = 0;
+  for (QueuedWeight& q : state_.queue) {
+    if (!std::isfinite(q.priority)) continue;
+    double best = -std::numeric_limits<double>::infinity();
+    for (const std::vector<double>& u : gpi_values) {
+      best = std::max(best, Dot(u, q.w));
+    }
+    q.priority = best - SmpValue(state_.vectors, q.w);
+    ++j;
+  }
+  DSF_CHECK_EQ(j, weights.size());
+  return Status::Ok();
 }
 
 bool Ols::Done() const {

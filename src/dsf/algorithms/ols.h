@@ -7,6 +7,7 @@
 
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "dsf/core/fields.h"
@@ -29,6 +30,14 @@ struct OlsConfig {
   // weights.
   bool remove_obsolete = true;
   double obsolete_tol = 1e-9;
+  // The priority of a queued corner weight w_c when the next task is
+  // chosen: "optimistic" = its optimistic improvement v̄*(w_c) − v^SMP(w_c)
+  // (Algorithm 4, computed when it is queued); "gpi" = GPI-LS (Alegre et
+  // al., AAMAS 2023): max_{u∈G} uᵀw_c − v^SMP(w_c), with G the value
+  // vectors of the library's (D)GPI policy at every queued weight, set
+  // before each pick by SetGpiPriorities. The optimistic bound still
+  // decides which corners are queued and dropped.
+  std::string priority = "optimistic";
   void Fields(FieldVisitor& v);
 };
 
@@ -71,6 +80,19 @@ class Ols {
   // REQUIRES: NextWeight returned w and AddPolicy was not called since.
   StatusOr<bool> AddPolicy(std::span<const double> w,
                            std::span<const double> value);
+
+  // GPI-LS (config priority "gpi"): the queued weights whose priority the
+  // next pick compares (every queued weight but the simplex corners, which
+  // keep their top priority), in queue order; empty while a popped weight
+  // awaits its AddPolicy, or when nothing is left to pick.
+  std::vector<std::vector<double>> GpiPriorityWeights() const;
+  // Sets each of those weights' priority to max_{u∈G} uᵀw_c − v^SMP(w_c),
+  // G = gpi_values, one value vector [d] of the library's (D)GPI policy per
+  // weight of GpiPriorityWeights(), in its order. A no-op while a popped
+  // weight awaits its AddPolicy and once Done(). Errors: a count or size
+  // that does not
+  // fit, a value that is not finite.
+  Status SetGpiPriorities(std::span<const std::vector<double>> gpi_values);
 
   // True when NextWeight would return nullopt: max_iterations policies
   // added, or the queue empty with no weight pending.

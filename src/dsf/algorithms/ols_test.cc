@@ -161,6 +161,69 @@ TEST(Ols, QueuesTheCornerWeightsOfUnitVectorsWithOptimisticPriorities) {
   EXPECT_LT(MaxNorm(*w, {0.5, 0.5, 0}), 1e-9);
 }
 
+// GPI-LS by hand, after the unit vectors e0, e1, e2 of the test above (the
+// queue: the three edge midpoints, optimistic 0.5, and the centroid, 2/3,
+// which OLS picks). The library's GPI policy is worth u = (0.8, 0.8, 0) at
+// (0.5, 0.5, 0), (0.6, 0, 0.6) at (0.5, 0, 0.5), (0, 0.5, 0.5) at
+// (0, 0.5, 0.5) and (0.4, 0.4, 0.4) at the centroid. The priority of w_c
+// is max_u uᵀw_c − v^SMP(w_c) (v^SMP = 1/2 at a midpoint, 1/3 at the
+// centroid):
+//   (0.5, 0.5, 0):  max(0.8, 0.3, 0.25, 0.4) − 0.5       = 0.3
+//   (0.5, 0, 0.5):  max(0.4, 0.6, 0.25, 0.4) − 0.5       = 0.1
+//   (0, 0.5, 0.5):  max(0.4, 0.3, 0.5, 0.4) − 0.5        = 0
+//   centroid:       max(1.6/3, 0.4, 1/3, 0.4) − 1/3      = 0.2
+// so GPI-LS picks (0.5, 0.5, 0).
+TEST(Ols, GpiPrioritiesAreTheGpiImprovementOverTheCcs) {
+  OlsConfig config;
+  config.priority = "gpi";
+  Ols ols(3, config, {0, 0, 0}, {1, 1, 1});
+  for (int i = 0; i < 3; ++i) {
+    // the simplex corners keep their top priority; before the third pick
+    // e2 is back with a finite one, beside the midpoint (0.5, 0.5, 0)
+    EXPECT_EQ(ols.GpiPriorityWeights().size(), i < 2 ? 0u : 2u) << i;
+    std::optional<Vec> w = ols.NextWeight();
+    ASSERT_TRUE(w.has_value());
+    ASSERT_TRUE(ols.AddPolicy(*w, *w).ok());
+  }
+  const std::vector<std::pair<Vec, Vec>> gpi = {
+      {{0.5, 0.5, 0}, {0.8, 0.8, 0}},
+      {{0.5, 0, 0.5}, {0.6, 0, 0.6}},
+      {{0, 0.5, 0.5}, {0, 0.5, 0.5}},
+      {{1.0 / 3, 1.0 / 3, 1.0 / 3}, {0.4, 0.4, 0.4}}};
+  const std::vector<double> want = {0.3, 0.1, 0.0, 0.2};
+  const std::vector<Vec> weights = ols.GpiPriorityWeights();
+  ASSERT_EQ(weights.size(), 4u);
+  std::vector<Vec> values;
+  for (const Vec& w : weights) {
+    for (const auto& [at, u] : gpi) {
+      if (MaxNorm(w, at) < 1e-9) values.push_back(u);
+    }
+  }
+  ASSERT_EQ(values.size(), 4u);
+  EXPECT_FALSE(ols.SetGpiPriorities(std::vector<Vec>(3, Vec{0, 0, 0})).ok());
+  EXPECT_FALSE(
+      ols.SetGpiPriorities(std::vector<Vec>(4, Vec{0, NAN, 0})).ok());
+  ASSERT_TRUE(ols.SetGpiPriorities(values).ok());
+  for (const QueuedWeight& q : ols.state().queue) {
+    for (size_t j = 0; j < gpi.size(); ++j) {
+      if (MaxNorm(q.w, gpi[j].first) < 1e-9) {
+        EXPECT_NEAR(q.priority, want[j], 1e-12) << j;
+      }
+    }
+  }
+  std::optional<Vec> w = ols.NextWeight();
+  ASSERT_TRUE(w.has_value());
+  EXPECT_LT(MaxNorm(*w, {0.5, 0.5, 0}), 1e-9);
+  // while the pick awaits its AddPolicy, nothing is reprioritized
+  EXPECT_TRUE(ols.GpiPriorityWeights().empty());
+  const std::vector<QueuedWeight> before = ols.state().queue;
+  EXPECT_TRUE(ols.SetGpiPriorities({}).ok());
+  ASSERT_EQ(ols.state().queue.size(), before.size());
+  for (size_t j = 0; j < before.size(); ++j) {
+    EXPECT_EQ(ols.state().queue[j].priority, before[j].priority);
+  }
+}
+
 TEST(Ols, RefusesDuplicateAndDominatedVectors) {
   OlsConfig config;
   config.duplicate_tol = 1e-6;

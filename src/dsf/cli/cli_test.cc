@@ -369,35 +369,55 @@ std::string UntimedMetrics(const std::string& path) {
 
 TEST_F(DsfBinary, RunKilledInAnIterationResumesToTheSameResults) {
   // tabular SF on DST: training draws random numbers, so an exact match
-  // needs the per-iteration streams to be rebuilt correctly on resume
+  // needs the per-iteration streams to be rebuilt correctly on resume; the
+  // second run adds what carries state across iterations besides the
+  // policies: the replay buffer, library members updated in place, the
+  // warm start from them, the ε decay and GPI-LS's priority episodes
   const char* source = std::getenv("DSF_SOURCE_DIR");
   ASSERT_NE(source, nullptr);
-  const std::string run =
-      "train '" + std::string(source) +
-      "/configs/dst_sfols.toml' "
-      "--set train.steps=20000 --set ols.max_iterations=6 "
-      "--set eval.test_tasks=8 --set name=r --progress none ";
-  ASSERT_EQ(Dsf(run + "--out '" + dir_ + "/whole'").code, 0);
+  const std::string l = " --set learner.tabular_sf.";
+  for (const std::string extra :
+       {std::string(),
+        l + "target_action=gpi" + l + "update_library=true" + l +
+            "warm_start=gpi" + l + "replay.per_step=2" + l +
+            "replay.capacity=5000 --set ols.priority=gpi"
+            " --set train.epsilon_final=0.05"
+            " --set train.epsilon_decay_steps=10000"}) {
+    SCOPED_TRACE(extra);
+    const std::string run =
+        "train '" + std::string(source) +
+        "/configs/dst_sfols.toml' "
+        "--set train.steps=20000 --set ols.max_iterations=6 "
+        "--set eval.test_tasks=8 --set name=r --progress none" +
+        extra + " ";
+    const std::string tag = extra.empty() ? "" : "_reference";
+    ASSERT_EQ(Dsf(run + "--out '" + dir_ + "/whole" + tag + "'").code, 0);
 
-  // killed in iteration 3, after half of its eval.csv rows
-  const Outcome killed =
-      Dsf(run + "--out '" + dir_ + "/resumed'", "DSF_TEST_KILL_IN_ITERATION=3");
-  // the shell reports a child killed by SIGKILL as 128 + 9
-  EXPECT_TRUE(killed.code == 128 + 9 || killed.code == -1)
-      << "expected death by SIGKILL, got " << killed.code << ": " << killed.err;
-  const std::string resumed = dir_ + "/resumed/r";
-  EXPECT_NE(ReadFile(resumed + "/eval.csv")->find("\n3,"), std::string::npos)
-      << "the kill should leave rows of iteration 3 behind";
-  const Outcome again = Dsf("train --resume '" + resumed + "' --progress none");
-  ASSERT_EQ(again.code, 0) << again.err;
-  EXPECT_NE(again.out.find("resumed after iteration 2"), std::string::npos)
-      << again.out;
+    // killed in iteration 3, after half of its eval.csv rows
+    const Outcome killed = Dsf(run + "--out '" + dir_ + "/resumed" + tag + "'",
+                               "DSF_TEST_KILL_IN_ITERATION=3");
+    // the shell reports a child killed by SIGKILL as 128 + 9
+    EXPECT_TRUE(killed.code == 128 + 9 || killed.code == -1)
+        << "expected death by SIGKILL, got " << killed.code << ": "
+        << killed.err;
+    const std::string resumed = dir_ + "/resumed" + tag + "/r";
+    EXPECT_NE(ReadFile(resumed + "/eval.csv")->find("\n3,"),
+              std::string::npos)
+        << "the kill should leave rows of iteration 3 behind";
+    const Outcome again =
+        Dsf("train --resume '" + resumed + "' --progress none");
+    ASSERT_EQ(again.code, 0) << again.err;
+    EXPECT_NE(again.out.find("resumed after iteration 2"), std::string::npos)
+        << again.out;
 
-  const std::string whole = dir_ + "/whole/r";
-  EXPECT_EQ(*ReadFile(resumed + "/ccs.json"), *ReadFile(whole + "/ccs.json"));
-  EXPECT_EQ(*ReadFile(resumed + "/eval.csv"), *ReadFile(whole + "/eval.csv"));
-  EXPECT_EQ(UntimedMetrics(resumed + "/metrics.csv"),
-            UntimedMetrics(whole + "/metrics.csv"));
+    const std::string whole = dir_ + "/whole" + tag + "/r";
+    EXPECT_EQ(*ReadFile(resumed + "/ccs.json"),
+              *ReadFile(whole + "/ccs.json"));
+    EXPECT_EQ(*ReadFile(resumed + "/eval.csv"),
+              *ReadFile(whole + "/eval.csv"));
+    EXPECT_EQ(UntimedMetrics(resumed + "/metrics.csv"),
+              UntimedMetrics(whole + "/metrics.csv"));
+  }
 }
 
 TEST_F(DsfBinary, ExactRunResumesBySolvingItsPoliciesAgain) {

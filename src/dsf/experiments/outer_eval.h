@@ -30,6 +30,8 @@ enum class Stream : uint64_t {
   kEvaluation = 3,  // index = test task: the same episodes every iteration,
                     // so evaluations differ only by the library
   kWcpiStart = 4,   // index 0: WCPI's random first weight
+  kGpiPriority = 5,  // index = iteration: GPI-LS's episodes at the queued
+                     // weights before the pick
 };
 Rng StreamRng(uint64_t seed, Stream stream, uint64_t index);
 

@@ -250,10 +250,22 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
   const RunConfig& rc = run.rc;
   const auto iteration_start = Clock::now();
   run.loop->SetBox(Box(run));
+  const int k = run.done.iteration + 1;
+  if (!run.library.empty()) {
+    // GPI-LS: the library's (D)GPI value vector at each queued weight
+    Rng rng = StreamRng(static_cast<uint64_t>(rc.seed), Stream::kGpiPriority,
+                        static_cast<uint64_t>(k));
+    const std::vector<const Policy*> members = run.library.Members();
+    DSF_RETURN_IF_ERROR(
+        run.loop->Reprioritize([&](std::span<const double> w) {
+          return EvaluateTask(*run.c.eval_env, members, w, *run.c.risk,
+                              rc.eval.episodes, rng)
+              .discounted_return;
+        }));
+  }
   const std::optional<std::vector<double>> next = run.loop->NextWeight();
   if (!next) return false;
   const std::vector<double>& w = *next;
-  const int k = run.done.iteration + 1;
   const std::string of =
       std::to_string(k) + "/" + std::to_string(run.loop->max_iterations());
   console.Line("iteration " + of + "  w = " + ShortWeights(w));

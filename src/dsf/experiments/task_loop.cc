@@ -43,6 +43,16 @@ class OlsLoop final : public TaskLoop {
   std::string ProgressText() const override {
     return "queue " + std::to_string(ols_->state().queue.size());
   }
+  Status Reprioritize(
+      const std::function<std::vector<double>(std::span<const double>)>&
+          gpi_value) override {
+    if (config_.priority != "gpi") return Status::Ok();
+    std::vector<std::vector<double>> values;
+    for (const std::vector<double>& w : ols_->GpiPriorityWeights()) {
+      values.push_back(gpi_value(w));
+    }
+    return ols_->SetGpiPriorities(values);
+  }
   void SetBox(const FeatureBox& box) override {
     if (box.lo == box_.lo && box.hi == box_.hi) return;
     box_ = box;

@@ -5,6 +5,7 @@
 #ifndef DSF_EXPERIMENTS_TASK_LOOP_H_
 #define DSF_EXPERIMENTS_TASK_LOOP_H_
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -43,6 +44,16 @@ class TaskLoop {
   virtual std::vector<std::pair<std::string, double>> Metrics() const = 0;
   // One phrase for the progress line: "queue 3" or "worst case 1.25".
   virtual std::string ProgressText() const = 0;
+
+  // GPI-LS (ols.priority = "gpi"): sets the queued weights' priorities from
+  // gpi_value(w), the value vector [D] of the library's (D)GPI policy for
+  // task w, called once per queued weight in queue order. A no-op for the
+  // optimistic priority and for WCPI.
+  virtual Status Reprioritize(
+      const std::function<std::vector<double>(std::span<const double>)>&
+          gpi_value) {
+    return Status::Ok();
+  }
 
   // Replaces the box bounding value vectors (OLS; a no-op for WCPI).
   virtual void SetBox(const FeatureBox& box) = 0;
