@@ -173,6 +173,43 @@ DsfEngine::DsfEngine(const DsfEngineSettings& settings,
   pred_.resize(size_t{1} * b * n * d);
   g_.resize(size_t{1} * b * n * d);
   loss_scratch_.resize(loss_shape_.ScratchSize());
+  if (settings.proposed) {
+    DSF_CHECK_EQ(m, n);
+    DSF_CHECK_EQ(k, n);
+    FractionProposalSettings ps;
+    ps.embedding_dim = h;
+    ps.hidden = settings.proposal_hidden;
+    ps.num_fractions = n;
+    ps.batch_size = b;
+    ps.lr = settings.proposal_lr;
+    ps.entropy_coef = settings.entropy_coef;
+    ps.adam = settings.adam;
+    proposal_ = std::make_unique<FractionProposal>(ps);
+    next_out_ = std::make_unique<ProposalOutput>(proposal_->shape(), b);
+    side_out_ = std::make_unique<ProposalOutput>(proposal_->shape(), b);
+    q_all_.resize(size_t{1} * b * n * shape_.out());
+    edges64_.resize(n + 1);
+    mids64_.resize(n);
+    c64_.resize(n);
+    c_.resize(n);
+    column_.resize(n);
+    z_.resize(n);
+    z64_.resize(n);
+    edge_q_.resize(size_t{1} * b * (n - 1) * d);
+    z_edges_.resize(size_t{1} * b * (n - 1));
+    z_hat_.resize(size_t{1} * b * n);
+    d_interior_.resize(size_t{1} * b * (n - 1));
+  }
+}
+
+FractionProposal& DsfEngine::proposal() {
+  DSF_CHECK_MSG(proposal_ != nullptr, "the engine's fractions are not proposed");
+  return *proposal_;
+}
+
+const FractionProposal& DsfEngine::proposal() const {
+  DSF_CHECK_MSG(proposal_ != nullptr, "the engine's fractions are not proposed");
+  return *proposal_;
 }
 
 void DsfEngine::Reset(Rng& rng) {
@@ -181,6 +218,7 @@ void DsfEngine::Reset(Rng& rng) {
   std::fill(grad_.begin(), grad_.end(), 0.0f);
   adam_.Reset();
   updates_ = 0;
+  if (proposal_ != nullptr) proposal_->Reset(rng);
 }
 
 void DsfEngine::set_lr(double lr) {
@@ -188,10 +226,13 @@ void DsfEngine::set_lr(double lr) {
   settings_.lr = lr;
 }
 
-double DsfEngine::Update(const DsfBatch& batch, std::span<const float> w,
-                         std::span<const std::span<const float>> library,
-                         Rng& rng, std::span<float> sample_loss) {
-  const double loss = ComputeGradient(batch, w, library, rng, sample_loss);
+double DsfEngine::Update(
+    const DsfBatch& batch, std::span<const float> w,
+    std::span<const std::span<const float>> library, Rng& rng,
+    std::span<float> sample_loss,
+    std::span<const std::span<const float>> library_proposals) {
+  const double loss = ComputeGradient(batch, w, library, rng, sample_loss,
+                                      library_proposals);
   Step();
   return loss;
 }
@@ -203,10 +244,56 @@ void DsfEngine::Values(std::span<const float> params, const float* e,
   risk_values_.Compute(params, side_acts_.features(), b, w, values);
 }
 
+DSF_NATIVE_CLONES
+void DsfEngine::ValuesAt(std::span<const float> params, const float* e,
+                         const ProposalOutput& at, std::span<const float> w,
+                         float* values) {
+  const int b = settings_.batch_size, n = settings_.num_quantiles,
+            a = settings_.num_actions, d = settings_.feature_dim;
+  const int out = shape_.out();
+  // the quantiles at each row's proposed midpoints [B·N, A·D]
+  DsfFeatures(shape_, params, e, at.tau_hat().data(), b, n, side_acts_);
+  DsfHeadAll(shape_, params, side_acts_.features(), b * n, q_all_.data());
+  const RiskOperator& risk = risk_values_.risk().op();
+  const bool linear = risk.IsLinear();
+  const std::span<const float> tau = at.tau();  // [B, N+1]
+  for (int r = 0; r < b; ++r) {
+    // the row's edges in double, their midpoints (ProposedFractionsInDouble)
+    for (int q = 0; q <= n; ++q) edges64_[q] = tau[size_t{1} * r * (n + 1) + q];
+    for (int q = 0; q < n; ++q) {
+      mids64_[q] = 0.5 * (edges64_[q] + edges64_[q + 1]);
+    }
+    if (linear) {
+      risk.BinWeights(edges64_, mids64_, c64_);
+      for (int q = 0; q < n; ++q) c_[q] = static_cast<float>(c64_[q]);
+    }
+    const float* qr = q_all_.data() + int64_t{r} * n * out;  // [N, A·D]
+    for (int act = 0; act < a; ++act) {
+      // z [N] = Σ_i w_i sort_k(D_k,i)
+      std::fill(z_.begin(), z_.end(), 0.0f);
+      for (int i = 0; i < d; ++i) {
+        for (int q = 0; q < n; ++q) column_[q] = qr[int64_t{q} * out + act * d + i];
+        std::sort(column_.begin(), column_.end());
+        for (int q = 0; q < n; ++q) z_[q] += w[i] * column_[q];
+      }
+      float v;
+      if (linear) {
+        v = 0.0f;
+        for (int q = 0; q < n; ++q) v += z_[q] * c_[q];
+      } else {
+        for (int q = 0; q < n; ++q) z64_[q] = z_[q];
+        v = static_cast<float>(risk.Evaluate(z64_, edges64_, mids64_));
+      }
+      values[int64_t{r} * a + act] = v;
+    }
+  }
+}
+
 double DsfEngine::ComputeGradient(
     const DsfBatch& batch, std::span<const float> w,
     std::span<const std::span<const float>> library, Rng& rng,
-    std::span<float> sample_loss) {
+    std::span<float> sample_loss,
+    std::span<const std::span<const float>> library_proposals) {
   const int b = settings_.batch_size, o = settings_.obs_dim,
             a = settings_.num_actions, d = settings_.feature_dim,
             h = settings_.hidden, n = settings_.num_quantiles,
@@ -222,6 +309,13 @@ double DsfEngine::ComputeGradient(
   for (const std::span<const float> p : library) {
     DSF_CHECK_EQ(static_cast<int64_t>(p.size()), shape_.NumParams());
   }
+  const bool proposed = proposal_ != nullptr;
+  if (proposed) {
+    DSF_CHECK_EQ(library_proposals.size(), library.size());
+    for (const std::span<const float> p : library_proposals) {
+      DSF_CHECK_EQ(static_cast<int64_t>(p.size()), proposal_->shape().NumParams());
+    }
+  }
 
   // The online torso on [s; s'] [2B, O] at once.
   std::memcpy(x2_.data(), batch.obs.data(), sizeof(float) * b * o);
@@ -232,17 +326,38 @@ double DsfEngine::ComputeGradient(
   const float* e_next = e2_.data() + int64_t{b} * h;    // [B, H]
 
   // D_τ̂(s, a) [B, N, D] at the training fractions (Appendix F.2).
-  if (settings_.sampled) FillUniform(rng, tau_hat_);
+  if (proposed) {
+    // the online proposal for s, read from the torso embedding (detached)
+    const ProposalOutput& train = proposal_->Forward(
+        std::span<const float>(e_s, size_t{1} * b * h));
+    std::ranges::copy(train.tau_hat(), tau_hat_.begin());
+  } else if (settings_.sampled) {
+    FillUniform(rng, tau_hat_);
+  }
   DsfFeatures(shape_, online_, e_s, tau_hat_.data(), b, n, train_acts_);
   DsfHeadTaken(shape_, online_, train_acts_.features(), b, n,
                batch.action.data(), pred_.data());
 
   // a' = argmax_b max_P φ[D_P(s', b)ᵀw] (Algorithm 1, line 15; DGPI over
   // the library)
-  Values(online_, e_next, w, values_.data());  // [B, A]
-  for (const std::span<const float> params : library) {
+  const std::span<const float> next_e(e_next, size_t{1} * b * h);
+  if (proposed) {
+    proposal_->Evaluate(next_e, *next_out_);
+    ValuesAt(online_, e_next, *next_out_, w, values_.data());  // [B, A]
+  } else {
+    Values(online_, e_next, w, values_.data());  // [B, A]
+  }
+  for (size_t li = 0; li < library.size(); ++li) {
+    const std::span<const float> params = library[li];
     DsfTorso(shape_, params, batch.next_obs.data(), b, e_side_.data());
-    Values(params, e_side_.data(), w, values_other_.data());
+    if (proposed) {
+      // each finished network at its own proposal for s'
+      ProposeFractions(proposal_->shape(), library_proposals[li], e_side_,
+                       *side_out_);
+      ValuesAt(params, e_side_.data(), *side_out_, w, values_other_.data());
+    } else {
+      Values(params, e_side_.data(), w, values_other_.data());
+    }
     for (size_t i = 0; i < values_.size(); ++i) {
       values_[i] = std::max(values_[i], values_other_[i]);
     }
@@ -257,7 +372,13 @@ double DsfEngine::ComputeGradient(
   }
 
   // y = φ + γ(1 − terminated) D_target,τ'(s', a')  [B, M, D]
-  if (settings_.sampled) FillUniform(rng, target_tau_);
+  if (proposed) {
+    // the online proposal for s', with its bin masses
+    std::ranges::copy(next_out_->tau_hat(), target_tau_.begin());
+    std::ranges::copy(next_out_->mass(), mass_.begin());
+  } else if (settings_.sampled) {
+    FillUniform(rng, target_tau_);
+  }
   DsfTorso(shape_, target_, batch.next_obs.data(), b, e_side_.data());
   DsfFeatures(shape_, target_, e_side_.data(), target_tau_.data(), b, m,
               side_acts_);
@@ -281,6 +402,27 @@ double DsfEngine::ComputeGradient(
   // Back through the online network on the s rows.
   DsfBackwardTaken(shape_, online_, x2_.data(), e_s, b, n, batch.action.data(),
                    train_acts_, g_.data(), backward_, grad_);
+
+  if (proposed && n > 1) {
+    // The fraction loss (FQF Proposition 1) on Z = Dᵀw of the taken action:
+    // the online network at the interior edges [B, N−1] and at τ̂ [B, N]
+    const ProposalOutput& train = proposal_->output();
+    DsfFeatures(shape_, online_, e_s, train.interior().data(), b, n - 1,
+                side_acts_);
+    DsfHeadTaken(shape_, online_, side_acts_.features(), b, n - 1,
+                 batch.action.data(), edge_q_.data());
+    for (int64_t r = 0; r < int64_t{b} * (n - 1); ++r) {
+      z_edges_[r] = Dot(edge_q_.data() + r * d, w.data(), d);
+    }
+    for (int64_t r = 0; r < int64_t{b} * n; ++r) {
+      z_hat_[r] = Dot(pred_.data() + r * d, w.data(), d);
+    }
+    FractionLossGradient(z_edges_, z_hat_, n, d_interior_);
+    proposal_->Backward(d_interior_);
+  } else if (proposed) {
+    // one fraction: no interior edge, only the entropy bonus (0 for N = 1)
+    proposal_->Backward(d_interior_);
+  }
   return loss;
 }
 
@@ -289,6 +431,7 @@ void DsfEngine::Step() {
   const double lr = LinearDecayLr(settings_.lr, settings_.lr_end,
                                   settings_.lr_decay_updates, updates_);
   AdamStep(settings_.adam, lr, grad_, adam_, online_);
+  if (proposal_ != nullptr) proposal_->Step();
   ++updates_;
   // The target update after the updates_-th update (1-based).
   if (settings_.polyak) {

@@ -1,7 +1,6 @@
 // The native DSFDQN update (docs/design.md §5.2, §10): what DsfdqnLearner's
-// libtorch update does for fixed and sampled fractions (agents/dsfdqn.cc,
-// dsfdqn_fractions.cc), on buffers allocated once, with direct sgemm calls
-// and fused loops.
+// libtorch update does (agents/dsfdqn.cc, dsfdqn_fractions.cc), on buffers
+// allocated once, with direct sgemm calls and fused loops.
 //
 // One update on a minibatch of B transitions (s, a, φ, s', terminated,
 // importance weight):
@@ -18,6 +17,15 @@
 // Adam at the scheduled step size, and the target update (Polyak every
 // update, or a hard copy every target_every updates).
 //
+// Proposed fractions (FQF, nn/native/fraction_proposal.h): τ̂ is the online
+// proposal for s (from its torso embedding), τ' and the masses the online
+// proposal for s' (M = N), and every network's values for a' are taken at
+// its own proposal for s' (RiskValuesAt: the quantiles there, each feature
+// sorted, scalarized, then the operator at that row's edges); the proposal
+// is trained by the fraction loss (the online network's Dᵀw at the
+// interior edges and at τ̂, the taken action, no gradient) with its own
+// Adam, stepped after the quantile network's.
+//
 // The online torso runs once on [s; s'] stacked; D(s, a) and D_target(s',
 // a') compute only the D head rows of the chosen action. No heap
 // allocation after the constructor (dsf_engine_allocation_test.cc).
@@ -25,12 +33,14 @@
 #define DSF_NN_NATIVE_DSF_ENGINE_H_
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
 #include "dsf/core/rng.h"
 #include "dsf/nn/native/dsf_net.h"
 #include "dsf/nn/native/dsf_td_loss.h"
+#include "dsf/nn/native/fraction_proposal.h"
 #include "dsf/nn/native/optim.h"
 #include "dsf/risk/bin_weight_cache.h"
 
@@ -48,6 +58,10 @@ struct DsfEngineSettings {
   int target_quantiles = 32; // M, target fractions per sample
   int eval_quantiles = 32;   // K, midpoints of the target action's values
   bool sampled = true;       // τ̂, τ' ~ U(0,1) (IQN); false: midpoints
+  bool proposed = false;     // FQF (overrides sampled); M = K = N
+  int proposal_hidden = 128;      // its two hidden layers
+  double proposal_lr = 1e-5;      // its own Adam step size
+  double entropy_coef = 0.0;      // the entropy bonus's weight
   DsfTdLossKind loss = DsfTdLossKind::kBoth;
   double kappa = 1.0;        // Huber threshold κ; 0 = pinball loss
   double gamma = 0.9;
@@ -85,6 +99,7 @@ class DsfRiskValues {
   void Compute(std::span<const float> params, const float* h, int states,
                std::span<const float> w, float* values);
   bool uniform() const { return uniform_; }
+  const BinWeightCache& risk() const { return risk_; }
 
  private:
   DsfShape shape_;
@@ -110,22 +125,27 @@ class DsfEngine {
             const BinWeightCache& eval_risk);
 
   // A fresh task: online parameters drawn from rng (InitDsfNet), the target
-  // a copy, a fresh Adam, no updates.
+  // a copy, a fresh Adam, no updates; proposed: then a fresh proposal from
+  // rng and its fresh Adam.
   void Reset(Rng& rng);
 
   // ComputeGradient, then Step. Returns the minibatch loss.
   double Update(const DsfBatch& batch, std::span<const float> w,
                 std::span<const std::span<const float>> library, Rng& rng,
-                std::span<float> sample_loss);
+                std::span<float> sample_loss,
+                std::span<const std::span<const float>> library_proposals = {});
 
   // The fractions (sampled: drawn from rng), a', y, the loss, the
   // per-sample losses sample_loss [B] and the gradient into grad().
   // `library`: parameters of finished networks of this shape, for the GPI
-  // target action (empty: the online network's own). REQUIRES: batch of B
-  // rows; w [D]; each library entry NumParams() long.
-  double ComputeGradient(const DsfBatch& batch, std::span<const float> w,
-                         std::span<const std::span<const float>> library,
-                         Rng& rng, std::span<float> sample_loss);
+  // target action (empty: the online network's own); proposed: with
+  // `library_proposals`, their proposals' parameters, one each.
+  // REQUIRES: batch of B rows; w [D]; each library entry NumParams() long.
+  double ComputeGradient(
+      const DsfBatch& batch, std::span<const float> w,
+      std::span<const std::span<const float>> library, Rng& rng,
+      std::span<float> sample_loss,
+      std::span<const std::span<const float>> library_proposals = {});
 
   // Clips grad() (grad_clip > 0), an Adam step at the scheduled step size
   // for the update after updates() updates, counts the update and updates
@@ -146,6 +166,9 @@ class DsfEngine {
   std::span<const float> grad() const { return grad_; }
   AdamState& adam() { return adam_; }
   const AdamState& adam() const { return adam_; }
+  // The online proposal (proposed fractions). REQUIRES: settings().proposed.
+  FractionProposal& proposal();
+  const FractionProposal& proposal() const;
   int64_t updates() const { return updates_; }
   void set_updates(int64_t updates) { updates_ = updates; }
   // What the last ComputeGradient used: τ̂ [B·N], τ' [B·M], a' [B], y
@@ -160,6 +183,10 @@ class DsfEngine {
   // values [B, A] of `params` at s' (torso embedding e [B, H]).
   void Values(std::span<const float> params, const float* e,
               std::span<const float> w, float* values);
+  // The same at each row's own proposed fractions `at` (RiskValuesAt).
+  void ValuesAt(std::span<const float> params, const float* e,
+                const ProposalOutput& at, std::span<const float> w,
+                float* values);
 
   DsfEngineSettings settings_;
   DsfShape shape_;
@@ -187,6 +214,22 @@ class DsfEngine {
   std::vector<float> pred_;      // [B·N·D]
   std::vector<float> g_;         // [B·N·D]
   std::vector<float> loss_scratch_;
+  // proposed only
+  std::unique_ptr<FractionProposal> proposal_;
+  std::unique_ptr<ProposalOutput> next_out_;  // the online proposal for s'
+  std::unique_ptr<ProposalOutput> side_out_;  // a finished one's for s'
+  std::vector<float> q_all_;       // [B·N, A·D]
+  std::vector<double> edges64_;    // [N+1]
+  std::vector<double> mids64_;     // [N]
+  std::vector<double> c64_;        // [N]
+  std::vector<float> c_;           // [N]
+  std::vector<float> column_;      // [N]
+  std::vector<float> z_;           // [N]
+  std::vector<double> z64_;        // [N]
+  std::vector<float> edge_q_;      // [B·(N−1)·D]
+  std::vector<float> z_edges_;     // [B·(N−1)]
+  std::vector<float> z_hat_;       // [B·N]
+  std::vector<float> d_interior_;  // [B·(N−1)]
 };
 
 }  // namespace dsf::native

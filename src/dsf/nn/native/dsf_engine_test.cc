@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
@@ -234,6 +235,193 @@ TEST_F(DsfEngineTest, GradientEqualsLibtorchAutograd) {
                               1e-5);
           ExpectDsfTensorsClose(engine.shape(), engine.grad(), *online,
                                 /*grads=*/true, 1e-5);
+        }
+      }
+    }
+  }
+}
+
+// The FractionProposalNet holding native proposal parameters.
+FractionProposalNet TorchProposal(const ProposalShape& shape,
+                                  std::span<const float> params) {
+  FractionProposalNet net(
+      shape.embedding, FractionProposalConfig{.hidden = shape.hidden,
+                                              .num_fractions = shape.fractions});
+  torch::NoGradGuard no_grad;
+  int64_t offset = 0;
+  for (torch::Tensor& p : net->parameters()) {
+    std::memcpy(p.data_ptr<float>(), params.data() + offset,
+                sizeof(float) * p.numel());
+    offset += p.numel();
+  }
+  EXPECT_EQ(offset, shape.NumParams());
+  return net;
+}
+
+// DsfdqnLearner::Update with fractions = "proposed" (ProposedStrategy:
+// training fractions, target action at each network's proposal for s',
+// target fractions and masses, Objective with the fraction loss) in
+// libtorch, then backward into online's and the proposal's gradients.
+TorchResult TorchProposedUpdate(DsfNetwork& online, DsfNetwork& target,
+                                FractionProposalNet& proposal,
+                                std::vector<DsfNetwork>& library,
+                                std::vector<FractionProposalNet>& proposals,
+                                const Batch& batch, const std::vector<float>& w,
+                                const DsfEngineSettings& s,
+                                const RiskOperator& risk) {
+  const int n = s.num_quantiles;
+  const torch::Tensor obs = View(batch.obs, {kB, kO});
+  const torch::Tensor next_obs = View(batch.next_obs, {kB, kO});
+  const torch::Tensor phi = View(batch.phi, {kB, kD});
+  const torch::Tensor terminated = View(batch.terminated, {kB});
+  const torch::Tensor weights = View(batch.weights, {kB});
+  const torch::Tensor action = torch::tensor(batch.action, torch::kInt64);
+  const torch::Tensor wt = View(w, {kD});
+  TorchResult out;
+  const DsfNetParams params = ParamsOf(*online);
+  const torch::Tensor e = online->Embed(obs);
+  const ProposedFractions proposed = proposal->forward(e);
+  out.tau_hat = proposed.tau_hat.detach();
+  const torch::Tensor pred =
+      TakenActionQuantiles(params, e, out.tau_hat, action);  // [B, N, D]
+  torch::Tensor mass;
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor next_e = online->Embed(next_obs);
+    const ProposedFractions next = proposal->forward(next_e);
+    torch::Tensor values = RiskValuesAt(
+        online->Quantiles(next_e, next.tau_hat), next.tau, wt, risk);
+    for (size_t i = 0; i < library.size(); ++i) {
+      const torch::Tensor ei = library[i]->Embed(next_obs);
+      const ProposedFractions fi = proposals[i]->forward(ei);
+      values = torch::maximum(
+          values,
+          RiskValuesAt(library[i]->Quantiles(ei, fi.tau_hat), fi.tau, wt, risk));
+    }
+    out.next_action = values.argmax(1);
+    out.target_tau = next.tau_hat;
+    mass = next.tau.diff(1, 1);
+    const torch::Tensor next_q =
+        TakenActionQuantiles(ParamsOf(*target), target->Embed(next_obs),
+                             out.target_tau, out.next_action);  // [B, M, D]
+    const torch::Tensor bootstrap =
+        (s.gamma * (1.0f - terminated)).view({kB, 1, 1});
+    out.target = torch::addcmul(phi.unsqueeze(1), bootstrap, next_q);
+  }
+  out.sample_loss = DsfSampleLoss(TorchKind(s.loss), pred, out.tau_hat,
+                                  out.target, mass, wt, s.kappa);
+  out.loss = WeightedMeanLoss(out.sample_loss, weights);
+  torch::Tensor z_edges;
+  {
+    torch::NoGradGuard no_grad;
+    z_edges = torch::matmul(
+        TakenActionQuantiles(params, e.detach(),
+                             proposed.tau.narrow(1, 1, n - 1).detach(), action),
+        wt);
+  }
+  const torch::Tensor z_hat = torch::matmul(pred.detach(), wt);
+  const torch::Tensor objective =
+      out.loss + FractionLoss(proposed.tau, z_edges, z_hat, proposed.entropy,
+                              s.entropy_coef);
+  for (torch::Tensor& p : online->parameters()) p.mutable_grad() = torch::Tensor();
+  for (torch::Tensor& p : proposal->parameters()) {
+    p.mutable_grad() = torch::Tensor();
+  }
+  objective.backward();
+  return out;
+}
+
+// Proposed fractions: native and libtorch agree on τ̂, τ', a', y, the losses,
+// every online parameter's gradient and every proposal parameter's
+// gradient, each loss form, own and GPI targets (each finished network at
+// its own proposal), under neutral, CVaR and mean-variance, with and
+// without the entropy bonus.
+TEST_F(DsfEngineTest, ProposedGradientEqualsLibtorchAutograd) {
+  constexpr int kP = 8;  // proposal hidden width
+  for (const char* risk_name : {"neutral", "cvar(0.25)", "mean_variance(0.1)"}) {
+    const std::unique_ptr<RiskOperator> risk =
+        MakeRiskOperator(risk_name).value();
+    const Fractions eval = FixedFractions(kN);
+    const BinWeightCache cache(*risk, eval.tau, eval.tau_hat);
+    for (DsfTdLossKind loss : {DsfTdLossKind::kBoth, DsfTdLossKind::kMarginal,
+                               DsfTdLossKind::kProjected}) {
+      for (int library_size : {0, 2}) {
+        SCOPED_TRACE(::testing::Message()
+                     << risk_name << ", loss " << static_cast<int>(loss)
+                     << ", " << library_size << " library networks");
+        DsfEngineSettings settings = Settings(false, loss);
+        settings.proposed = true;
+        settings.target_quantiles = settings.eval_quantiles = kN;
+        settings.proposal_hidden = kP;
+        settings.entropy_coef = library_size == 0 ? 0.0 : 0.05;
+        DsfEngine engine(settings, cache);
+        Rng rng(30 + library_size);
+        engine.Reset(rng);
+        InitDsfNet(engine.shape(), rng, engine.target());
+        const ProposalShape pshape = engine.proposal().shape();
+        std::vector<std::vector<float>> library_params, proposal_params;
+        for (int k = 0; k < library_size; ++k) {
+          library_params.emplace_back(engine.shape().NumParams());
+          InitDsfNet(engine.shape(), rng, library_params.back());
+          proposal_params.emplace_back(pshape.NumParams());
+          InitMlp(pshape.mlp(), rng, proposal_params.back());
+        }
+        const std::vector<std::span<const float>> library(
+            library_params.begin(), library_params.end());
+        const std::vector<std::span<const float>> proposals(
+            proposal_params.begin(), proposal_params.end());
+        const Batch batch(rng);
+        const std::vector<float> w = RandomVector(rng, kD, -0.5, 1.0);
+
+        DsfNetwork online = TorchDsfNetwork(engine.shape(), engine.online());
+        DsfNetwork target = TorchDsfNetwork(engine.shape(), engine.target());
+        FractionProposalNet proposal =
+            TorchProposal(pshape, engine.proposal().params());
+        std::vector<DsfNetwork> torch_library;
+        std::vector<FractionProposalNet> torch_proposals;
+        for (int k = 0; k < library_size; ++k) {
+          torch_library.push_back(
+              TorchDsfNetwork(engine.shape(), library_params[k]));
+          torch_proposals.push_back(TorchProposal(pshape, proposal_params[k]));
+        }
+        Rng native_rng(77);
+        std::vector<float> sample_loss(kB);
+        const double l = engine.ComputeGradient(
+            batch.View(), w, library, native_rng, sample_loss, proposals);
+        const TorchResult ref =
+            TorchProposedUpdate(online, target, proposal, torch_library,
+                                torch_proposals, batch, w, settings, *risk);
+        Rng fresh(77);
+        EXPECT_EQ(native_rng.Uniform(), fresh.Uniform())
+            << "proposed fractions draw nothing";
+
+        testing::ExpectCloseAbsolute("tau_hat [B, N]", engine.tau_hat(),
+                                     ref.tau_hat, 1e-6);
+        testing::ExpectCloseAbsolute("target tau [B, M]", engine.target_tau(),
+                                     ref.target_tau, 1e-6);
+        for (int r = 0; r < kB; ++r) {
+          EXPECT_EQ(engine.next_action()[r],
+                    ref.next_action[r].item<int64_t>())
+              << "a' of sample " << r;
+        }
+        ExpectCloseRelative("target [B, M, D]", engine.td_target(), ref.target,
+                            1e-5);
+        EXPECT_NEAR(l, ref.loss.item<double>(),
+                    1e-5 * std::abs(ref.loss.item<double>()))
+            << "loss";
+        ExpectCloseRelative("sample loss [B]", sample_loss, ref.sample_loss,
+                            1e-5);
+        ExpectDsfTensorsClose(engine.shape(), engine.grad(), *online,
+                              /*grads=*/true, 1e-5);
+        const auto named = proposal->named_parameters();
+        int64_t offset = 0;
+        for (const auto& item : named) {
+          const torch::Tensor g = item.value().grad();
+          ASSERT_TRUE(g.defined()) << item.key();
+          ExpectCloseRelative(
+              "grad of proposal " + std::string(item.key()),
+              engine.proposal().grad().subspan(offset, g.numel()), g, 1e-5);
+          offset += g.numel();
         }
       }
     }
