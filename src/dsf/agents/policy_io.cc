@@ -108,19 +108,36 @@ bool RowIsConstant(std::span<const double> row, uint64_t bits) {
   return true;
 }
 
+// Which rows of a table are constant, and the value of each that is: one
+// pass over the table, so the writer reads it once.
+struct ConstantRows {
+  std::vector<uint8_t> constant;  // [S] 1: every entry of the row is equal
+  std::vector<uint64_t> bits;     // [S] that entry's bits, where constant
+};
+ConstantRows FindConstantRows(const PolicyTableShape& shape,
+                              std::span<const double> table) {
+  const uint64_t r = shape.RowSize();
+  ConstantRows rows;
+  rows.constant.resize(shape.s);
+  rows.bits.resize(shape.s);
+  for (uint64_t s = 0; s < shape.s; ++s) {
+    const std::span<const double> row = table.subspan(s * r, r);
+    rows.bits[s] = Bits(row[0]);
+    rows.constant[s] = RowIsConstant(row, rows.bits[s]) ? 1 : 0;
+  }
+  return rows;
+}
+
 // The most common value among rows that are constant (ties: the smallest
 // bit pattern), or 0 when no row is.
-double DefaultEntry(const PolicyTableShape& shape,
-                    std::span<const double> table) {
-  const uint64_t r = shape.RowSize();
+double DefaultEntry(const ConstantRows& rows) {
   std::unordered_map<uint64_t, uint64_t> counts;
   // constant rows come in long runs of one value (the unvisited states'
   // init): count a run's rows at once instead of one hash lookup each
   uint64_t run_bits = 0, run_rows = 0;
-  for (uint64_t s = 0; s < shape.s; ++s) {
-    const std::span<const double> row = table.subspan(s * r, r);
-    const uint64_t bits = Bits(row[0]);
-    if (!RowIsConstant(row, bits)) continue;
+  for (size_t s = 0; s < rows.constant.size(); ++s) {
+    if (!rows.constant[s]) continue;
+    const uint64_t bits = rows.bits[s];
     if (run_rows > 0 && bits != run_bits) {
       counts[run_bits] += run_rows;
       run_rows = 0;
@@ -204,10 +221,12 @@ Status WritePolicyTable(PolicyWriter& out, const PolicyTableShape& shape,
 
   // Runs of consecutive non-default rows.
   const uint64_t r = shape.RowSize();
-  const double fill = DefaultEntry(shape, table);
+  const ConstantRows constant = FindConstantRows(shape, table);
+  const double fill = DefaultEntry(constant);
+  const uint64_t fill_bits = Bits(fill);
   std::vector<std::pair<uint64_t, uint64_t>> runs;  // (first state, rows)
   for (uint64_t s = 0; s < shape.s; ++s) {
-    if (RowIsConstant(table.subspan(s * r, r), Bits(fill))) continue;
+    if (constant.constant[s] && constant.bits[s] == fill_bits) continue;
     if (!runs.empty() && runs.back().first + runs.back().second == s) {
       ++runs.back().second;
     } else {

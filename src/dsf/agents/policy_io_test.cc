@@ -182,8 +182,8 @@ TEST(PolicyIo, GarbageAndBadHeadersAreErrorsThatSayWhy) {
   EXPECT_NE(message(version).find("version 9"), std::string::npos);
 
   std::string kind = good;
-  kind[12] = 7;  // the kind's low byte
-  EXPECT_NE(message(kind).find("kind 7"), std::string::npos);
+  kind[12] = 99;  // the kind's low byte: no such kind
+  EXPECT_NE(message(kind).find("kind 99"), std::string::npos);
 
   std::string states = good;
   for (int i = 16; i < 24; ++i) states[i] = 0;  // S = 0

@@ -118,13 +118,18 @@ struct OuterRun {
   RunResult result;
   // the known front the MORL metrics compare with (true_front.h)
   std::optional<TrueFront> true_front;
+  // the box of a model's φ, computed once (a scan of every outcome)
+  mutable std::optional<FeatureBox> model_box;
 };
 
 // The OLS box: from the model when there is one, else from φ seen so far.
 FeatureBox Box(const OuterRun& run) {
   const Environment& env = *run.c.env;
   if (const TabularModel* model = env.Model()) {
-    return FeatureBoxFromModel(*model, run.rc.gamma);
+    if (!run.model_box) {
+      run.model_box = FeatureBoxFromModel(*model, run.rc.gamma);
+    }
+    return *run.model_box;
   }
   const int d = env.Spec().feature_dim;
   if (!run.train_env->seen())
