@@ -8,6 +8,47 @@
 #include "dsf/nn/native/kernels.h"
 
 namespace dsf::native {
+namespace {
+
+// cos(x) of a float angle, rounded to float: the range reduction x = kπ/2 +
+// r and the Taylor polynomials of sin and cos on |r| <= π/4 in double
+// (errors below 1e-14), so that the result is std::cos(x) correctly
+// rounded but for rare ties, branch-free so that a loop of it vectorizes
+// (glibc's cosf is called one float at a time: it took 42% of a main-size
+// update).
+DSF_NATIVE_INLINE float CosOfFloat(float x) {
+  const double xd = x;
+  // k = round(x · 2/π), by adding and subtracting 1.5 · 2^52 (|x| < 2^30)
+  const double k = (xd * 0.63661977236758134308 + 6755399441055744.0) -
+                   6755399441055744.0;
+  // π/2 in two parts: k·hi is exact for |k| < 2^20
+  const double r = (xd - k * 1.5707963267341256) - k * 6.0771005065061922e-11;
+  const double r2 = r * r;
+  const double sin_r =
+      r + r * r2 *
+              (-1.0 / 6.0 +
+               r2 * (1.0 / 120.0 +
+                     r2 * (-1.0 / 5040.0 +
+                           r2 * (1.0 / 362880.0 +
+                                 r2 * (-1.0 / 39916800.0 +
+                                       r2 * (1.0 / 6227020800.0))))));
+  const double cos_r =
+      1.0 + r2 * (-0.5 +
+                  r2 * (1.0 / 24.0 +
+                        r2 * (-1.0 / 720.0 +
+                              r2 * (1.0 / 40320.0 +
+                                    r2 * (-1.0 / 3628800.0 +
+                                          r2 * (1.0 / 479001600.0 +
+                                                r2 * (-1.0 / 87178291200.0)))))));
+  // the quadrant k mod 4: cos r, −sin r, −cos r, sin r
+  // (arithmetic selects: the compiler keeps branches out of a vector loop)
+  const int quadrant = static_cast<int>(k) & 3;
+  const double odd = static_cast<double>(quadrant & 1);
+  const double sign = 1.0 - static_cast<double>((quadrant + 1) & 2);
+  return static_cast<float>(sign * (cos_r + odd * (sin_r - cos_r)));
+}
+
+}  // namespace
 
 int DsfShape::FanIn(int layer) const {
   switch (layer) {
@@ -119,8 +160,9 @@ void DsfFeatures(const DsfShape& shape, std::span<const float> params,
   for (int r = 0; r < rows; ++r) {
     const float pt = std::numbers::pi_v<float> * tau[r];
     float* row = cos + int64_t{r} * nc;
+#pragma omp simd
     for (int i = 0; i < nc; ++i) {
-      row[i] = std::cos(pt * static_cast<float>(i + 1));
+      row[i] = CosOfFloat(pt * static_cast<float>(i + 1));
     }
   }
   // c = ReLU(cos W_eᵀ + b_e)  [R, H]
