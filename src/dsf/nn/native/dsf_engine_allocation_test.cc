@@ -20,6 +20,7 @@ namespace {
 
 struct Case {
   bool sampled = true;
+  bool proposed = false;
   DsfTdLossKind loss = DsfTdLossKind::kBoth;
   const char* risk = "neutral";
   int library_size = 0;
@@ -42,6 +43,8 @@ long AllocationsOfUpdates(const Case& c, int updates) {
   s.batch_size = 64;
   s.num_quantiles = s.target_quantiles = s.eval_quantiles = 8;
   s.sampled = c.sampled;
+  s.proposed = c.proposed;
+  s.entropy_coef = c.proposed ? 0.01 : 0.0;
   s.loss = c.loss;
   s.polyak = c.polyak;
   s.grad_clip = c.grad_clip;
@@ -57,6 +60,15 @@ long AllocationsOfUpdates(const Case& c, int updates) {
   }
   const std::vector<std::span<const float>> library(library_params.begin(),
                                                     library_params.end());
+  std::vector<std::vector<float>> proposal_params;
+  if (c.proposed) {
+    for (int k = 0; k < c.library_size; ++k) {
+      proposal_params.emplace_back(engine.proposal().shape().NumParams());
+      InitMlp(engine.proposal().shape().mlp(), rng, proposal_params.back());
+    }
+  }
+  const std::vector<std::span<const float>> proposals(proposal_params.begin(),
+                                                      proposal_params.end());
   const int b = 64;
   std::vector<float> obs(b * 6), next_obs(b * 6), phi(b * 4);
   std::vector<float> terminated(b, 0.0f), weights(b, 1.0f), sample_loss(b);
@@ -70,13 +82,13 @@ long AllocationsOfUpdates(const Case& c, int updates) {
   const std::vector<float> w = {0.1f, 0.2f, 0.3f, 0.4f};
   DsfSingleForward acting(engine.shape(), 8);
   std::vector<float> tau(8), quantiles(8 * 9 * 4);
-  engine.Update(batch, w, library, rng, sample_loss);
+  engine.Update(batch, w, library, rng, sample_loss, proposals);
   acting.Quantiles(engine.online(), obs.data(), tau.data(), 8,
                    quantiles.data());
 
   const long before = testing::heap_allocations.load();
   for (int k = 0; k < updates; ++k) {
-    engine.Update(batch, w, library, rng, sample_loss);
+    engine.Update(batch, w, library, rng, sample_loss, proposals);
     // IQN acts at K fresh fractions
     for (float& x : tau) x = static_cast<float>(rng.Uniform());
     acting.Quantiles(engine.online(), obs.data() + 6 * (k % b), tau.data(), 8,
@@ -107,6 +119,16 @@ TEST(DsfEngineHotPath, SortedRiskValuesOfCvarAndMeanVarianceAllocateNothing) {
             0);
   EXPECT_EQ(AllocationsOfUpdates({.risk = "mean_variance(0.1)",
                                   .library_size = 2},
+                                 20),
+            0);
+}
+
+TEST(DsfEngineHotPath, ProposedWithFinishedProposalsAllocatesNothing) {
+  EXPECT_EQ(AllocationsOfUpdates({.proposed = true, .library_size = 2}, 20),
+            0);
+  EXPECT_EQ(AllocationsOfUpdates({.proposed = true,
+                                  .risk = "cvar(0.25)",
+                                  .library_size = 1},
                                  20),
             0);
 }
