@@ -21,6 +21,12 @@
 //                             P·B·K rows and the head; the separate calls
 //                             do the same per policy.
 //   BM_Gpi*                   the same for SF policies (ψᵀw).
+//   BM_GpiNative/P            GpiEvaluator::Choose at batch 1 over P native
+//                             SF policies (agents/deep_policy.h
+//                             NativeSfPolicy, frozen): one stacked native
+//                             forward (gpi.cc, nn/native/mlp.h StackedMlp).
+//   BM_GpiNativePerPolicyPath/P  the same library one policy at a time
+//                             (each NativeSfPolicy::Psi, its own gemvs).
 //
 // GFLOP/s counts 2·m·n·k per matmul actually run plus one per Hadamard
 // product element; bias adds, ReLU, the cosines, sort and the scalarization
@@ -47,6 +53,7 @@
 #include "dsf/agents/deep_training.h"
 #include "dsf/algorithms/batched_gpi.h"
 #include "dsf/algorithms/gpi.h"
+#include "dsf/nn/native/mlp.h"
 #include "dsf/nn/threads.h"
 #include "dsf/risk/risk_operator.h"
 
@@ -292,6 +299,60 @@ void BM_GpiPerPolicyPath(benchmark::State& state) {
   PerPolicyPath(state, Library::kSf);
 }
 
+// P frozen native SF policies of the same sizes (obs → H → H → A·D).
+struct NativeSetup {
+  explicit NativeSetup(int p) {
+    bench::SetBenchThreads();
+    const native::MlpShape shape{kObs, kH, 2, kA * kD};
+    Rng rng(1);
+    for (int i = 0; i < p; ++i) {
+      auto params = std::make_shared<std::vector<float>>(shape.NumParams());
+      native::InitMlp(shape, rng, *params);
+      auto policy = std::make_unique<NativeSfPolicy>(
+          shape, kA, *params, std::vector<double>(kD, 0.25));
+      policy->Own(params);
+      policies.push_back(policy.get());
+      owned.push_back(std::move(policy));
+    }
+    for (int i = 0; i < kObs; ++i) obs.x.push_back(float(rng.Normal()));
+    risk = std::move(MakeRiskOperator("neutral").value());
+  }
+  std::vector<std::unique_ptr<Policy>> owned;
+  std::vector<const Policy*> policies;
+  Observation obs;
+  std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+  std::unique_ptr<RiskOperator> risk;
+};
+
+void BM_GpiNative(benchmark::State& state) {
+  const int p = state.range(0);
+  NativeSetup s(p);
+  GpiEvaluator gpi(kA, kD);
+  gpi.Choose(s.policies, s.obs, s.w, *s.risk);  // stacks
+  for (auto _ : state) {
+    const GpiChoice c = gpi.Choose(s.policies, s.obs, s.w, *s.risk);
+    benchmark::DoNotOptimize(c.action);
+  }
+  if (gpi.native_restacks() != 1) state.SkipWithError("not stacked once");
+  bench::ReportFlops(state, p * SfFlops(1));
+}
+
+void BM_GpiNativePerPolicyPath(benchmark::State& state) {
+  const int p = state.range(0);
+  NativeSetup s(p);
+  GpiEvaluator gpi(kA, kD);
+  std::vector<double> values(static_cast<size_t>(p) * kA);
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      gpi.ActionValues(*s.policies[i], s.obs, s.w, *s.risk,
+                       std::span<double>(values).subspan(i * kA, kA));
+    }
+    const GpiChoice c = GpiArgmax(values, p, kA);
+    benchmark::DoNotOptimize(c.action);
+  }
+  bench::ReportFlops(state, p * SfFlops(1));
+}
+
 void LibraryArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"P", "B"});
   for (int batch : {1, 256}) {
@@ -313,6 +374,8 @@ BENCHMARK(BM_DgpiFqfSeparate)->Apply(LibraryArgs);
 BENCHMARK(BM_GpiBatched)->Apply(LibraryArgs);
 BENCHMARK(BM_GpiSeparate)->Apply(LibraryArgs);
 BENCHMARK(BM_GpiPerPolicyPath)->Apply(PerPolicyArgs);
+BENCHMARK(BM_GpiNative)->Apply(PerPolicyArgs);
+BENCHMARK(BM_GpiNativePerPolicyPath)->Apply(PerPolicyArgs);
 
 }  // namespace
 }  // namespace dsf

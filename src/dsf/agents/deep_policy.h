@@ -80,7 +80,8 @@ void CopyToNative(const SfNetworkImpl& network, std::span<float> params);
 // forward on buffers allocated once (nn/native/mlp.h). While its task is
 // learned it views the learner's online parameters; FinishTask gives it
 // its own copy (Own). The batched library evaluator stacks libtorch
-// networks, so this policy is kOther to it (evaluated one by one). Psi
+// networks, so this policy is kOther to it; GpiEvaluator stacks a library
+// of these natively instead (algorithms/gpi.h). Psi
 // reuses one scratch buffer: not thread-safe (as the learner).
 class NativeSfPolicy final : public Policy {
  public:
@@ -116,6 +117,9 @@ class NativeSfPolicy final : public Policy {
 
   const native::MlpShape& shape() const { return shape_; }
   std::span<const float> params() const { return params_; }
+  // Whether it reads its own copy (Own), frozen, rather than a view of
+  // parameters that its owner may change.
+  bool owns_params() const { return owned_ != nullptr; }
 
  private:
   native::MlpShape shape_;

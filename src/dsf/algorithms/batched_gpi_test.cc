@@ -13,6 +13,7 @@
 #include "dsf/algorithms/gpi.h"
 #include "dsf/core/rng.h"
 #include "dsf/core/weights.h"
+#include "dsf/nn/native/mlp.h"
 #include "dsf/nn/threads.h"
 #include "dsf/risk/risk_operator.h"
 
@@ -402,6 +403,141 @@ TEST_F(BatchedGpiTest, MixedLibrariesFallBackToThePerPolicyPath) {
   EXPECT_EQ(got2.action, want2.action);
   EXPECT_EQ(got2.policy, want2.policy);
   EXPECT_DOUBLE_EQ(got2.value, want2.value);  // the very same arithmetic
+}
+
+// ---------------------------------------------------------------------------
+// Native SF policies (NativeSfPolicy): GpiEvaluator's native stacked path.
+
+namespace native_stack {
+
+// P native SF policies of Reacher's shape (H kH, 2 hidden layers), each
+// owning its parameters, drawn from seed.
+std::vector<std::unique_ptr<Policy>> NativeLibrary(int p, uint64_t seed) {
+  const native::MlpShape shape{kObs, kH, 2, kA * kD};
+  Rng rng(seed);
+  std::vector<std::unique_ptr<Policy>> out;
+  for (int i = 0; i < p; ++i) {
+    auto params = std::make_shared<std::vector<float>>(shape.NumParams());
+    native::InitMlp(shape, rng, *params);
+    auto policy = std::make_unique<NativeSfPolicy>(
+        shape, kA, *params, std::vector<double>(kD, 1.0 / kD));
+    policy->Own(params);
+    out.push_back(std::move(policy));
+  }
+  return out;
+}
+
+std::vector<const Policy*> View(
+    const std::vector<std::unique_ptr<Policy>>& library) {
+  std::vector<const Policy*> out;
+  for (const auto& p : library) out.push_back(p.get());
+  return out;
+}
+
+// The per-policy path: each policy's ActionValues, then GpiArgmax.
+GpiChoice PerPolicy(std::span<const Policy* const> policies,
+                    const Observation& s, std::span<const double> w,
+                    const RiskOperator& risk) {
+  GpiEvaluator one(kA, kD);
+  std::vector<double> values(policies.size() * kA);
+  for (size_t i = 0; i < policies.size(); ++i) {
+    one.ActionValues(*policies[i], s, w, risk,
+                     std::span<double>(values).subspan(i * kA, kA));
+  }
+  return GpiArgmax(values, static_cast<int>(policies.size()), kA);
+}
+
+}  // namespace native_stack
+
+// Over P = 1, 4 and 16 frozen members and one member viewing parameters
+// that change between calls (the policy being learned, evaluated by its
+// own forward), the stacked native path chooses what the per-policy path
+// does at 30 random observations and w each, its value within kTol; the
+// stack is made once, and again only when the library grows or a member
+// comes to own its parameters.
+TEST_F(BatchedGpiTest, NativeSfLibraryEqualsThePerPolicyPath) {
+  using native_stack::NativeLibrary;
+  using native_stack::PerPolicy;
+  const RiskOperator& risk = *Risk("neutral");
+  for (int p : {1, 4, 16}) {
+    const std::vector<std::unique_ptr<Policy>> library =
+        NativeLibrary(p, 10 + p);
+    const native::MlpShape shape{kObs, kH, 2, kA * kD};
+    std::vector<float> learning(shape.NumParams());
+    Rng rng(p);
+    native::InitMlp(shape, rng, learning);
+    NativeSfPolicy current(shape, kA, learning,
+                           std::vector<double>(kD, 1.0 / kD));
+    std::vector<const Policy*> policies = native_stack::View(library);
+    policies.push_back(&current);
+    GpiEvaluator gpi(kA, kD);
+    int from_current = 0;
+    for (int k = 0; k < 30; ++k) {
+      Observation s;
+      for (int i = 0; i < kObs; ++i) s.x.push_back(float(rng.Uniform(-2, 2)));
+      std::vector<double> w(kD);
+      for (double& x : w) x = rng.Uniform(-1, 1);
+      // the learner's update between two steps
+      for (float& x : learning) x += float(rng.Uniform(-0.01, 0.01));
+      const GpiChoice got = gpi.Choose(policies, s, w, risk);
+      const GpiChoice want = PerPolicy(policies, s, w, risk);
+      EXPECT_EQ(got.action, want.action) << "P " << p << ", call " << k;
+      EXPECT_EQ(got.policy, want.policy) << "P " << p << ", call " << k;
+      EXPECT_NEAR(got.value, want.value, kTol) << "P " << p << ", call " << k;
+      from_current += got.policy == p;
+      // Choose(library, extra): the same set, the same choice
+      const GpiChoice apart = gpi.Choose(
+          std::span<const Policy* const>(policies).first(p), current, s, w,
+          risk);
+      EXPECT_EQ(apart.action, got.action);
+      EXPECT_EQ(apart.policy, got.policy);
+    }
+    EXPECT_GT(from_current, 0) << "P " << p;
+    // the frozen members were stacked once, for both forms of Choose
+    EXPECT_EQ(gpi.native_restacks(), 1) << "P " << p;
+
+    // FinishTask: the current policy gets its own copy, and is stacked.
+    current.Own(std::make_shared<const std::vector<float>>(learning));
+    Observation s;
+    s.x.assign(kObs, 0.5f);
+    const std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+    const GpiChoice got = gpi.Choose(policies, s, w, risk);
+    const GpiChoice want = PerPolicy(policies, s, w, risk);
+    EXPECT_EQ(got.action, want.action);
+    EXPECT_NEAR(got.value, want.value, kTol);
+    EXPECT_EQ(gpi.native_restacks(), 2) << "P " << p;
+  }
+}
+
+// A library of native policies of two shapes, or mixed with a libtorch
+// policy, is evaluated one policy at a time: the same values.
+TEST_F(BatchedGpiTest, MixedNativeLibrariesTakeThePerPolicyPath) {
+  const RiskOperator& risk = *Risk("neutral");
+  std::vector<std::unique_ptr<Policy>> library =
+      native_stack::NativeLibrary(2, 3);
+  const native::MlpShape wide{kObs, 2 * kH, 2, kA * kD};
+  auto params = std::make_shared<std::vector<float>>(wide.NumParams());
+  Rng rng(4);
+  native::InitMlp(wide, rng, *params);
+  auto other = std::make_unique<NativeSfPolicy>(
+      wide, kA, *params, std::vector<double>(kD, 1.0 / kD));
+  other->Own(params);
+  library.push_back(std::move(other));
+  std::vector<std::unique_ptr<Policy>> torch_one = SfLibrary(1, 5);
+  for (const bool with_torch : {false, true}) {
+    std::vector<const Policy*> policies = native_stack::View(library);
+    if (with_torch) policies.push_back(torch_one[0].get());
+    GpiEvaluator gpi(kA, kD);
+    Observation s;
+    for (int i = 0; i < kObs; ++i) s.x.push_back(float(rng.Uniform(-2, 2)));
+    const std::vector<double> w = {0.4, -0.3, 0.2, 0.1};
+    const GpiChoice got = gpi.Choose(policies, s, w, risk);
+    const GpiChoice want = native_stack::PerPolicy(policies, s, w, risk);
+    EXPECT_EQ(got.action, want.action);
+    EXPECT_EQ(got.policy, want.policy);
+    EXPECT_EQ(got.value, want.value);
+    EXPECT_EQ(gpi.native_restacks(), 0);
+  }
 }
 
 }  // namespace

@@ -4,10 +4,102 @@
 #include <cmath>
 #include <utility>
 
+#include "dsf/agents/deep_policy.h"
 #include "dsf/algorithms/batched_gpi.h"
 #include "dsf/core/check.h"
+#include "dsf/nn/native/mlp.h"
 
 namespace dsf {
+
+// GPI values of a library of native SF policies at one observation (see
+// GpiEvaluator). REQUIRES: a stacked policy that is destroyed is not
+// replaced by one whose parameters sit at the same address while this
+// lives (libraries only grow; evaluators live per task).
+class NativeSfStack {
+ public:
+  // Whether every member is a NativeSfPolicy of one shape and action
+  // count; if so the stack holds the owning members' parameters, in
+  // order (copied only when that sequence changed), and slot_ says where
+  // each member's values come from.
+  bool Sync(std::span<const Policy* const> library) {
+    const auto* first = dynamic_cast<const NativeSfPolicy*>(library[0]);
+    if (first == nullptr) return false;
+    slot_.resize(library.size());  // allocates only when the library grows
+    size_t owned = 0;
+    bool same = true;
+    for (size_t i = 0; i < library.size(); ++i) {
+      const auto* p = dynamic_cast<const NativeSfPolicy*>(library[i]);
+      if (p == nullptr || !(p->shape() == first->shape()) ||
+          p->NumActions() != first->NumActions()) {
+        return false;
+      }
+      if (!p->owns_params()) {
+        slot_[i] = -1;
+        continue;
+      }
+      same = same && owned < keys_.size() && keys_[owned] == p->params().data();
+      slot_[i] = static_cast<int>(owned++);
+    }
+    if (!same || owned != keys_.size() ||
+        !(stack_.shape() == first->shape())) {
+      Restack(library);
+    }
+    return true;
+  }
+
+  // values [P·A] (policy, action) = ψ_i(s, a)ᵀw, in double from float ψ as
+  // GpiEvaluator::ActionValues computes them. REQUIRES: Sync(library).
+  void Values(std::span<const Policy* const> library, const Observation& s,
+              std::span<const double> w, std::span<double> values) {
+    const int d = static_cast<int>(w.size());
+    const int out = stack_.shape().out;  // A·D
+    const int num_actions = out / d;
+    DSF_CHECK_EQ(s.x.size(), static_cast<size_t>(stack_.shape().in));
+    if (stack_.size() > 0) stack_.ForwardOne(s.x.data(), psi_);
+    for (size_t i = 0; i < library.size(); ++i) {
+      const int slot = slot_[i];
+      if (slot < 0) {
+        library[i]->Psi(s, own_psi_);
+      } else {
+        const float* psi = psi_.data() + int64_t{slot} * out;
+        for (int k = 0; k < out; ++k) own_psi_[k] = psi[k];
+      }
+      for (int a = 0; a < num_actions; ++a) {
+        const double* psi = own_psi_.data() + int64_t{a} * d;
+        double v = 0.0;
+        for (int k = 0; k < d; ++k) v += psi[k] * w[k];
+        values[i * num_actions + a] = v;
+      }
+    }
+  }
+
+  int64_t restacks() const { return restacks_; }
+
+ private:
+  void Restack(std::span<const Policy* const> library) {
+    keys_.clear();
+    std::vector<std::span<const float>> owned;
+    const native::MlpShape shape =
+        dynamic_cast<const NativeSfPolicy&>(*library[0]).shape();
+    for (const Policy* member : library) {
+      const auto& p = dynamic_cast<const NativeSfPolicy&>(*member);
+      if (!p.owns_params()) continue;
+      keys_.push_back(p.params().data());
+      owned.push_back(p.params());
+    }
+    stack_.Assign(shape, owned);  // none owning: an empty stack of the shape
+    psi_.resize(owned.size() * static_cast<size_t>(shape.out));
+    own_psi_.resize(shape.out);
+    ++restacks_;
+  }
+
+  std::vector<const float*> keys_;  // the stacked members' parameters
+  std::vector<int> slot_;  // [P] each member's stack slot, -1: own forward
+  native::StackedMlp stack_;
+  std::vector<float> psi_;         // [stacked, A·D]
+  std::vector<double> own_psi_;    // [A·D]
+  int64_t restacks_ = 0;
+};
 
 void Library::Add(std::unique_ptr<Policy> policy) {
   DSF_CHECK(policy != nullptr);
@@ -121,6 +213,10 @@ int64_t GpiEvaluator::batched_refreshes() const {
   return batched_ == nullptr ? 0 : batched_->refreshes();
 }
 
+int64_t GpiEvaluator::native_restacks() const {
+  return native_ == nullptr ? 0 : native_->restacks();
+}
+
 void GpiEvaluator::LibraryValues(std::span<const Policy* const> library,
                                  const Observation& s,
                                  std::span<const double> w,
@@ -128,6 +224,17 @@ void GpiEvaluator::LibraryValues(std::span<const Policy* const> library,
                                  std::span<double> values) {
   DSF_CHECK(!library.empty());
   DSF_CHECK_EQ(values.size(), library.size() * num_actions_);
+  // native SF policies: one stacked native forward
+  if (library[0]->Kind() == PolicyKind::kOther &&
+      dynamic_cast<const NativeSfPolicy*>(library[0]) != nullptr) {
+    DSF_CHECK_EQ(library[0]->NumActions(), num_actions_);
+    DSF_CHECK_EQ(library[0]->FeatureDim(), feature_dim_);
+    if (native_ == nullptr) native_ = std::make_unique<NativeSfStack>();
+    if (native_->Sync(library)) {
+      native_->Values(library, s, w, values);
+      return;
+    }
+  }
   // network policies of one kind: one batched forward
   if (library[0]->Kind() != PolicyKind::kOther) {
     DSF_CHECK_EQ(library[0]->NumActions(), num_actions_);

@@ -16,6 +16,7 @@
 namespace dsf {
 
 class BatchedGpiEvaluator;  // algorithms/batched_gpi.h
+class NativeSfStack;        // gpi.cc
 
 // The policies learned so far (owned).
 class Library {
@@ -52,8 +53,14 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
 // allocation and no distortion evaluation per call once warmed up.
 // A library made only of SF network policies, or only of DSF network
 // policies, is evaluated in one stacked forward by a BatchedGpiEvaluator
-// held here (same values, see batched_gpi.h); any other library one policy
-// at a time.
+// held here (same values, see batched_gpi.h). A library made only of
+// native SF policies (NativeSfPolicy, one shape) is evaluated natively:
+// the members that own their parameters in one stacked forward
+// (nn/native/mlp.h StackedMlp), restacked only when that set changes, a
+// member viewing parameters that change (the policy being learned) by its
+// own forward; the values are the per-policy path's to float rounding
+// (gpi_test.cc: 1e-5). Any other library is evaluated one policy at a
+// time.
 // A policy whose fractions vary (Policy::FractionsVary: the IQN acting view
 // at fresh samples, an FQF policy at its proposal for each state) is
 // evaluated with bin weights computed for that call: caching them would add
@@ -92,6 +99,8 @@ class GpiEvaluator {
   // Parameter copies the batched path has made so far (its refreshes()),
   // for tests and logs: a frozen library is copied once.
   int64_t batched_refreshes() const;
+  // Times the native path has stacked a library's parameters so far.
+  int64_t native_restacks() const;
 
  private:
   // Values of `library` (non-empty) into values [P*A]: batched when it
@@ -113,6 +122,8 @@ class GpiEvaluator {
   std::vector<BinWeightCache> weights_;
   // The batched path for network libraries, made on first use.
   std::unique_ptr<BatchedGpiEvaluator> batched_;
+  // The native stacked path, made on first use.
+  std::unique_ptr<NativeSfStack> native_;
 };
 
 }  // namespace dsf

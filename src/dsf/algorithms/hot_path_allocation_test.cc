@@ -87,6 +87,50 @@ TEST(HotPath, TabularDsfStepWithDgpiAllocatesNothing) {
   }
 }
 
+// SFDQN on the native engine, FourRoom: GPI acting over a library of
+// three finished native policies (one stacked forward, gpi.cc) and the
+// policy being learned (its own forward), with its updates and their
+// cached GPI targets over the library.
+TEST(HotPath, NativeSfdqnStepWithStackedGpiAllocatesNothing) {
+  auto env = MakeFourRoom();
+  const auto risk = std::move(MakeRiskOperator("neutral").value());
+  LearnerConfig config;
+  config.kind = "sfdqn";
+  config.sfdqn.engine = "native";
+  config.sfdqn.network.hidden = 32;
+  config.sfdqn.train.batch_size = 16;
+  config.sfdqn.train.learning_starts = 32;
+  config.sfdqn.train.replay.capacity = 2000;  // the ring wraps
+  config.sfdqn.train.target_action = "gpi";
+  auto learner = std::move(
+      MakeLearner(config, env->Spec(), env->Model(), *risk).value());
+  std::vector<std::unique_ptr<Policy>> members;
+  Rng rng(2);
+  for (int i = 0; i < 3; ++i) {
+    std::vector<double> w(env->Spec().feature_dim, 0.0);
+    w[i] = 1.0;
+    learner->BeginTask(w);
+    TimeStep current, next;
+    env->Reset(rng, &current);
+    for (int step = 0; step < 100; ++step) {
+      const int action = rng.UniformInt(env->Spec().num_actions);
+      env->Step(action, &next);
+      learner->Observe(
+          {current.obs, action, next.phi, next.obs, next.terminated}, rng);
+      if (next.terminated || next.truncated) {
+        env->Reset(rng, &current);
+      } else {
+        std::swap(current, next);
+      }
+    }
+    members.push_back(learner->FinishTask());
+  }
+  const std::vector<const Policy*> library = {
+      members[0].get(), members[1].get(), members[2].get()};
+  EXPECT_EQ(AllocationsOfHotPath(*env, *learner, library, *risk, 500, 3000),
+            0);
+}
+
 // IQN acting: every greedy step draws K fresh fractions for the policy
 // being learned and evaluates it beside a batched library of two DSF
 // network members. Forwards allocate (libtorch), but nothing stays alive

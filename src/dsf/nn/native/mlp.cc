@@ -1,5 +1,6 @@
 #include "dsf/nn/native/mlp.h"
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -150,6 +151,57 @@ void MlpForwardOne(const MlpShape& shape, std::span<const float> params,
   const int last = shape.hidden_layers;
   Gemv(shape.out, h, params.data() + shape.WeightOffset(last), input, out);
   Bias(params.data() + shape.BiasOffset(last), out, 1, shape.out);
+}
+
+void StackedMlp::Assign(const MlpShape& shape,
+                        std::span<const std::span<const float>> params) {
+  CheckMlpShape(shape);
+  shape_ = shape;
+  num_ = static_cast<int>(params.size());
+  weight_.resize(shape.layers());
+  bias_.resize(shape.layers());
+  for (int l = 0; l < shape.layers(); ++l) {
+    const int64_t w_len = int64_t{shape.FanOut(l)} * shape.FanIn(l);
+    const int64_t b_len = shape.FanOut(l);
+    weight_[l].resize(static_cast<size_t>(num_ * w_len));
+    bias_[l].resize(static_cast<size_t>(num_ * b_len));
+    for (int p = 0; p < num_; ++p) {
+      DSF_CHECK_EQ(static_cast<int64_t>(params[p].size()), shape.NumParams());
+      std::copy_n(params[p].data() + shape.WeightOffset(l), w_len,
+                  weight_[l].data() + p * w_len);
+      std::copy_n(params[p].data() + shape.BiasOffset(l), b_len,
+                  bias_[l].data() + p * b_len);
+    }
+  }
+  a_.resize(static_cast<size_t>(num_) * shape.hidden);
+  b_.resize(static_cast<size_t>(num_) * shape.hidden);
+}
+
+DSF_NATIVE_CLONES
+void StackedMlp::ForwardOne(const float* x, std::span<float> out) {
+  DSF_CHECK_GE(num_, 1);
+  DSF_CHECK_EQ(static_cast<int64_t>(out.size()), int64_t{num_} * shape_.out);
+  const int h = shape_.hidden;
+  // first layer: every network's rows against the one input
+  Gemv(num_ * h, shape_.in, weight_[0].data(), x, a_.data());
+  BiasRelu(bias_[0].data(), a_.data(), 1, num_ * h);
+  float* cur = a_.data();
+  float* next = b_.data();
+  for (int l = 1; l <= shape_.hidden_layers; ++l) {
+    const int fan_out = shape_.FanOut(l);
+    const int64_t block = int64_t{fan_out} * h;
+    float* y = l == shape_.hidden_layers ? out.data() : next;
+    for (int p = 0; p < num_; ++p) {
+      Gemv(fan_out, h, weight_[l].data() + p * block, cur + int64_t{p} * h,
+           y + int64_t{p} * fan_out);
+    }
+    if (l == shape_.hidden_layers) {
+      Bias(bias_[l].data(), y, 1, num_ * fan_out);
+    } else {
+      BiasRelu(bias_[l].data(), y, 1, num_ * fan_out);
+      std::swap(cur, next);
+    }
+  }
 }
 
 }  // namespace dsf::native

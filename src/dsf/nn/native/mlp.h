@@ -90,6 +90,36 @@ void MlpHiddenBackward(const MlpShape& shape, std::span<const float> params,
 void MlpForwardOne(const MlpShape& shape, std::span<const float> params,
                    const float* x, std::span<float> scratch, float* out);
 
+// P networks of one shape stacked for batch-1 forwards (acting with GPI
+// over a library): the first layers' weights as one [P·H, in] matrix, so
+// that one product serves every network, and each later layer's P blocks
+// [fan_out, H] back to back, one gemv each in one pass over the stack.
+// At batch 1 a forward reads every weight once, so its cost grows with P
+// as the bytes do (docs/design.md §10). Buffers are allocated by Assign;
+// ForwardOne allocates nothing.
+class StackedMlp {
+ public:
+  // The P = params.size() networks of `shape`, copied. REQUIRES: each
+  // params[p].size() == shape.NumParams().
+  void Assign(const MlpShape& shape,
+              std::span<const std::span<const float>> params);
+
+  // out [P, out] (network, output) for one input x [in].
+  // REQUIRES: Assign with P >= 1 first.
+  void ForwardOne(const float* x, std::span<float> out);
+
+  int size() const { return num_; }
+  const MlpShape& shape() const { return shape_; }
+
+ private:
+  MlpShape shape_;
+  int num_ = 0;
+  // layer l: weight [P, FanOut(l), FanIn(l)], bias [P, FanOut(l)]
+  std::vector<std::vector<float>> weight_;
+  std::vector<std::vector<float>> bias_;
+  std::vector<float> a_, b_;  // [P·H] activations
+};
+
 }  // namespace dsf::native
 
 #endif  // DSF_NN_NATIVE_MLP_H_
