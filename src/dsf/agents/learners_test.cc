@@ -252,11 +252,11 @@ TEST(EstimateLearnerFootprint, CountsTheTabularDsfReplayAndLibraryValues) {
   c.tabular_dsf.replay.per_step = 5;
   c.tabular_dsf.replay.capacity = 1000;
   // the table above; the DGPI values 900 doubles + 900 visit counts; the
-  // replay 1000 · (3 int32 + 1 byte + 4 doubles) + the sum tree's 2 · 1024
-  // doubles
+  // replay 1000 · (3 int32 + 1 byte + 4 doubles) + the sum tree's levels
+  // of 1000, 128, 16 and 8 doubles
   EXPECT_EQ(EstimateLearnerFootprint(c, spec).bytes,
             28800.0 * 8 + 900 * 8 + 900.0 * 8 + 900 * 8 +
-                1000.0 * (12 + 1 + 32) + 2.0 * 1024 * 8);
+                1000.0 * (12 + 1 + 32) + (1000.0 + 128 + 16 + 8) * 8);
 }
 
 TEST(ValidateLearner, TabularDsfUpdateLibraryNeedsAConstantStepSize) {

@@ -40,19 +40,12 @@ void ReplayConfig::Fields(FieldVisitor& v) {
 // ---------------------------------------------------------------------------
 // PriorityTree
 
-PriorityTree::PriorityTree(int64_t num_leaves, bool track_min)
+PriorityTree::PriorityTree(int64_t num_leaves)
     : num_leaves_(num_leaves),
       leaves_(std::bit_ceil(static_cast<uint64_t>(num_leaves))) {
   DSF_CHECK_GE(num_leaves, 1);
   sum_.assign(2 * leaves_, 0.0);
-  if (track_min) {
-    min_.assign(2 * leaves_, std::numeric_limits<double>::infinity());
-  }
-}
-
-double PriorityTree::Min() const {
-  DSF_CHECK_MSG(!min_.empty(), "a PriorityTree made without track_min");
-  return min_[1];
+  min_.assign(2 * leaves_, std::numeric_limits<double>::infinity());
 }
 
 void PriorityTree::Set(int64_t i, double value) {
@@ -60,14 +53,8 @@ void PriorityTree::Set(int64_t i, double value) {
   DSF_CHECK_MSG(value > 0.0 && std::isfinite(value), "priority " << value);
   int64_t node = leaves_ + i;
   sum_[node] = value;
-  if (min_.empty()) {
-    // recompute each ancestor's sum from its two children
-    for (node /= 2; node >= 1; node /= 2) {
-      sum_[node] = sum_[2 * node] + sum_[2 * node + 1];
-    }
-    return;
-  }
   min_[node] = value;
+  // recompute each ancestor from its two children
   for (node /= 2; node >= 1; node /= 2) {
     sum_[node] = sum_[2 * node] + sum_[2 * node + 1];
     min_[node] = std::min(min_[2 * node], min_[2 * node + 1]);
@@ -86,14 +73,12 @@ void PriorityTree::Assign(std::span<const double> values) {
     DSF_CHECK_MSG(values[i] > 0.0 && std::isfinite(values[i]),
                   "priority " << values[i] << " of leaf " << i);
     sum_[leaves_ + i] = values[i];
-    if (!min_.empty()) min_[leaves_ + i] = values[i];
+    min_[leaves_ + i] = values[i];
   }
   // each level from the one below, bottom up
   for (int64_t node = leaves_ - 1; node >= 1; --node) {
     sum_[node] = sum_[2 * node] + sum_[2 * node + 1];
-    if (!min_.empty()) {
-      min_[node] = std::min(min_[2 * node], min_[2 * node + 1]);
-    }
+    min_[node] = std::min(min_[2 * node], min_[2 * node + 1]);
   }
 }
 

@@ -47,11 +47,9 @@ struct ReplayConfig {
 // bit-identical to one updated incrementally.
 class PriorityTree {
  public:
-  // All leaves empty: value 0 in the sum, +inf in the min. Without
-  // track_min the tree keeps only the sums (half the memory and the work
-  // of Set, for a sampler that never asks Min()).
+  // All leaves empty: value 0 in the sum, +inf in the min.
   // REQUIRES: num_leaves >= 1.
-  explicit PriorityTree(int64_t num_leaves, bool track_min = true);
+  explicit PriorityTree(int64_t num_leaves);
 
   // Leaf i takes `value`. REQUIRES: 0 <= i < num_leaves(); value > 0 finite.
   void Set(int64_t i, double value);
@@ -70,8 +68,7 @@ class PriorityTree {
   // Σ of all leaves (0 when all are empty).
   double Sum() const { return sum_[1]; }
   // The smallest non-empty leaf (+inf when all are empty).
-  // REQUIRES: made with track_min.
-  double Min() const;
+  double Min() const { return min_[1]; }
   // The leaf i whose prefix interval [Σ_{j<i} p_j, Σ_{j<=i} p_j) holds u,
   // always a non-empty leaf (rounding at the top end falls on the last one).
   // REQUIRES: Sum() > 0; 0 <= u.
@@ -83,7 +80,7 @@ class PriorityTree {
   int64_t num_leaves_;       // as asked
   int64_t leaves_;           // L: num_leaves rounded up to a power of two
   std::vector<double> sum_;  // [2L]
-  std::vector<double> min_;  // [2L], empty without track_min
+  std::vector<double> min_;  // [2L]
 };
 
 class ReplayBuffer {

@@ -2,9 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cmath>
-#include <span>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -234,29 +232,6 @@ TEST(PriorityTree, SumsMinsAndPrefixSearch) {
   rebuilt.Assign(tree.Leaves(5));
   EXPECT_EQ(rebuilt.Sum(), tree.Sum());
   EXPECT_EQ(rebuilt.Min(), tree.Min());
-}
-
-// The sum-only tree (the tabular replay's) keeps the same sums, leaves and
-// prefix search as the full one, bit for bit, through Set and Assign.
-TEST(PriorityTree, SumOnlyTreeSearchesLikeTheFullOne) {
-  PriorityTree full(5), sums(5, /*track_min=*/false);
-  const double values[6] = {0.5, 1.5, 2.0, 0.25, 0.75, 3.0};
-  for (int i = 0; i < 5; ++i) {
-    full.Set(i, values[i]);
-    sums.Set(i, values[i]);
-  }
-  sums.Set(3, values[5]);
-  full.Set(3, values[5]);
-  EXPECT_EQ(sums.Sum(), full.Sum());  // 7.75
-  EXPECT_DOUBLE_EQ(sums.Sum(), 7.75);
-  for (double u = 0.0; u < 8.0; u += 0.125) {
-    EXPECT_EQ(sums.FindPrefixSum(u), full.FindPrefixSum(u)) << "u = " << u;
-  }
-  PriorityTree rebuilt(5, /*track_min=*/false);
-  rebuilt.Assign(sums.Leaves(5));
-  EXPECT_EQ(rebuilt.Sum(), full.Sum());
-  const std::span<const double> a = rebuilt.Leaves(5), b = full.Leaves(5);
-  EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin()));
 }
 
 void ExpectBatchesEqual(const ReplayBuffer::Batch& a,

@@ -9,6 +9,78 @@
 
 namespace dsf {
 
+WideSumTree::WideSumTree(int64_t num_leaves) : num_leaves_(num_leaves) {
+  DSF_CHECK_GE(num_leaves, 1);
+  int64_t n = num_leaves;
+  while (true) {
+    const int64_t size = (n + 7) / 8 * 8;
+    levels_.emplace_back(static_cast<size_t>(size), 0.0);
+    if (size == 8) break;
+    n = size / 8;
+  }
+}
+
+void WideSumTree::SumUp(int64_t i) {
+  for (size_t k = 1; k < levels_.size(); ++k) {
+    i /= 8;
+    const double* c = levels_[k - 1].data() + 8 * i;
+    levels_[k][i] = ((c[0] + c[1]) + (c[2] + c[3])) +
+                    ((c[4] + c[5]) + (c[6] + c[7]));
+  }
+  const double* c = levels_.back().data();
+  sum_ = ((c[0] + c[1]) + (c[2] + c[3])) + ((c[4] + c[5]) + (c[6] + c[7]));
+}
+
+void WideSumTree::Set(int64_t i, double value) {
+  DSF_CHECK(i >= 0 && i < num_leaves_);
+  DSF_CHECK_MSG(value >= 0.0 && std::isfinite(value), "priority " << value);
+  levels_[0][i] = value;
+  SumUp(i);
+}
+
+void WideSumTree::Assign(std::span<const double> values) {
+  DSF_CHECK_LE(values.size(), static_cast<size_t>(num_leaves_));
+  for (std::vector<double>& level : levels_) {
+    std::fill(level.begin(), level.end(), 0.0);
+  }
+  for (size_t i = 0; i < values.size(); ++i) {
+    DSF_CHECK_MSG(values[i] >= 0.0 && std::isfinite(values[i]),
+                  "priority " << values[i] << " of leaf " << i);
+    levels_[0][i] = values[i];
+  }
+  // each group once, bottom up: the same sums as Set gives
+  for (size_t k = 1; k < levels_.size(); ++k) {
+    for (size_t p = 0; p < levels_[k].size(); ++p) {
+      if (8 * p >= levels_[k - 1].size()) break;
+      const double* c = levels_[k - 1].data() + 8 * p;
+      levels_[k][p] = ((c[0] + c[1]) + (c[2] + c[3])) +
+                      ((c[4] + c[5]) + (c[6] + c[7]));
+    }
+  }
+  const double* c = levels_.back().data();
+  sum_ = ((c[0] + c[1]) + (c[2] + c[3])) + ((c[4] + c[5]) + (c[6] + c[7]));
+}
+
+int64_t WideSumTree::FindPrefixSum(double u) const {
+  DSF_CHECK_GT(sum_, 0.0);
+  DSF_CHECK_GE(u, 0.0);
+  int64_t g = 0;  // the group of 8 searched at this level
+  for (size_t k = levels_.size(); k-- > 0;) {
+    const double* c = levels_[k].data() + 8 * g;
+    // go right only into mass: past the last child with mass, u overshot
+    // the total by rounding and that child takes it
+    int last = 7;
+    while (last > 0 && c[last] <= 0.0) --last;
+    int j = 0;
+    while (j < last && u >= c[j]) {
+      u -= c[j];
+      ++j;
+    }
+    g = 8 * g + j;
+  }
+  return g;
+}
+
 void TabularReplayConfig::Fields(FieldVisitor& v) {
   v.Field("per_step", per_step,
           {.help = "replayed updates after every environment step, each "
@@ -18,8 +90,8 @@ void TabularReplayConfig::Fields(FieldVisitor& v) {
            .max = 1000.0});
   v.Field("capacity", capacity,
           {.help = "transitions kept, shared by every task (a ring; 37 "
-                   "bytes each at d = 3, plus 16 bytes per slot rounded up "
-                   "to a power of two when prioritized)",
+                   "bytes each at d = 3, plus about 9 bytes per slot for the "
+                   "sum tree when prioritized)",
            .min = 1.0});
   v.Field("prioritized", prioritized,
           {.help = "sample in proportion to max(|δᵀw|, priority_floor) of "
@@ -41,7 +113,7 @@ TabularReplay::TabularReplay(const TabularReplayConfig& config,
       next_state_(config.capacity),
       terminated_(config.capacity),
       phi_(static_cast<size_t>(config.capacity) * feature_dim),
-      tree_(config.prioritized ? config.capacity : 1, /*track_min=*/false) {
+      tree_(config.prioritized ? config.capacity : 1) {
   DSF_CHECK_GE(config.capacity, 1);
   DSF_CHECK_GE(feature_dim, 1);
 }
@@ -86,9 +158,14 @@ double TabularReplay::BytesFor(const TabularReplayConfig& config,
   double bytes = c * (3 * sizeof(int32_t) + sizeof(uint8_t) +
                       feature_dim * sizeof(double));
   if (config.prioritized) {
-    double leaves = 1;
-    while (leaves < c) leaves *= 2;
-    bytes += 2.0 * leaves * sizeof(double);  // the sums only
+    // the levels of the wide sum tree, each rounded up to a multiple of 8
+    double n = c;
+    while (true) {
+      const double size = std::ceil(n / 8.0) * 8.0;
+      bytes += size * sizeof(double);
+      if (size == 8.0) break;
+      n = size / 8.0;
+    }
   }
   return bytes;
 }

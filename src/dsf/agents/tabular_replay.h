@@ -7,8 +7,8 @@
 // arrays allocated once (a ring of `capacity`); the buffer is the learner's,
 // shared by every task like the deep learners' (a transition does not
 // depend on w), and saved with the learner's state. Sampling is uniform
-// with replacement, or proportional to the stored priorities (a sum tree,
-// agents/replay_buffer.h's PriorityTree). Neither Add nor Sample allocates.
+// with replacement, or proportional to the stored priorities (a sum tree of
+// fan-out 8, WideSumTree). Neither Add nor Sample allocates.
 #ifndef DSF_AGENTS_TABULAR_REPLAY_H_
 #define DSF_AGENTS_TABULAR_REPLAY_H_
 
@@ -18,12 +18,47 @@
 #include <span>
 #include <vector>
 
-#include "dsf/agents/replay_buffer.h"
 #include "dsf/core/fields.h"
 #include "dsf/core/rng.h"
 #include "dsf/core/status.h"
 
 namespace dsf {
+
+// A sum tree of fan-out 8 over n leaves: level 0 holds the leaves, each
+// level above one sum per group of 8 nodes below, up to a top level of 8
+// nodes. A search reads one group of 8 adjacent doubles per level (7 levels
+// for a million leaves, against 20 for a binary tree), so a tree far larger
+// than the caches costs a few cache misses per draw. Every node is the sum
+// of its 8 children in index order, whether made by Set or Assign, so the
+// same leaves give the same tree bit for bit.
+class WideSumTree {
+ public:
+  // All leaves 0. REQUIRES: num_leaves >= 1.
+  explicit WideSumTree(int64_t num_leaves);
+
+  // Leaf i takes `value` and its ancestors are summed again.
+  // REQUIRES: 0 <= i < num_leaves; value >= 0 finite.
+  void Set(int64_t i, double value);
+  // Leaves 0..n-1 take `values`, the rest 0; REQUIRES: n <= num_leaves.
+  void Assign(std::span<const double> values);
+
+  double Leaf(int64_t i) const { return levels_[0][i]; }
+  std::span<const double> Leaves(int64_t n) const {
+    return std::span<const double>(levels_[0]).first(n);
+  }
+  double Sum() const { return sum_; }
+  // The leaf i whose prefix interval [Σ_{j<i} p_j, Σ_{j<=i} p_j) holds u,
+  // always a leaf with mass (rounding at the top end falls on the last
+  // one). REQUIRES: Sum() > 0; 0 <= u.
+  int64_t FindPrefixSum(double u) const;
+
+ private:
+  void SumUp(int64_t i);  // the ancestors of leaf i, then sum_
+
+  int64_t num_leaves_;
+  std::vector<std::vector<double>> levels_;  // each a multiple of 8 long
+  double sum_ = 0.0;                         // Σ of the top level
+};
 
 struct TabularReplayConfig {
   int per_step = 0;          // replayed updates after each step; 0 = none
@@ -77,7 +112,7 @@ class TabularReplay {
   std::vector<int32_t> state_, action_, next_state_;  // [C]
   std::vector<uint8_t> terminated_;                   // [C]
   std::vector<double> phi_;                           // [C*D]
-  PriorityTree tree_;                                 // prioritized only
+  WideSumTree tree_;                                  // prioritized only
   int64_t size_ = 0;
   int64_t next_ = 0;
 };

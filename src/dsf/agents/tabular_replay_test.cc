@@ -22,6 +22,66 @@ TabularReplayConfig Config(int64_t capacity, bool prioritized) {
   return c;
 }
 
+// Prefix search by hand over 20 leaves (three levels: 24, 8 and the top
+// 8): leaf i has mass i % 4 (so leaves 0, 4, 8, ... are empty), total
+// 5 · (0 + 1 + 2 + 3) = 30. The prefix intervals of the leaves with mass:
+// leaf 1 [0, 1), leaf 2 [1, 3), leaf 3 [3, 6), leaf 5 [6, 7), ..., leaf 15
+// [21, 24), leaf 17 [24, 25), leaf 18 [25, 27), leaf 19 [27, 30).
+TEST(WideSumTree, FindsThePrefixIntervalThatHoldsU) {
+  WideSumTree tree(20);
+  EXPECT_EQ(tree.Sum(), 0.0);
+  for (int i = 0; i < 20; ++i) tree.Set(i, i % 4);
+  EXPECT_EQ(tree.Sum(), 30.0);
+  EXPECT_EQ(tree.FindPrefixSum(0.0), 1);  // leaf 0 is empty
+  EXPECT_EQ(tree.FindPrefixSum(0.99), 1);
+  EXPECT_EQ(tree.FindPrefixSum(1.0), 2);
+  EXPECT_EQ(tree.FindPrefixSum(5.99), 3);
+  EXPECT_EQ(tree.FindPrefixSum(6.0), 5);  // past empty leaf 4
+  EXPECT_EQ(tree.FindPrefixSum(12.0), 9);  // [12, 13): leaf 9
+  EXPECT_EQ(tree.FindPrefixSum(23.99), 15);
+  EXPECT_EQ(tree.FindPrefixSum(24.0), 17);  // past empty leaf 16
+  EXPECT_EQ(tree.FindPrefixSum(27.0), 19);
+  // past the total (rounding): the last leaf with mass
+  EXPECT_EQ(tree.FindPrefixSum(30.0), 19);
+  EXPECT_EQ(tree.FindPrefixSum(99.0), 19);
+  tree.Set(19, 0.0);
+  EXPECT_EQ(tree.FindPrefixSum(99.0), 18);
+  // Assign gives the same sums as the Set calls, bit for bit
+  std::vector<double> leaves(20);
+  Rng rng(5);
+  WideSumTree set(20), assigned(20);
+  for (int i = 0; i < 20; ++i) {
+    leaves[i] = rng.Uniform();
+    set.Set(i, leaves[i]);
+  }
+  assigned.Assign(leaves);
+  EXPECT_EQ(set.Sum(), assigned.Sum());
+  for (double u = 0.0; u < 12.0; u += 0.37) {
+    EXPECT_EQ(set.FindPrefixSum(u), assigned.FindPrefixSum(u)) << u;
+  }
+}
+
+// A million leaves (the default capacity): 7 levels; draws land in each
+// leaf in proportion to its mass. Leaves 0..999,999 have mass 1 except
+// leaf 123,456 with 100,000: it takes 100,000 / 1,099,999 = 9.09% of the
+// draws; of 20,000 draws, 1818 ± 41 (binomial sd).
+TEST(WideSumTree, SamplesAMillionLeavesInProportion) {
+  const int64_t n = 1000000;
+  WideSumTree tree(n);
+  std::vector<double> leaves(n, 1.0);
+  leaves[123456] = 100000.0;
+  tree.Assign(leaves);
+  EXPECT_EQ(tree.Sum(), 1099999.0);
+  Rng rng(9);
+  int heavy = 0;
+  for (int k = 0; k < 20000; ++k) {
+    heavy += tree.FindPrefixSum(rng.Uniform() * tree.Sum()) == 123456;
+  }
+  EXPECT_NEAR(heavy, 20000 * 100000.0 / 1099999.0, 5 * 41);
+  EXPECT_EQ(tree.FindPrefixSum(0.0), 0);
+  EXPECT_EQ(tree.FindPrefixSum(1099999.0), n - 1);
+}
+
 TEST(TabularReplay, SamplesInProportionToTheFlooredPriorities) {
   TabularReplay replay(Config(8, true), 1);
   const std::vector<double> phi = {0.0};
