@@ -59,7 +59,7 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
 // (nn/native/mlp.h StackedMlp), restacked only when that set changes, a
 // member viewing parameters that change (the policy being learned) by its
 // own forward; the values are the per-policy path's to float rounding
-// (gpi_test.cc: 1e-5). Any other library is evaluated one policy at a
+// (batched_gpi_test.cc: 1e-5). Any other library is evaluated one policy at a
 // time.
 // A policy whose fractions vary (Policy::FractionsVary: the IQN acting view
 // at fresh samples, an FQF policy at its proposal for each state) is
