@@ -17,6 +17,7 @@
 #include "dsf/experiments/outputs.h"
 #include "dsf/experiments/plot_launcher.h"
 #include "dsf/experiments/run.h"
+#include "dsf/experiments/sweep/seed_comparison.h"
 #include "dsf/experiments/sweep/sweep.h"
 #include "dsf/experiments/transfer.h"
 #include "dsf/experiments/transfer_report.h"
@@ -150,7 +151,7 @@ int Sweep(const SweepCommand& command) {
     return kExitOk;
   }
   SweepOptions options;
-  options.jobs = command.jobs;
+  options.jobs = command.jobs > 0 ? command.jobs : plan->jobs;
   options.progress = command.progress;
   auto outcome = RunSweep(*plan, options);
   if (!outcome.ok()) return Fail(outcome.status().WithContext(command.path));
@@ -164,7 +165,15 @@ int Sweep(const SweepCommand& command) {
   auto table = SweepResultsTable(outcome->summary_csv, plan->grid);
   if (!table.ok()) return Fail(table.status());
   if (!table->empty()) std::cout << "\n" << *table;
+  if (!outcome->comparison_json.empty()) {
+    auto comparison = CompareSeeds(outcome->summary_csv, plan->grid);
+    if (!comparison.ok()) return Fail(comparison.status());
+    std::cout << "\n" << SeedComparisonText(*comparison);
+  }
   std::cout << "\n  summary    " << outcome->summary_csv << "\n";
+  if (!outcome->comparison_json.empty()) {
+    std::cout << "  seeds      " << outcome->comparison_json << "\n";
+  }
   if (!command.plot.empty()) {
     const int drawn = Plot({plan->dir}, command.plot, command.plot_kind, "");
     if (drawn != kExitOk) return drawn;

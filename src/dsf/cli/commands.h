@@ -48,7 +48,7 @@ int Plot(const std::vector<std::string>& dirs, const std::string& out,
 struct SweepCommand {
   std::string path;
   std::string out_dir;
-  int jobs = 1;
+  int jobs = 0;  // runs at a time; 0: the sweep file's jobs (default 1)
   ProgressStyle progress = ProgressStyle::kAuto;
   bool list = false;       // print the run names and exit
   std::string plot;        // figure to draw after the sweep ("" = none)

@@ -155,7 +155,7 @@ int Main(int argc, char** argv) {
       ->type_name("FILE.csv");
 
   std::string sweep_path, sweep_out, sweep_progress = "auto";
-  int sweep_jobs = 1;
+  int sweep_jobs = 0;  // 0: the sweep file's jobs
   bool sweep_list = false;
   CLI::App* sweep = app.add_subcommand(
       "sweep",
@@ -166,10 +166,11 @@ int Main(int argc, char** argv) {
       "output goes to <run dir>/console.log. Under `mpirun -np R` rank r "
       "takes runs r, r+R, ...; the sweep directory gets summary.csv");
   sweep->add_option("FILE", sweep_path, "Sweep file (TOML)")->required();
-  sweep->add_option("-j,--jobs", sweep_jobs, "Runs at a time (per MPI rank)")
+  sweep->add_option("-j,--jobs", sweep_jobs,
+                    "Runs at a time (per MPI rank); default: the sweep "
+                    "file's jobs, else 1")
       ->check(IntegerText<int>())
-      ->check(CLI::Range(1, std::numeric_limits<int>::max()))
-      ->capture_default_str();
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()));
   CLI::Option* sweep_out_option = sweep->add_option("-o,--out", sweep_out,
                     "Folder that holds the sweep directory (sets out_dir)");
   sweep

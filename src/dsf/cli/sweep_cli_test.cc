@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -15,6 +16,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "dsf/cli/binary_test.h"
 #include "dsf/experiments/outputs.h"
@@ -166,6 +169,73 @@ class SweepBinary : public BinaryTest {
     }
   }
 
+  // The summary over seeds that `dsf sweep` printed, and comparison.json
+  // beside summary.csv: every algorithm × iteration of summary.csv with
+  // its 2 seeds, and wcpi − sfols at each seed's last row of summary.csv,
+  // its 95% t interval with 1 dof (t = 12.71).
+  void ExpectSeedSummary(const std::string& out, const std::string& printed) {
+    EXPECT_TRUE(Contains(printed,
+                         "  over seeds: mean ± std (sample std, n − 1)"))
+        << printed;
+    EXPECT_TRUE(Contains(printed,
+                         "  algorithm  iteration  seeds  expected return"))
+        << printed;
+    EXPECT_TRUE(Contains(printed,
+                         "  wcpi − sfols at the final iteration, paired by "
+                         "seed (2 pairs: seeds 0, 1); 95% CI: Student t, 1 "
+                         "dof (t = 12.71)"))
+        << printed;
+    EXPECT_TRUE(Contains(printed, "    expected return  ")) << printed;
+    EXPECT_TRUE(Contains(printed, "    mean bias  ")) << printed;
+    EXPECT_TRUE(Contains(printed, "comparison.json")) << printed;
+
+    // each run's last row of summary.csv: expected return (column 4) and
+    // mean bias (column 6)
+    std::map<std::string, std::pair<double, double>> last;
+    std::istringstream lines(Csv(out));
+    std::string line;
+    std::getline(lines, line);
+    while (std::getline(lines, line)) {
+      std::vector<std::string> cells;
+      std::istringstream in(line);
+      for (std::string cell; std::getline(in, cell, ',');) {
+        cells.push_back(cell);
+      }
+      last[cells[0]] = {std::stod(cells[4]), std::stod(cells[6])};
+    }
+    const std::string json_text =
+        Text(dir_ + "/" + out + "/dst_tabular/comparison.json");
+    ASSERT_FALSE(json_text.empty());
+    const auto json = nlohmann::json::parse(json_text);
+    ASSERT_EQ(json["groups"].size(), 2u);
+    EXPECT_EQ(json["groups"][1]["keys"]["algorithm"], "wcpi");
+    EXPECT_EQ(json["groups"][0]["seeds"].size(), 2u);
+    ASSERT_EQ(json["differences"].size(), 2u);
+    for (int m = 0; m < 2; ++m) {
+      const auto& d = json["differences"][m];
+      EXPECT_EQ(d["metric"], m == 0 ? "expected_return" : "bias_mean");
+      EXPECT_EQ(d["difference"], "wcpi - sfols");
+      ASSERT_EQ(d["values"].size(), 2u);
+      for (int seed = 0; seed < 2; ++seed) {
+        const auto of = [&](int run) {
+          const auto& [ret, bias] = last[kRuns[run]];
+          return m == 0 ? ret : bias;
+        };
+        // kRuns: sfols seed 0, 1, then wcpi seed 0, 1
+        EXPECT_NEAR(d["values"][seed].get<double>(), of(2 + seed) - of(seed),
+                    1e-9)
+            << d;
+      }
+      // mean ± 12.7062 · |d0 − d1| / 2 (std |d0 − d1| / √2, over √2)
+      const double d0 = d["values"][0], d1 = d["values"][1];
+      const double half = 12.7062047 * std::fabs(d0 - d1) / 2.0;
+      EXPECT_NEAR(d["ci95"]["low"].get<double>(), (d0 + d1) / 2 - half, 1e-6);
+      EXPECT_NEAR(d["ci95"]["high"].get<double>(), (d0 + d1) / 2 + half,
+                  1e-6);
+      EXPECT_EQ(d["ci95"]["dof"], 1);
+    }
+  }
+
   // `dsf train` of the sweep's base with a tiny budget into the sweep
   // directory under `out`: a run directory of another config than the
   // sweep's (kRuns[0], or another with `sets`).
@@ -203,6 +273,7 @@ TEST_F(SweepBinary, FourRunSweepCompletesAndARerunStartsNothing) {
   EXPECT_TRUE(Contains(first.out, "4/4 done, ETA")) << first.out;
   EXPECT_TRUE(Contains(first.out, "0 finished before, 4 to run, 2 at a time"))
       << first.out;
+  ExpectSeedSummary("a", first.out);
 
   std::map<std::string, fs::file_time_type> times;
   for (const std::string& run : kRuns) times[run] = SummaryTime("a", run);

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 #include <utility>
 
@@ -24,7 +25,8 @@ namespace fs = std::filesystem;
 constexpr size_t kMaxRuns = 100000;
 
 // Keys of a sweep file that are not config keys.
-constexpr const char* kSweepKeys[] = {"base", "name", "out_dir", "grid"};
+constexpr const char* kSweepKeys[] = {"base", "name", "out_dir", "jobs",
+                                      "grid"};
 
 // "file:line:column: " for a node, or "file: " when it has no position.
 std::string Where(const std::string& path, const toml::node& node) {
@@ -265,6 +267,16 @@ StatusOr<SweepPlan> ParseSweep(std::string_view text, const std::string& path,
   DSF_RETURN_IF_ERROR(string_key("name", &plan.name));
   DSF_RETURN_IF_ERROR(string_key("out_dir", &sweep_out));
   if (!out_dir.empty()) sweep_out = out_dir;
+  if (const toml::node* jobs = root.get("jobs")) {
+    const std::optional<int64_t> n = jobs->value_exact<int64_t>();
+    if (!n || *n < 1 || *n > 4096) {
+      return Status::InvalidArgument(
+          Where(path, *jobs) +
+          "jobs must be an integer in [1, 4096] (runs at a time), e.g. "
+          "jobs = 2");
+    }
+    plan.jobs = static_cast<int>(*n);
+  }
   if (plan.name.empty() || SanitizeName(plan.name) != plan.name) {
     return Status::InvalidArgument(
         path + ": sweep name '" + plan.name +

@@ -7,6 +7,7 @@
 //   base = "../dst_sfols.toml"   # optional; relative to the sweep file
 //   name = "dst_tabular"         # optional; default: the file name's stem
 //   out_dir = "runs"             # optional; the sweep dir is out_dir/name
+//   jobs = 2                     # optional; runs at a time (`--jobs` wins)
 //   [train]                      # any other key: inline base keys, applied
 //   steps = 300                  #   after base (as `--set` would)
 //   [grid]                       # config key (dotted, as `--set` takes it)
@@ -26,6 +27,9 @@
 //   <dir>/<run>/               each run's directory, as `dsf train` writes it,
 //                              plus console.log (the child's stdout + stderr)
 //   <dir>/summary.csv          one row per finished run × iteration
+//   <dir>/comparison.json      where the grid has a seed key: the metrics
+//                              over seeds and the paired differences
+//                              between algorithms (seed_comparison.h)
 //
 // Running (RunSweep): every run whose summary.json is missing is started as
 // a child process `<binary> train <dir>/configs/<run>.toml --overwrite`, or
@@ -81,6 +85,7 @@ struct SweepPlan {
   std::string source;  // the sweep file
   std::string name;    // the sweep's name
   std::string dir;     // out_dir/name: configs/, run directories, summary.csv
+  int jobs = 1;        // the file's jobs: runs at a time without --jobs
   std::vector<SweepGridKey> grid;
   std::vector<SweepRun> runs;  // in expansion order
 };
@@ -136,6 +141,8 @@ struct SweepOutcome {
   std::vector<std::string> failed;  // this rank's failed runs
   int failed_all_ranks = 0;         // failures summed over every rank
   std::string summary_csv;          // path; written by rank 0 only
+  std::string comparison_json;      // path, where the grid has a seed key
+                                    // (seed_comparison.h); rank 0 only
 };
 
 // Runs what the plan still needs (the header's "Running"); the sweep dir
@@ -157,6 +164,10 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
 // metrics, its one bias in every bias column. Errors: an unreadable or
 // malformed metrics.csv.
 StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan);
+
+// One line of summary.csv split into its fields, undoing the quoting of
+// fields that hold a comma, a quote or a line break.
+std::vector<std::string> SplitCsvLine(const std::string& line);
 
 // The results table `dsf sweep` prints from the summary.csv that
 // SweepSummaryCsv wrote (TextTable): the grid keys' values, then

@@ -27,6 +27,7 @@
 #include "dsf/experiments/console.h"
 #include "dsf/experiments/outputs.h"
 #include "dsf/experiments/run_lock.h"
+#include "dsf/experiments/sweep/seed_comparison.h"
 #include "dsf/experiments/sweep/sweep.h"
 
 #ifdef DSF_HAVE_MPI
@@ -465,6 +466,14 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
     DSF_ASSIGN_OR_RETURN(const std::string csv, SweepSummaryCsv(plan));
     outcome.summary_csv = plan.dir + "/summary.csv";
     DSF_RETURN_IF_ERROR(WriteFileAtomic(outcome.summary_csv, csv));
+    // the numbers over seeds beside it (seed_comparison.h)
+    if (HasSeedKey(plan.grid)) {
+      DSF_ASSIGN_OR_RETURN(const SeedComparison comparison,
+                           CompareSeeds(outcome.summary_csv, plan.grid));
+      outcome.comparison_json = plan.dir + "/comparison.json";
+      DSF_RETURN_IF_ERROR(WriteFileAtomic(outcome.comparison_json,
+                                          SeedComparisonJson(comparison)));
+    }
   }
   console.Line("sweep " + plan.name + ": " + std::to_string(outcome.finished) +
                " finished now, " + std::to_string(outcome.skipped) +
@@ -517,9 +526,17 @@ StatusOr<Metrics> ReadMetrics(const std::string& path) {
   return metrics;
 }
 
-// One line of summary.csv split into its fields, undoing CsvField's
-// quoting.
-std::vector<std::string> CsvFields(const std::string& line) {
+// The MORL metrics of an outer-loop iteration (algorithms/morl_metrics.h,
+// outer_run.cc) and their summary.csv columns, in the same order.
+constexpr const char* kSummaryMorlKeys[] = {"eval/eum", "morl/hypervolume",
+                                            "morl/sparsity", "morl/igd",
+                                            "morl/max_utility_loss"};
+constexpr const char* kSummaryMorlColumns =
+    "eum,hypervolume,sparsity,igd,max_utility_loss";
+
+}  // namespace
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
   std::vector<std::string> fields(1);
   bool quoted = false;
   for (size_t i = 0; i < line.size(); ++i) {
@@ -539,16 +556,6 @@ std::vector<std::string> CsvFields(const std::string& line) {
   }
   return fields;
 }
-
-// The MORL metrics of an outer-loop iteration (algorithms/morl_metrics.h,
-// outer_run.cc) and their summary.csv columns, in the same order.
-constexpr const char* kSummaryMorlKeys[] = {"eval/eum", "morl/hypervolume",
-                                            "morl/sparsity", "morl/igd",
-                                            "morl/max_utility_loss"};
-constexpr const char* kSummaryMorlColumns =
-    "eum,hypervolume,sparsity,igd,max_utility_loss";
-
-}  // namespace
 
 StatusOr<std::string> SweepSummaryCsv(const SweepPlan& plan) {
   std::string csv = "run";
@@ -606,7 +613,7 @@ StatusOr<std::string> SweepResultsTable(const std::string& summary_csv,
   if (!std::getline(lines, line)) return std::string();
 
   // the columns shown, found by name in the header
-  const std::vector<std::string> header = CsvFields(line);
+  const std::vector<std::string> header = SplitCsvLine(line);
   std::vector<std::string> wanted;
   for (const SweepGridKey& k : grid) wanted.push_back(k.key);
   for (const char* k :
@@ -628,7 +635,7 @@ StatusOr<std::string> SweepResultsTable(const std::string& summary_csv,
 
   // one row per run × iteration, the three numbers shortened
   while (std::getline(lines, line)) {
-    const std::vector<std::string> f = CsvFields(line);
+    const std::vector<std::string> f = SplitCsvLine(line);
     std::vector<std::string> row;
     for (const int c : column) {
       row.push_back(c < static_cast<int>(f.size()) ? f[c] : "");

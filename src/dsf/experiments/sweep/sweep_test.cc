@@ -95,6 +95,22 @@ TEST(ParseSweep, SweepKeysAndOutOverrideNameTheDirectory) {
   EXPECT_EQ(moved->runs[0].config.out_dir, "/tmp/elsewhere/fig");
 }
 
+TEST(ParseSweep, JobsIsTheFilesRunsAtATime) {
+  const auto plan = ParseSweep(
+      std::string("jobs = 2\n") + kBase + "[grid]\nseed = [3]\n", "s.toml",
+      "");
+  ASSERT_TRUE(plan.ok()) << plan.status().message();
+  EXPECT_EQ(plan->jobs, 2);
+  const auto plain =
+      ParseSweep(std::string(kBase) + "[grid]\nseed = [3]\n", "s.toml", "");
+  ASSERT_TRUE(plain.ok()) << plain.status().message();
+  EXPECT_EQ(plain->jobs, 1);
+  for (const char* bad : {"jobs = 0\n", "jobs = \"2\"\n", "jobs = 1.5\n"}) {
+    ExpectError(std::string(bad) + kBase + "[grid]\nseed = [3]\n",
+                {"s.toml:1:8: jobs must be an integer in [1, 4096]"});
+  }
+}
+
 TEST(ParseSweep, QuotedAndNestedDottedGridKeysAreTheSameKey) {
   const std::string base =
       "env = \"deep_sea_treasure\"\nalgorithm = \"sfols\"\n"
