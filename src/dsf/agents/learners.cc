@@ -72,6 +72,14 @@ class Footprint {
         ReplayBuffer::BytesFor(r, spec_.obs_dim, spec_.feature_dim),
         Count(static_cast<double>(r.capacity)) + " transitions");
   }
+  // The native SF engine's cache of the GPI target's library values: A
+  // floats and a state byte per replay slot (nn/native/sf_engine.h).
+  void LibraryCache(const ReplayConfig& r) {
+    Add("GPI target cache",
+        double(r.capacity) * (spec_.num_actions * sizeof(float) + 1),
+        Count(static_cast<double>(r.capacity)) + " slots x (" +
+            Count(spec_.num_actions) + " floats + 1 byte)");
+  }
   LearnerFootprint Done() { return std::move(f_); }
 
  private:
@@ -226,6 +234,10 @@ const std::vector<LearnerEntry>& Registry() {
              }
              f.Networks(params, "ψ networks");
              f.Replay(c.sfdqn.train.replay);
+             if (c.sfdqn.engine == "native" &&
+                 c.sfdqn.train.target_action == "gpi") {
+               f.LibraryCache(c.sfdqn.train.replay);
+             }
            },
        .make =
            [](const LearnerConfig& c, const EnvSpec& spec, const TabularModel*,

@@ -230,6 +230,13 @@ TEST(EstimateLearnerFootprint, CountsReplayAndNetworksByHand) {
   c.sfdqn.train.replay.prioritized = true;
   EXPECT_EQ(EstimateLearnerFootprint(c, ContinuousSpec()).bytes,
             138960.0 + 69000.0 + 4.0 * 1024 * 8);
+  // the native engine with GPI targets: 9 floats and a byte per slot more
+  c.sfdqn.engine = "native";
+  c.sfdqn.train.target_action = "gpi";
+  const LearnerFootprint native = EstimateLearnerFootprint(c, ContinuousSpec());
+  EXPECT_EQ(native.bytes, 138960.0 + 69000.0 + 4.0 * 1024 * 8 + 1000.0 * 37);
+  EXPECT_NE(native.parts.find("GPI target cache"), std::string::npos)
+      << native.parts;
 }
 
 TEST(EstimateLearnerFootprint, CountsTablesByHand) {
