@@ -791,8 +791,16 @@ TEST_F(DsfdqnTest, ProposedFractionsResumeBitForBitWithAFinishedTask) {
 // dsf_nn_native_dsf_test; here the learner around it.
 
 // The acceptance test of the torch engine, on the native engine, with the
-// torch engine's bounds. Measured on train seed 0, OpenBLAS SkylakeX:
-// fixed ψ p95 0.023, ψ max 0.061, W1 p95 0.034, W1 max 0.067.
+// torch engine's bounds. Measured over train seeds 0, 1, 2
+// (DSF_TEST_SEED_OFFSET) × OpenBLAS kernels Haswell, SkylakeX and Zen
+// (OPENBLAS_CORETYPE; Haswell and Zen bit for bit) on a SkylakeX Xeon, whose
+// native loops run their AVX-512 clone, min-max over the 9 runs:
+//             ψ p95          ψ max          W1 p95         W1 max
+//   fixed     0.022-0.027    0.037-0.062    0.030-0.034    0.047-0.066
+//   sampled   0.026-0.031    0.039-0.048    0.032-0.036    0.049-0.057
+// (mean ψ error 1.0-1.2%, mean W1 1.9-2.2%), as the torch engine's
+// spread; the bounds are 1.45× (ψ p95), 1.39× (W1 p95) and 1.29× (max)
+// the worst of them.
 TEST_F(DsfdqnTest, NativeFixedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
   ExpectLearnsTheDistributions("fixed", "native");
 }
@@ -803,6 +811,9 @@ TEST_F(DsfdqnTest,
 }
 
 // The transfer test on the native engine, with the torch engine's bound.
+// Measured over train seeds 0, 1, 2 × OPENBLAS_CORETYPE Haswell, SkylakeX,
+// Zen: w' error / ψ range 0.135-0.245 with "both", 2.12-2.55 with
+// "projected", a ratio of 8.6-18.8, so the bound 4 leaves a factor 2.1.
 TEST_F(DsfdqnTest, NativeProjectedLossAloneDoesNotTransferToAnOrthogonalTask) {
   ExpectProjectedLossAloneDoesNotTransfer("native", 4.0);
 }
