@@ -126,8 +126,7 @@ struct Comparison {
 
 // Rounds of a chunk of torch updates, a chunk of native ones and one 1024³
 // sgemm, interleaved; the fastest of each over the rounds.
-Comparison Compare(const Size& size, const std::string& fractions,
-                   int rounds) {
+Comparison Compare(const Size& size, const std::string& fractions, int rounds) {
   bench::SetBenchThreads();
   const auto risk = MakeRiskOperator("neutral").value();
   Side torch_side(size, fractions, "torch", *risk);
@@ -169,8 +168,8 @@ int main(int argc, char** argv) {
               "size", "fracs", "B", "H", "N", "torch", "native", "native/",
               "torch", "native", "sgemm", "torch", "native");
   std::printf("  %-6s %-8s %4s %4s %3s %9s %9s %8s %8s %8s %8s %8s %8s\n", "",
-              "", "", "", "", "us", "us", "torch", "GFLOP/s", "GFLOP/s",
-              "peak", "of peak", "of peak");
+              "", "", "", "", "us", "us", "torch", "GFLOP/s", "GFLOP/s", "peak",
+              "of peak", "of peak");
   struct Row {
     const dsf::Size* size;
     const char* fractions;

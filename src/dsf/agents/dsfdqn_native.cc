@@ -87,8 +87,8 @@ void DsfdqnLearner::NativeUpdate(Rng& rng) {
       config_.train.target_action == "gpi"
           ? std::span<const std::span<const float>>(native_library_)
           : std::span<const std::span<const float>>();
-  last_loss_ = native_->Update(batch, w_float_, library, rng,
-                               native_sample_loss_);
+  last_loss_ =
+      native_->Update(batch, w_float_, library, rng, native_sample_loss_);
   updates_ = native_->updates();
   if (replay_.prioritized()) {
     replay_.UpdatePriorities(std::span(batch_.indices).first(b),
@@ -230,7 +230,8 @@ Status DsfdqnLearner::NativeRestoreState(std::istream& in) {
   native_finished_ = std::move(nets);
   finished_w_ = std::move(ws);
   native_library_.clear();
-  for (const auto& params : native_finished_) native_library_.push_back(*params);
+  for (const auto& params : native_finished_)
+    native_library_.push_back(*params);
   native_current_.reset();
   native_acting_.reset();
   in_task_ = false;

@@ -10,9 +10,8 @@
 #include <vector>
 
 #include "dsf/agents/dsfdqn.h"
-#include "dsf/risk/risk_operator.h"
-
 #include "dsf/core/allocation_counter_test_util.h"
+#include "dsf/risk/risk_operator.h"
 
 namespace dsf {
 namespace {

@@ -15,9 +15,8 @@ DsfRiskValues::DsfRiskValues(const DsfShape& shape, const BinWeightCache& risk,
   DSF_CHECK_GE(k_, 1);
   const std::span<const double> c = risk.weights();
   uniform_ = risk.op().IsLinear() &&
-             std::all_of(c.begin(), c.end(), [&](double x) {
-               return std::abs(x - c[0]) <= 1e-12;
-             });
+             std::all_of(c.begin(), c.end(),
+                         [&](double x) { return std::abs(x - c[0]) <= 1e-12; });
   weights_.assign(c.begin(), c.end());
   const int h = shape.hidden, a = shape.actions;
   mean_h_.resize(size_t{1} * max_states * h);
@@ -139,8 +138,9 @@ DsfEngine::DsfEngine(const DsfEngineSettings& settings,
       grad_(shape_.NumParams()),
       adam_(shape_.NumParams()),
       train_acts_(shape_, settings.batch_size * settings.num_quantiles),
-      side_acts_(shape_, settings.batch_size * std::max(settings.eval_quantiles,
-                                                        settings.target_quantiles)),
+      side_acts_(shape_,
+                 settings.batch_size * std::max(settings.eval_quantiles,
+                                                settings.target_quantiles)),
       backward_(shape_, settings.batch_size,
                 settings.batch_size * settings.num_quantiles),
       risk_values_(shape_, eval_risk, settings.batch_size) {
@@ -203,12 +203,14 @@ DsfEngine::DsfEngine(const DsfEngineSettings& settings,
 }
 
 FractionProposal& DsfEngine::proposal() {
-  DSF_CHECK_MSG(proposal_ != nullptr, "the engine's fractions are not proposed");
+  DSF_CHECK_MSG(proposal_ != nullptr,
+                "the engine's fractions are not proposed");
   return *proposal_;
 }
 
 const FractionProposal& DsfEngine::proposal() const {
-  DSF_CHECK_MSG(proposal_ != nullptr, "the engine's fractions are not proposed");
+  DSF_CHECK_MSG(proposal_ != nullptr,
+                "the engine's fractions are not proposed");
   return *proposal_;
 }
 
@@ -231,8 +233,8 @@ double DsfEngine::Update(
     std::span<const std::span<const float>> library, Rng& rng,
     std::span<float> sample_loss,
     std::span<const std::span<const float>> library_proposals) {
-  const double loss = ComputeGradient(batch, w, library, rng, sample_loss,
-                                      library_proposals);
+  const double loss =
+      ComputeGradient(batch, w, library, rng, sample_loss, library_proposals);
   Step();
   return loss;
 }
@@ -272,7 +274,8 @@ void DsfEngine::ValuesAt(std::span<const float> params, const float* e,
       // z [N] = Σ_i w_i sort_k(D_k,i)
       std::fill(z_.begin(), z_.end(), 0.0f);
       for (int i = 0; i < d; ++i) {
-        for (int q = 0; q < n; ++q) column_[q] = qr[int64_t{q} * out + act * d + i];
+        for (int q = 0; q < n; ++q)
+          column_[q] = qr[int64_t{q} * out + act * d + i];
         std::sort(column_.begin(), column_.end());
         for (int q = 0; q < n; ++q) z_[q] += w[i] * column_[q];
       }
@@ -313,7 +316,8 @@ double DsfEngine::ComputeGradient(
   if (proposed) {
     DSF_CHECK_EQ(library_proposals.size(), library.size());
     for (const std::span<const float> p : library_proposals) {
-      DSF_CHECK_EQ(static_cast<int64_t>(p.size()), proposal_->shape().NumParams());
+      DSF_CHECK_EQ(static_cast<int64_t>(p.size()),
+                   proposal_->shape().NumParams());
     }
   }
 
@@ -322,14 +326,14 @@ double DsfEngine::ComputeGradient(
   std::memcpy(x2_.data() + int64_t{b} * o, batch.next_obs.data(),
               sizeof(float) * b * o);
   DsfTorso(shape_, online_, x2_.data(), 2 * b, e2_.data());
-  const float* e_s = e2_.data();                        // [B, H]
-  const float* e_next = e2_.data() + int64_t{b} * h;    // [B, H]
+  const float* e_s = e2_.data();                      // [B, H]
+  const float* e_next = e2_.data() + int64_t{b} * h;  // [B, H]
 
   // D_τ̂(s, a) [B, N, D] at the training fractions (Appendix F.2).
   if (proposed) {
     // the online proposal for s, read from the torso embedding (detached)
-    const ProposalOutput& train = proposal_->Forward(
-        std::span<const float>(e_s, size_t{1} * b * h));
+    const ProposalOutput& train =
+        proposal_->Forward(std::span<const float>(e_s, size_t{1} * b * h));
     std::ranges::copy(train.tau_hat(), tau_hat_.begin());
   } else if (settings_.sampled) {
     FillUniform(rng, tau_hat_);
@@ -390,7 +394,8 @@ double DsfEngine::ComputeGradient(
     const float* phi = batch.phi.data() + int64_t{r} * d;
     for (int j = 0; j < m; ++j) {
       const int64_t off = (int64_t{r} * m + j) * d;
-      for (int i = 0; i < d; ++i) y_[off + i] = phi[i] + discount * next_q_[off + i];
+      for (int i = 0; i < d; ++i)
+        y_[off + i] = phi[i] + discount * next_q_[off + i];
     }
   }
 

@@ -48,30 +48,30 @@ namespace dsf::native {
 
 // Everything one DSFDQN update needs to know (DsfdqnConfig and EnvSpec).
 struct DsfEngineSettings {
-  int obs_dim = 1;           // O
-  int num_actions = 1;       // A
-  int feature_dim = 1;       // D
-  int hidden = 256;          // H
-  int num_cosines = 64;      // C
-  int batch_size = 256;      // B
-  int num_quantiles = 32;    // N, training fractions per sample
-  int target_quantiles = 32; // M, target fractions per sample
-  int eval_quantiles = 32;   // K, midpoints of the target action's values
-  bool sampled = true;       // τ̂, τ' ~ U(0,1) (IQN); false: midpoints
-  bool proposed = false;     // FQF (overrides sampled); M = K = N
-  int proposal_hidden = 128;      // its two hidden layers
-  double proposal_lr = 1e-5;      // its own Adam step size
-  double entropy_coef = 0.0;      // the entropy bonus's weight
+  int obs_dim = 1;            // O
+  int num_actions = 1;        // A
+  int feature_dim = 1;        // D
+  int hidden = 256;           // H
+  int num_cosines = 64;       // C
+  int batch_size = 256;       // B
+  int num_quantiles = 32;     // N, training fractions per sample
+  int target_quantiles = 32;  // M, target fractions per sample
+  int eval_quantiles = 32;    // K, midpoints of the target action's values
+  bool sampled = true;        // τ̂, τ' ~ U(0,1) (IQN); false: midpoints
+  bool proposed = false;      // FQF (overrides sampled); M = K = N
+  int proposal_hidden = 128;  // its two hidden layers
+  double proposal_lr = 1e-5;  // its own Adam step size
+  double entropy_coef = 0.0;  // the entropy bonus's weight
   DsfTdLossKind loss = DsfTdLossKind::kBoth;
-  double kappa = 1.0;        // Huber threshold κ; 0 = pinball loss
+  double kappa = 1.0;  // Huber threshold κ; 0 = pinball loss
   double gamma = 0.9;
-  double lr = 1e-3;          // Adam step size at the start of the schedule
-  double lr_end = 1e-4;      // after lr_decay_updates updates
+  double lr = 1e-3;              // Adam step size at the start of the schedule
+  double lr_end = 1e-4;          // after lr_decay_updates updates
   int64_t lr_decay_updates = 0;  // linear decay length; 0 = constant lr
   double grad_clip = 0.0;        // largest global L2 norm; 0 = none
   bool polyak = false;           // Polyak target averaging, else hard copies
   double polyak_rate = 0.005;
-  int64_t target_every = 500;    // hard: updates between target copies
+  int64_t target_every = 500;  // hard: updates between target copies
   AdamSettings adam;
 };
 
@@ -121,8 +121,7 @@ class DsfEngine {
   // Allocates everything. REQUIRES: every size >= 1, gamma in [0, 1],
   // kappa >= 0, target_every >= 1, eval_risk.size() == eval_quantiles (the
   // operator at the K midpoints); eval_risk outlives the engine.
-  DsfEngine(const DsfEngineSettings& settings,
-            const BinWeightCache& eval_risk);
+  DsfEngine(const DsfEngineSettings& settings, const BinWeightCache& eval_risk);
 
   // A fresh task: online parameters drawn from rng (InitDsfNet), the target
   // a copy, a fresh Adam, no updates; proposed: then a fresh proposal from
@@ -195,41 +194,41 @@ class DsfEngine {
   AdamState adam_;
   int64_t updates_ = 0;
 
-  std::vector<float> x2_;        // [2B, O] s then s'
-  std::vector<float> e2_;        // [2B, H] online torso of s, s'
-  std::vector<float> e_side_;    // [B, H] library and target torsos of s'
-  DsfActivations train_acts_;    // B·N rows at τ̂
-  DsfActivations side_acts_;     // B·max(K, M) rows
+  std::vector<float> x2_;      // [2B, O] s then s'
+  std::vector<float> e2_;      // [2B, H] online torso of s, s'
+  std::vector<float> e_side_;  // [B, H] library and target torsos of s'
+  DsfActivations train_acts_;  // B·N rows at τ̂
+  DsfActivations side_acts_;   // B·max(K, M) rows
   DsfBackwardScratch backward_;
   DsfRiskValues risk_values_;
-  std::vector<float> eval_tau_;  // [B·K] midpoints
-  std::vector<float> tau_hat_;   // [B·N]
-  std::vector<float> target_tau_;  // [B·M]
-  std::vector<float> mass_;      // [B·M] 1/M
-  std::vector<float> values_;    // [B, A]
-  std::vector<float> values_other_;  // [B, A]
+  std::vector<float> eval_tau_;       // [B·K] midpoints
+  std::vector<float> tau_hat_;        // [B·N]
+  std::vector<float> target_tau_;     // [B·M]
+  std::vector<float> mass_;           // [B·M] 1/M
+  std::vector<float> values_;         // [B, A]
+  std::vector<float> values_other_;   // [B, A]
   std::vector<int64_t> next_action_;  // [B]
-  std::vector<float> next_q_;    // [B·M·D]
-  std::vector<float> y_;         // [B·M·D]
-  std::vector<float> pred_;      // [B·N·D]
-  std::vector<float> g_;         // [B·N·D]
+  std::vector<float> next_q_;         // [B·M·D]
+  std::vector<float> y_;              // [B·M·D]
+  std::vector<float> pred_;           // [B·N·D]
+  std::vector<float> g_;              // [B·N·D]
   std::vector<float> loss_scratch_;
   // proposed only
   std::unique_ptr<FractionProposal> proposal_;
   std::unique_ptr<ProposalOutput> next_out_;  // the online proposal for s'
   std::unique_ptr<ProposalOutput> side_out_;  // a finished one's for s'
-  std::vector<float> q_all_;       // [B·N, A·D]
-  std::vector<double> edges64_;    // [N+1]
-  std::vector<double> mids64_;     // [N]
-  std::vector<double> c64_;        // [N]
-  std::vector<float> c_;           // [N]
-  std::vector<float> column_;      // [N]
-  std::vector<float> z_;           // [N]
-  std::vector<double> z64_;        // [N]
-  std::vector<float> edge_q_;      // [B·(N−1)·D]
-  std::vector<float> z_edges_;     // [B·(N−1)]
-  std::vector<float> z_hat_;       // [B·N]
-  std::vector<float> d_interior_;  // [B·(N−1)]
+  std::vector<float> q_all_;                  // [B·N, A·D]
+  std::vector<double> edges64_;               // [N+1]
+  std::vector<double> mids64_;                // [N]
+  std::vector<double> c64_;                   // [N]
+  std::vector<float> c_;                      // [N]
+  std::vector<float> column_;                 // [N]
+  std::vector<float> z_;                      // [N]
+  std::vector<double> z64_;                   // [N]
+  std::vector<float> edge_q_;                 // [B·(N−1)·D]
+  std::vector<float> z_edges_;                // [B·(N−1)]
+  std::vector<float> z_hat_;                  // [B·N]
+  std::vector<float> d_interior_;             // [B·(N−1)]
 };
 
 }  // namespace dsf::native

@@ -9,11 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "dsf/core/allocation_counter_test_util.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/nn/native/dsf_engine.h"
 #include "dsf/risk/risk_operator.h"
-
-#include "dsf/core/allocation_counter_test_util.h"
 
 namespace dsf::native {
 namespace {
@@ -117,20 +116,17 @@ TEST(DsfEngineHotPath, SortedRiskValuesOfCvarAndMeanVarianceAllocateNothing) {
                                   .library_size = 2},
                                  20),
             0);
-  EXPECT_EQ(AllocationsOfUpdates({.risk = "mean_variance(0.1)",
-                                  .library_size = 2},
-                                 20),
+  EXPECT_EQ(AllocationsOfUpdates(
+                {.risk = "mean_variance(0.1)", .library_size = 2}, 20),
             0);
 }
 
 TEST(DsfEngineHotPath, ProposedWithFinishedProposalsAllocatesNothing) {
-  EXPECT_EQ(AllocationsOfUpdates({.proposed = true, .library_size = 2}, 20),
-            0);
-  EXPECT_EQ(AllocationsOfUpdates({.proposed = true,
-                                  .risk = "cvar(0.25)",
-                                  .library_size = 1},
-                                 20),
-            0);
+  EXPECT_EQ(AllocationsOfUpdates({.proposed = true, .library_size = 2}, 20), 0);
+  EXPECT_EQ(
+      AllocationsOfUpdates(
+          {.proposed = true, .risk = "cvar(0.25)", .library_size = 1}, 20),
+      0);
 }
 
 }  // namespace

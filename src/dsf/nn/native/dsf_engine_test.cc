@@ -28,8 +28,8 @@ using testing::TorchDsfNetwork;
 using testing::View;
 
 // D = 6 for the head's four-row and one-row tails (kernels.h).
-constexpr int kB = 16, kO = 6, kA = 5, kD = 6, kH = 16, kC = 8, kN = 5,
-              kM = 7, kK = 4;
+constexpr int kB = 16, kO = 6, kA = 5, kD = 6, kH = 16, kC = 8, kN = 5, kM = 7,
+              kK = 4;
 
 DsfEngineSettings Settings(bool sampled, DsfTdLossKind loss) {
   DsfEngineSettings s;
@@ -114,9 +114,8 @@ torch::Tensor Uniform(Rng& rng, int rows, int n) {
 // gradients.
 TorchResult TorchUpdate(DsfNetwork& online, DsfNetwork& target,
                         std::vector<DsfNetwork>& library, const Batch& batch,
-                        const std::vector<float>& w,
-                        const DsfEngineSettings& s, const BinWeightCache& risk,
-                        Rng& rng) {
+                        const std::vector<float>& w, const DsfEngineSettings& s,
+                        const BinWeightCache& risk, Rng& rng) {
   const torch::Tensor obs = View(batch.obs, {kB, kO});
   const torch::Tensor next_obs = View(batch.next_obs, {kB, kO});
   const torch::Tensor phi = View(batch.phi, {kB, kD});
@@ -171,15 +170,15 @@ class DsfEngineTest : public ::testing::Test {
 // bin weights: the scalarized-head shortcut), CVaR (sorted quantiles,
 // linear) and mean-variance (not linear) operators.
 TEST_F(DsfEngineTest, GradientEqualsLibtorchAutograd) {
-  for (const char* risk_name : {"neutral", "cvar(0.25)", "mean_variance(0.1)"}) {
+  for (const char* risk_name :
+       {"neutral", "cvar(0.25)", "mean_variance(0.1)"}) {
     const std::unique_ptr<RiskOperator> risk =
         MakeRiskOperator(risk_name).value();
     const Fractions eval = FixedFractions(kK);
     const BinWeightCache cache(*risk, eval.tau, eval.tau_hat);
     for (bool sampled : {false, true}) {
-      for (DsfTdLossKind loss :
-           {DsfTdLossKind::kBoth, DsfTdLossKind::kMarginal,
-            DsfTdLossKind::kProjected}) {
+      for (DsfTdLossKind loss : {DsfTdLossKind::kBoth, DsfTdLossKind::kMarginal,
+                                 DsfTdLossKind::kProjected}) {
         for (int library_size : {0, 2}) {
           SCOPED_TRACE(::testing::Message()
                        << risk_name << (sampled ? ", sampled" : ", fixed")
@@ -208,9 +207,8 @@ TEST_F(DsfEngineTest, GradientEqualsLibtorchAutograd) {
           }
           Rng native_rng(77), torch_rng(77);
           std::vector<float> sample_loss(kB);
-          const double l =
-              engine.ComputeGradient(batch.View(), w, library, native_rng,
-                                     sample_loss);
+          const double l = engine.ComputeGradient(batch.View(), w, library,
+                                                  native_rng, sample_loss);
           const TorchResult ref =
               TorchUpdate(online, target, torch_library, batch, w, settings,
                           cache, torch_rng);
@@ -245,8 +243,9 @@ TEST_F(DsfEngineTest, GradientEqualsLibtorchAutograd) {
 FractionProposalNet TorchProposal(const ProposalShape& shape,
                                   std::span<const float> params) {
   FractionProposalNet net(
-      shape.embedding, FractionProposalConfig{.hidden = shape.hidden,
-                                              .num_fractions = shape.fractions});
+      shape.embedding,
+      FractionProposalConfig{.hidden = shape.hidden,
+                             .num_fractions = shape.fractions});
   torch::NoGradGuard no_grad;
   int64_t offset = 0;
   for (torch::Tensor& p : net->parameters()) {
@@ -289,14 +288,14 @@ TorchResult TorchProposedUpdate(DsfNetwork& online, DsfNetwork& target,
     torch::NoGradGuard no_grad;
     const torch::Tensor next_e = online->Embed(next_obs);
     const ProposedFractions next = proposal->forward(next_e);
-    torch::Tensor values = RiskValuesAt(
-        online->Quantiles(next_e, next.tau_hat), next.tau, wt, risk);
+    torch::Tensor values = RiskValuesAt(online->Quantiles(next_e, next.tau_hat),
+                                        next.tau, wt, risk);
     for (size_t i = 0; i < library.size(); ++i) {
       const torch::Tensor ei = library[i]->Embed(next_obs);
       const ProposedFractions fi = proposals[i]->forward(ei);
       values = torch::maximum(
-          values,
-          RiskValuesAt(library[i]->Quantiles(ei, fi.tau_hat), fi.tau, wt, risk));
+          values, RiskValuesAt(library[i]->Quantiles(ei, fi.tau_hat), fi.tau,
+                               wt, risk));
     }
     out.next_action = values.argmax(1);
     out.target_tau = next.tau_hat;
@@ -323,7 +322,8 @@ TorchResult TorchProposedUpdate(DsfNetwork& online, DsfNetwork& target,
   const torch::Tensor objective =
       out.loss + FractionLoss(proposed.tau, z_edges, z_hat, proposed.entropy,
                               s.entropy_coef);
-  for (torch::Tensor& p : online->parameters()) p.mutable_grad() = torch::Tensor();
+  for (torch::Tensor& p : online->parameters())
+    p.mutable_grad() = torch::Tensor();
   for (torch::Tensor& p : proposal->parameters()) {
     p.mutable_grad() = torch::Tensor();
   }
@@ -338,7 +338,8 @@ TorchResult TorchProposedUpdate(DsfNetwork& online, DsfNetwork& target,
 // without the entropy bonus.
 TEST_F(DsfEngineTest, ProposedGradientEqualsLibtorchAutograd) {
   constexpr int kP = 8;  // proposal hidden width
-  for (const char* risk_name : {"neutral", "cvar(0.25)", "mean_variance(0.1)"}) {
+  for (const char* risk_name :
+       {"neutral", "cvar(0.25)", "mean_variance(0.1)"}) {
     const std::unique_ptr<RiskOperator> risk =
         MakeRiskOperator(risk_name).value();
     const Fractions eval = FixedFractions(kN);
@@ -347,8 +348,8 @@ TEST_F(DsfEngineTest, ProposedGradientEqualsLibtorchAutograd) {
                                DsfTdLossKind::kProjected}) {
       for (int library_size : {0, 2}) {
         SCOPED_TRACE(::testing::Message()
-                     << risk_name << ", loss " << static_cast<int>(loss)
-                     << ", " << library_size << " library networks");
+                     << risk_name << ", loss " << static_cast<int>(loss) << ", "
+                     << library_size << " library networks");
         DsfEngineSettings settings = Settings(false, loss);
         settings.proposed = true;
         settings.target_quantiles = settings.eval_quantiles = kN;
@@ -400,8 +401,7 @@ TEST_F(DsfEngineTest, ProposedGradientEqualsLibtorchAutograd) {
         testing::ExpectCloseAbsolute("target tau [B, M]", engine.target_tau(),
                                      ref.target_tau, 1e-6);
         for (int r = 0; r < kB; ++r) {
-          EXPECT_EQ(engine.next_action()[r],
-                    ref.next_action[r].item<int64_t>())
+          EXPECT_EQ(engine.next_action()[r], ref.next_action[r].item<int64_t>())
               << "a' of sample " << r;
         }
         ExpectCloseRelative("target [B, M, D]", engine.td_target(), ref.target,
@@ -438,7 +438,8 @@ TEST_F(DsfEngineTest, StepsEqualLibtorchOptimizerSteps) {
     int64_t lr_decay_updates;
     bool polyak;
   };
-  const std::unique_ptr<RiskOperator> risk = MakeRiskOperator("neutral").value();
+  const std::unique_ptr<RiskOperator> risk =
+      MakeRiskOperator("neutral").value();
   const Fractions eval = FixedFractions(kK);
   const BinWeightCache cache(*risk, eval.tau, eval.tau_hat);
   for (const Case& c : {Case{"hard copies every 2", 0.0, 0, false},
@@ -510,7 +511,8 @@ TEST_F(DsfEngineTest, StepsEqualLibtorchOptimizerSteps) {
 }
 
 TEST_F(DsfEngineTest, ResetStartsATaskFromTheRng) {
-  const std::unique_ptr<RiskOperator> risk = MakeRiskOperator("neutral").value();
+  const std::unique_ptr<RiskOperator> risk =
+      MakeRiskOperator("neutral").value();
   const Fractions eval = FixedFractions(kK);
   const BinWeightCache cache(*risk, eval.tau, eval.tau_hat);
   const DsfEngineSettings s = Settings(false, DsfTdLossKind::kBoth);

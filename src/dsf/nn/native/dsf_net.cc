@@ -19,27 +19,28 @@ namespace {
 DSF_NATIVE_INLINE float CosOfFloat(float x) {
   const double xd = x;
   // k = round(x · 2/π), by adding and subtracting 1.5 · 2^52 (|x| < 2^30)
-  const double k = (xd * 0.63661977236758134308 + 6755399441055744.0) -
-                   6755399441055744.0;
+  const double k =
+      (xd * 0.63661977236758134308 + 6755399441055744.0) - 6755399441055744.0;
   // π/2 in two parts: k·hi is exact for |k| < 2^20
   const double r = (xd - k * 1.5707963267341256) - k * 6.0771005065061922e-11;
   const double r2 = r * r;
   const double sin_r =
-      r + r * r2 *
-              (-1.0 / 6.0 +
-               r2 * (1.0 / 120.0 +
-                     r2 * (-1.0 / 5040.0 +
-                           r2 * (1.0 / 362880.0 +
-                                 r2 * (-1.0 / 39916800.0 +
-                                       r2 * (1.0 / 6227020800.0))))));
+      r +
+      r * r2 *
+          (-1.0 / 6.0 +
+           r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 +
+                                     r2 * (1.0 / 362880.0 +
+                                           r2 * (-1.0 / 39916800.0 +
+                                                 r2 * (1.0 / 6227020800.0))))));
   const double cos_r =
-      1.0 + r2 * (-0.5 +
-                  r2 * (1.0 / 24.0 +
-                        r2 * (-1.0 / 720.0 +
-                              r2 * (1.0 / 40320.0 +
-                                    r2 * (-1.0 / 3628800.0 +
-                                          r2 * (1.0 / 479001600.0 +
-                                                r2 * (-1.0 / 87178291200.0)))))));
+      1.0 +
+      r2 * (-0.5 +
+            r2 * (1.0 / 24.0 +
+                  r2 * (-1.0 / 720.0 +
+                        r2 * (1.0 / 40320.0 +
+                              r2 * (-1.0 / 3628800.0 +
+                                    r2 * (1.0 / 479001600.0 +
+                                          r2 * (-1.0 / 87178291200.0)))))));
   // the quadrant k mod 4: cos r, −sin r, −cos r, sin r
   // (arithmetic selects: the compiler keeps branches out of a vector loop)
   const int quadrant = static_cast<int>(k) & 3;
@@ -209,9 +210,9 @@ void DsfHeadTaken(const DsfShape& shape, std::span<const float> params,
   const float* weight = params.data() + shape.WeightOffset(o);  // [A·D, H]
   const float* bias = params.data() + shape.BiasOffset(o);      // [A·D]
   for (int s = 0; s < states; ++s) {
-    DSF_CHECK_MSG(action[s] >= 0 && action[s] < shape.actions,
-                  "action " << action[s] << " outside [0, " << shape.actions
-                            << ")");
+    DSF_CHECK_MSG(
+        action[s] >= 0 && action[s] < shape.actions,
+        "action " << action[s] << " outside [0, " << shape.actions << ")");
     const int64_t row0 = action[s] * d;
     for (int k = 0; k < n; ++k) {
       const int64_t r = int64_t{s} * n + k;

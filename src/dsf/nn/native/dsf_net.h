@@ -23,11 +23,11 @@
 namespace dsf::native {
 
 struct DsfShape {
-  int obs = 1;          // O
-  int actions = 1;      // A
-  int features = 1;     // D
-  int hidden = 1;       // H, torso, τ-embedding and hidden layer width
-  int cosines = 64;     // C, cos(π i τ) for i = 1..C
+  int obs = 1;       // O
+  int actions = 1;   // A
+  int features = 1;  // D
+  int hidden = 1;    // H, torso, τ-embedding and hidden layer width
+  int cosines = 64;  // C, cos(π i τ) for i = 1..C
   bool operator==(const DsfShape&) const = default;
 
   int out() const { return actions * features; }
@@ -58,13 +58,13 @@ class DsfActivations {
  public:
   DsfActivations(const DsfShape& shape, int max_rows);
   int max_rows() const { return max_rows_; }
-  float* cos() { return cos_.data(); }            // [R, C]
+  float* cos() { return cos_.data(); }  // [R, C]
   const float* cos() const { return cos_.data(); }
-  float* embedding() { return c_.data(); }        // [R, H]
+  float* embedding() { return c_.data(); }  // [R, H]
   const float* embedding() const { return c_.data(); }
-  float* product() { return x_.data(); }          // [R, H]
+  float* product() { return x_.data(); }  // [R, H]
   const float* product() const { return x_.data(); }
-  float* features() { return h_.data(); }         // [R, H]
+  float* features() { return h_.data(); }  // [R, H]
   const float* features() const { return h_.data(); }
 
  private:

@@ -27,8 +27,8 @@ using testing::View;
 constexpr int kB = 8, kO = 6, kA = 5, kD = 6, kH = 16, kC = 8, kN = 5, kM = 7;
 
 DsfShape Shape() {
-  return {.obs = kO, .actions = kA, .features = kD, .hidden = kH,
-          .cosines = kC};
+  return {
+      .obs = kO, .actions = kA, .features = kD, .hidden = kH, .cosines = kC};
 }
 
 class DsfNetTest : public ::testing::Test {
@@ -152,12 +152,11 @@ TEST_P(DsfNetLossTest, GradientsMatchAutograd) {
   std::vector<float> pred(kB * kN * kD);
   DsfHeadTaken(shape, params, acts.features(), kB, kN, action.data(),
                pred.data());
-  const DsfTdLossShape ls{.batch = kB, .fractions = kN, .targets = kM,
-                          .features = kD};
-  std::vector<float> sample_loss(kB), g(pred.size()),
-      scratch(ls.ScratchSize());
-  const double loss = DsfTdLoss(c.kind, ls, pred, tau, target, mass, w,
-                                weights, c.kappa, sample_loss, g, scratch);
+  const DsfTdLossShape ls{
+      .batch = kB, .fractions = kN, .targets = kM, .features = kD};
+  std::vector<float> sample_loss(kB), g(pred.size()), scratch(ls.ScratchSize());
+  const double loss = DsfTdLoss(c.kind, ls, pred, tau, target, mass, w, weights,
+                                c.kappa, sample_loss, g, scratch);
   std::vector<float> grad(shape.NumParams());
   DsfBackwardScratch bs(shape, kB, kB * kN);
   DsfBackwardTaken(shape, params, obs.data(), e.data(), kB, kN, action.data(),
@@ -165,8 +164,8 @@ TEST_P(DsfNetLossTest, GradientsMatchAutograd) {
 
   // libtorch: DsfdqnLearner::Update's loss on the same quantiles
   DsfNetwork net = testing::TorchDsfNetwork(shape, params);
-  const torch::Tensor q = net->forward(View(obs, {kB, kO}),
-                                       View(tau, {kB, kN}));  // [B, N, A, D]
+  const torch::Tensor q =
+      net->forward(View(obs, {kB, kO}), View(tau, {kB, kN}));  // [B, N, A, D]
   const torch::Tensor a_t =
       torch::tensor(action, torch::kInt64).view({kB, 1, 1, 1});
   const torch::Tensor pred_t =
@@ -175,11 +174,11 @@ TEST_P(DsfNetLossTest, GradientsMatchAutograd) {
   const torch::Tensor sample_t = DsfSampleLoss(
       c.torch_kind, pred_t, View(tau, {kB, kN}), View(target, {kB, kM, kD}),
       View(mass, {kB, kM}), View(w, {kD}), c.kappa);  // [B]
-  const torch::Tensor loss_t =
-      WeightedMeanLoss(sample_t, View(weights, {kB}));
+  const torch::Tensor loss_t = WeightedMeanLoss(sample_t, View(weights, {kB}));
   loss_t.backward();
 
-  EXPECT_NEAR(loss, loss_t.item<double>(), 1e-5 * std::abs(loss_t.item<double>()));
+  EXPECT_NEAR(loss, loss_t.item<double>(),
+              1e-5 * std::abs(loss_t.item<double>()));
   ExpectCloseRelative("sample loss", sample_loss, sample_t, 1e-5);
   ExpectCloseRelative("grad of pred", g, pred_t.grad(), 1e-5);
   testing::ExpectDsfGradientsClose(shape, grad, *net, 1e-5);
@@ -187,23 +186,24 @@ TEST_P(DsfNetLossTest, GradientsMatchAutograd) {
 
 INSTANTIATE_TEST_SUITE_P(
     Forms, DsfNetLossTest,
-    ::testing::Values(
-        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, false, 1.0,
-                 "BothFixed"},
-        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, true, 1.0,
-                 "BothSampled"},
-        LossCase{DsfTdLossKind::kMarginal, DsfLossKind::kMarginal, false, 1.0,
-                 "MarginalFixed"},
-        LossCase{DsfTdLossKind::kMarginal, DsfLossKind::kMarginal, true, 1.0,
-                 "MarginalSampled"},
-        LossCase{DsfTdLossKind::kProjected, DsfLossKind::kProjected, false,
-                 1.0, "ProjectedFixed"},
-        LossCase{DsfTdLossKind::kProjected, DsfLossKind::kProjected, true, 1.0,
-                 "ProjectedSampled"},
-        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, true, 0.0,
-                 "BothSampledPinball"},
-        LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, false, 0.3,
-                 "BothFixedKappa03"}),
+    ::testing::Values(LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, false,
+                               1.0, "BothFixed"},
+                      LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, true,
+                               1.0, "BothSampled"},
+                      LossCase{DsfTdLossKind::kMarginal, DsfLossKind::kMarginal,
+                               false, 1.0, "MarginalFixed"},
+                      LossCase{DsfTdLossKind::kMarginal, DsfLossKind::kMarginal,
+                               true, 1.0, "MarginalSampled"},
+                      LossCase{DsfTdLossKind::kProjected,
+                               DsfLossKind::kProjected, false, 1.0,
+                               "ProjectedFixed"},
+                      LossCase{DsfTdLossKind::kProjected,
+                               DsfLossKind::kProjected, true, 1.0,
+                               "ProjectedSampled"},
+                      LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, true,
+                               0.0, "BothSampledPinball"},
+                      LossCase{DsfTdLossKind::kBoth, DsfLossKind::kBoth, false,
+                               0.3, "BothFixedKappa03"}),
     CaseName);
 
 }  // namespace

@@ -82,9 +82,9 @@ double DsfTdLoss(DsfTdLossKind kind, const DsfTdLossShape& shape,
   const bool marginal = kind != DsfTdLossKind::kProjected;
   const bool projected = kind != DsfTdLossKind::kMarginal;
   const Rho rho(kappa);
-  float* t_by_feature = scratch.data();                   // [D, M]
-  float* z_target = t_by_feature + int64_t{d} * m;        // [M]
-  float* z_pred = z_target + m;                           // [N]
+  float* t_by_feature = scratch.data();             // [D, M]
+  float* z_target = t_by_feature + int64_t{d} * m;  // [M]
+  float* z_pred = z_target + m;                     // [N]
   const float inv_b = 1.0f / static_cast<float>(b);
   double total = 0.0;
   for (int s = 0; s < b; ++s) {
@@ -113,8 +113,10 @@ double DsfTdLoss(DsfTdLossKind kind, const DsfTdLossShape& shape,
     }
     if (projected) {
       // Z = Dᵀw of targets and predictions
-      for (int j = 0; j < m; ++j) z_target[j] = Dot(t + int64_t{j} * d, w.data(), d);
-      for (int k = 0; k < n; ++k) z_pred[k] = Dot(p + int64_t{k} * d, w.data(), d);
+      for (int j = 0; j < m; ++j)
+        z_target[j] = Dot(t + int64_t{j} * d, w.data(), d);
+      for (int k = 0; k < n; ++k)
+        z_pred[k] = Dot(p + int64_t{k} * d, w.data(), d);
       for (int k = 0; k < n; ++k) {
         float dz = 0.0f;
         RhoSum(rho, z_target, ms, m, z_pred[k], taus[k], &loss, &dz);
