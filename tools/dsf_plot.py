@@ -12,13 +12,17 @@ Kinds (one subplot per environment, one line per group, seeds pooled):
              per algorithm (the paper's Fig. 2)
   risk       the same, one line per risk operator (Fig. 3 and 5)
   fractions  the same, one line per quantile-fraction kind (Fig. 4)
-  bias       mean bias per iteration (predicted − realised), averaged over
-             seeds, with the band between the seeds' mean 10th and 90th
-             percentiles over test tasks; SF learners dashed, DSF solid
+  bias       mean bias per iteration (predicted − realised), mean ± std
+             over seeds, one line per algorithm and learner, with the
+             seeds' mean 10th and 90th percentiles over test tasks dotted;
+             SF learners dashed, DSF solid
   front      one run per panel: its CCS value vectors (ccs.json) as a 2-D
              scatter, or every pair of objectives for d > 2, with the true
              front where it is known (true_front.json) and the run's last
              MORL metrics (hypervolume, sparsity, IGD, utility loss)
+
+With several seeds each seed's own line is drawn thin beside the mean; the
+legend says what the band is.
 
 Where groups would merge runs that differ in more than their seed (two
 learners under one algorithm, say), the label names what differs.
@@ -204,7 +208,8 @@ SECONDARY = ("algorithm", "learner", "risk", "fractions", "value_source",
 
 def order_key(kind, label_parts):
     first = label_parts[0]
-    table = {"return": ALGORITHM_ORDER, "fractions": FRACTION_ORDER}.get(kind, ())
+    table = {"return": ALGORITHM_ORDER, "bias": ALGORITHM_ORDER,
+             "fractions": FRACTION_ORDER}.get(kind, ())
     rank = table.index(first) if first in table else len(table)
     return (rank, label_parts)
 
@@ -213,8 +218,8 @@ def group_runs(runs, kind):
     """{env: [(label, family, [runs])]} with labels that tell groups apart."""
     primary = PRIMARY[kind]
     # add attributes, in SECONDARY's order, until the runs of each group
-    # differ only by seed
-    key = [primary]
+    # differ only by seed; the bias figure always names the algorithm
+    key = [primary] + (["algorithm"] if kind == "bias" else [])
     while True:
         values = {}
         for r in runs:
@@ -363,24 +368,27 @@ def plot(runs, kind, out, title):
             x = list(range(1, last + 1))
             seeds = len(members)
             counts.append(f"{label} ({seeds} seed{'s' if seeds != 1 else ''})")
+            per_seed = [series(r, value_key, last) for r in members]
+            mean, std = mean_std(per_seed)
+            style = "--" if kind == "bias" and family == "SF" else "-"
+            text = f"{family}, " if kind == "bias" else ""
+            ax.plot(x, mean, style, color=color, marker="o", markersize=4,
+                    linewidth=2.0, zorder=3, label=f"{label} ({text}{seeds} "
+                    f"seed{'s' if seeds != 1 else ''})")
+            # the band: ± one std over seeds; each seed thin
+            ax.fill_between(x, [m - s for m, s in zip(mean, std)],
+                            [m + s for m, s in zip(mean, std)],
+                            color=color, alpha=0.18, linewidth=0, zorder=1)
+            if seeds > 1:
+                for row in per_seed:
+                    ax.plot(x, row, style, color=color, linewidth=0.7,
+                            alpha=0.45, zorder=2)
             if kind == "bias":
-                mean, _ = mean_std([series(r, value_key, last) for r in members])
                 lo, _ = mean_std([series(r, "eval/bias_p10", last) for r in members])
                 hi, _ = mean_std([series(r, "eval/bias_p90", last) for r in members])
-                style = "--" if family == "SF" else "-"
-                ax.plot(x, mean, style, color=color, marker="o", markersize=3,
-                        linewidth=1.8, label=f"{label} ({family}, {seeds} "
-                        f"seed{'s' if seeds != 1 else ''})")
-                ax.fill_between(x, lo, hi, color=color, alpha=0.15,
-                                linewidth=0)
-            else:
-                mean, std = mean_std([series(r, value_key, last) for r in members])
-                ax.plot(x, mean, color=color, marker="o", markersize=3,
-                        linewidth=1.8,
-                        label=f"{label} ({seeds} seed{'s' if seeds != 1 else ''})")
-                ax.fill_between(x, [m - s for m, s in zip(mean, std)],
-                                [m + s for m, s in zip(mean, std)],
-                                color=color, alpha=0.2, linewidth=0)
+                for edge in (lo, hi):
+                    ax.plot(x, edge, ":", color=color, linewidth=1.0,
+                            alpha=0.8, zorder=2)
         if kind == "bias":
             ax.axhline(0.0, color="black", linewidth=0.8, linestyle=":")
             ax.set_ylabel("bias  v̂(s₀) − return  (< 0: underestimates)")
@@ -390,7 +398,21 @@ def plot(runs, kind, out, title):
         ax.xaxis.get_major_locator().set_params(integer=True)
         ax.grid(True, alpha=0.3)
         ax.set_title(f"{env} — {budget_text([m for _, _, m in entries])}")
-        ax.legend(loc="best", frameon=False)
+        # what the band and the thin lines are, after the groups
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Patch
+        handles, names = ax.get_legend_handles_labels()
+        handles.append(Patch(color="0.5", alpha=0.3, linewidth=0))
+        names.append("band: mean ± 1 std over seeds")
+        if any(len(m) > 1 for _, _, m in entries):
+            handles.append(Line2D([], [], color="0.5", linewidth=0.7))
+            names.append("thin: one seed")
+        if kind == "bias":
+            handles.append(Line2D([], [], color="0.5", linestyle=":",
+                                  linewidth=1.0))
+            names.append("dotted: p10 / p90 over test tasks")
+        ax.legend(handles, names, loc="best", frameon=True, framealpha=0.85,
+                  edgecolor="none")
         summary.append(f"{env}: " + ", ".join(counts))
     for index in range(n, rows * columns):
         axes[index // columns][index % columns].set_visible(False)
@@ -399,7 +421,7 @@ def plot(runs, kind, out, title):
         "return": "Expected return per iteration (mean ± std over seeds)",
         "risk": "Expected return per risk operator (mean ± std over seeds)",
         "fractions": "Expected return per fraction kind (mean ± std over seeds)",
-        "bias": "Bias per iteration (mean over test tasks, band p10–p90)",
+        "bias": "Mean bias per iteration (mean ± std over seeds)",
     }
     fig.suptitle(textwrap.fill(title or default_titles[kind],
                                width=int(60 * columns)))

@@ -76,7 +76,8 @@ TEST_F(DsfBinary, UnknownKeyListsTheValidKeysOfItsSection) {
 }
 
 // The main job's file is a sweep file; given to train or config it is named
-// as one, with the command that runs it (2 runs: sfols and rdsfols).
+// as one, with the command that runs it (6 runs: sfols and rdsfols × 3
+// seeds).
 TEST_F(DsfBinary, ASweepFileGivenToTrainPointsAtSweep) {
   const char* source = std::getenv("DSF_SOURCE_DIR");
   ASSERT_NE(source, nullptr) << "DSF_SOURCE_DIR is set by ctest";
@@ -84,7 +85,7 @@ TEST_F(DsfBinary, ASweepFileGivenToTrainPointsAtSweep) {
       std::string(source) + "/configs/main_reacher.toml";
   for (const char* command : {"train", "config"}) {
     ExpectUserError(Dsf(std::string(command) + " '" + main_job + "'"),
-                    {"is a sweep file", "[grid] of 2 runs", "dsf sweep "});
+                    {"is a sweep file", "[grid] of 6 runs", "dsf sweep "});
   }
 }
 

@@ -266,11 +266,16 @@ TEST_F(SweepBinary, FourRunSweepCompletesAndARerunStartsNothing) {
     EXPECT_EQ(Launches("a", run), 1) << run;
     EXPECT_TRUE(Contains(first.out, "start  " + run)) << first.out;
     EXPECT_TRUE(Contains(first.out, "done   " + run)) << first.out;
+    // with the child's wall and CPU time
+    EXPECT_TRUE(Contains(first.out.substr(first.out.find("done   " + run)),
+                         " s, CPU "))
+        << first.out;
     // the child's console output is in its run directory
     EXPECT_TRUE(
         Contains(Text(RunDir("a", run) + "/console.log"), "run " + run + ": "));
   }
   EXPECT_TRUE(Contains(first.out, "4/4 done, ETA")) << first.out;
+  EXPECT_TRUE(Contains(first.out, " wall, the runs' CPU ")) << first.out;
   EXPECT_TRUE(Contains(first.out, "0 finished before, 4 to run, 2 at a time"))
       << first.out;
   ExpectSeedSummary("a", first.out);

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -371,6 +372,7 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
   std::vector<Running> running;
   size_t next = 0;
   int ended = 0;
+  double cpu_total = 0.0;  // CPU seconds of the children that ended
   const auto counts = [&] {
     return std::to_string(outcome.skipped + outcome.finished) + "/" +
            std::to_string(outcome.total) + " done" +
@@ -422,7 +424,9 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
     std::this_thread::sleep_for(kPollInterval);
     for (size_t i = 0; i < running.size();) {
       int status = 0;
-      if (::waitpid(running[i].pid, &status, WNOHANG) != running[i].pid) {
+      struct rusage usage {};
+      if (::wait4(running[i].pid, &status, WNOHANG, &usage) !=
+          running[i].pid) {
         ++i;
         continue;
       }
@@ -430,6 +434,12 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
       const double seconds =
           std::chrono::duration<double>(Clock::now() - running[i].start)
               .count();
+      // the child's CPU time, user + system: on a loaded machine the
+      // measure of its work that wall time is not
+      const double cpu_seconds =
+          usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+          1e-6 * (usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+      cpu_total += cpu_seconds;
       running.erase(running.begin() + i);
       ++ended;
       auto finished = InspectSweepRun(run);
@@ -442,7 +452,8 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
             ended;
         const size_t left = queue.size() - next + running.size();
         console.Progress("done   " + run.name + " in " +
-                         Printf("%.1f", seconds) + " s  (" + counts() +
+                         Printf("%.1f", seconds) + " s, CPU " +
+                         Printf("%.1f", cpu_seconds) + " s  (" + counts() +
                          ", ETA " +
                          FormatDuration(per_run * left / options.jobs) + ")");
       } else {
@@ -478,6 +489,13 @@ StatusOr<SweepOutcome> RunSweep(const SweepPlan& plan,
   console.Line("sweep " + plan.name + ": " + std::to_string(outcome.finished) +
                " finished now, " + std::to_string(outcome.skipped) +
                " before, " + std::to_string(outcome.failed.size()) + " failed" +
+               (ended > 0 ? " in " +
+                                FormatDuration(std::chrono::duration<double>(
+                                                   Clock::now() - session_start)
+                                                   .count()) +
+                                " wall, the runs' CPU " +
+                                Printf("%.0f", cpu_total) + " s"
+                          : "") +
                (outcome.ranks > 1
                     ? " on this rank (" +
                           std::to_string(outcome.failed_all_ranks) +
