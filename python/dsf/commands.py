@@ -120,16 +120,18 @@ class Sweep:
 
 
 def sweep(path: str | os.PathLike, *, out: str | os.PathLike | None = None,
-          jobs: int = 1, progress: bool = True) -> Sweep:
+          jobs: int | None = None, progress: bool = True) -> Sweep:
     """Runs a sweep file as ``dsf sweep`` does (finished runs are skipped,
-    killed ones resume) and returns the sweep."""
+    killed ones resume) and returns the sweep. jobs None = the sweep
+    file's ``jobs`` key (1 without it)."""
     path = os.fspath(path)
     out_dir = "" if out is None else os.fspath(out)
     plan = _dsf.check_sweep(path, out_dir)
-    if not isinstance(jobs, int) or jobs < 1:
+    if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
         raise InvalidArgument(f"jobs {jobs!r}: must be an integer >= 1")
-    args = ["sweep", path, "--jobs", str(jobs), "--progress",
-            _progress_style(progress)]
+    args = ["sweep", path, "--progress", _progress_style(progress)]
+    if jobs is not None:
+        args += ["--jobs", str(jobs)]
     if out_dir:
         args += ["--out", out_dir]
     _run_child(args)
