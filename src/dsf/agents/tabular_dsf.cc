@@ -1,6 +1,7 @@
 #include "dsf/agents/tabular_dsf.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -152,6 +153,7 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
   column_.resize(num_quantiles_);
   member_quantiles_.resize(static_cast<size_t>(num_actions_) * block);
   action_values_.resize(num_actions_);
+  visited_.assign(num_states_, 0);
   if (config.replay.per_step > 0) {
     replay_ = std::make_unique<TabularReplay>(config.replay, feature_dim_);
   }
@@ -179,6 +181,8 @@ void TabularDsfLearner::WarmStartFromLibrary() {
   double* table = current_->mutable_quantile_table().data();
   Observation s;
   for (s.state = 0; s.state < num_states_; ++s.state) {
+    // every member holds init at a state no block was stepped at
+    if (!visited_[s.state]) continue;
     // the member attaining max_i max_b φ[D_i(s, b)ᵀw] (the lowest i of
     // ties); its sorted quantiles are copied
     const Policy* best = nullptr;
@@ -272,6 +276,7 @@ double TabularDsfLearner::Step(TabularDsfPolicy& policy,
   double* table = policy.mutable_quantile_table().data();
   const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
   const std::span<double> pred(table + sa * block_size, block_size);  // [N*D]
+  visited_[s] = 1;
 
   if (terminated) {
     // Terminal: the target distribution is the point mass at φ.
@@ -387,6 +392,33 @@ void TabularDsfLearner::UseLibrary(std::span<Policy* const> library) {
     writable_.push_back(fits ? table : nullptr);
   }
   changed_.assign(library.size(), 0);
+  // a member this learner did not hand over: the states where it differs
+  // from init join visited_
+  const uint64_t init = std::bit_cast<uint64_t>(config_.init);
+  for (const Policy* member : library_) {
+    if (std::find(known_members_.begin(), known_members_.end(), member) !=
+        known_members_.end()) {
+      continue;
+    }
+    known_members_.push_back(member);
+    if (member == finished_) continue;  // its every step is in visited_
+    if (member->NumQuantiles() != num_quantiles_) {
+      // not a block table of this shape: every state may differ
+      std::fill(visited_.begin(), visited_.end(), 1);
+      continue;
+    }
+    Observation s;
+    for (s.state = 0; s.state < num_states_; ++s.state) {
+      if (visited_[s.state]) continue;
+      member->Quantiles(s, member_quantiles_);
+      for (double x : member_quantiles_) {
+        if (std::bit_cast<uint64_t>(x) != init) {
+          visited_[s.state] = 1;
+          break;
+        }
+      }
+    }
+  }
 }
 
 std::vector<int> TabularDsfLearner::ChangedLibraryMembers() const {
@@ -399,6 +431,7 @@ std::vector<int> TabularDsfLearner::ChangedLibraryMembers() const {
 
 std::unique_ptr<Policy> TabularDsfLearner::FinishTask() {
   DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
+  finished_ = current_.get();
   return std::move(current_);
 }
 

@@ -147,6 +147,13 @@ class TabularDsfLearner final : public Learner {
   std::vector<char> changed_;
   std::unique_ptr<TabularReplay> replay_;     // replay.per_step > 0
   Observation replayed_next_;                 // s' of a replayed transition
+  // [S] 1 where a block of some policy may differ from `init` (as
+  // tabular_sf's): where this learner stepped a block, and where a member
+  // it did not hand over differs from init (read once when UseLibrary
+  // first sees it). The warm start skips the other states.
+  std::vector<uint8_t> visited_;
+  std::vector<const Policy*> known_members_;
+  const Policy* finished_ = nullptr;
 
   // One quantile-regression step of policy's block (s, a) at step size
   // alpha toward φ + γ(1 − term) D(s', a'), a' the best action at s' for

@@ -1,6 +1,7 @@
 #include "dsf/agents/tabular_sf.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -95,7 +96,8 @@ TabularSfLearner::TabularSfLearner(const TabularSfConfig& config,
       gamma_(spec.gamma),
       gpi_target_(config.target_action == "gpi"),
       member_psi_(static_cast<size_t>(spec.num_actions) * spec.feature_dim),
-      action_q_(spec.num_actions) {
+      action_q_(spec.num_actions),
+      visited_(spec.num_states, 0) {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
@@ -116,6 +118,28 @@ void TabularSfLearner::UseLibrary(std::span<Policy* const> library) {
     writable_.push_back(fits ? table : nullptr);
   }
   changed_.assign(library.size(), 0);
+  // a member this learner did not hand over: the states where it differs
+  // from init join visited_
+  const uint64_t init = std::bit_cast<uint64_t>(config_.init);
+  for (const Policy* member : library_) {
+    if (std::find(known_members_.begin(), known_members_.end(), member) !=
+        known_members_.end()) {
+      continue;
+    }
+    known_members_.push_back(member);
+    if (member == finished_) continue;  // its every write is in visited_
+    Observation s;
+    for (s.state = 0; s.state < num_states_; ++s.state) {
+      if (visited_[s.state]) continue;
+      member->Psi(s, member_psi_);
+      for (double x : member_psi_) {
+        if (std::bit_cast<uint64_t>(x) != init) {
+          visited_[s.state] = 1;
+          break;
+        }
+      }
+    }
+  }
 }
 
 std::vector<int> TabularSfLearner::ChangedLibraryMembers() const {
@@ -154,6 +178,7 @@ void TabularSfLearner::UpdateMember(int i, const Transition& t) {
   double* row =
       psi + (static_cast<size_t>(t.obs.state) * num_actions_ + t.action) * d;
   const double alpha = config_.lr;  // update_library needs lr_power = 0
+  visited_[t.obs.state] = 1;
   if (t.terminated) {
     for (int k = 0; k < d; ++k) row[k] += alpha * (t.phi[k] - row[k]);
   } else {
@@ -191,6 +216,9 @@ void TabularSfLearner::WarmStartFromLibrary() {
   double* psi = current_->mutable_psi_table().data();
   Observation s;
   for (s.state = 0; s.state < num_states_; ++s.state) {
+    // every member holds init at a state no policy's row was written at,
+    // as the new policy does
+    if (!visited_[s.state]) continue;
     // the member attaining max_i max_b ψ_i(s, b)ᵀw (the lowest i of ties)
     const Policy* best = nullptr;
     double best_q = -INFINITY;
@@ -258,6 +286,7 @@ double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
   const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
   double* row = psi + sa * d;  // [D] ψ(s, a)
   const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
+  visited_[s] = 1;
   const double* w = w_.data();
   double td = 0.0;  // δᵀw
 
@@ -307,6 +336,7 @@ double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
 
 std::unique_ptr<Policy> TabularSfLearner::FinishTask() {
   DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
+  finished_ = current_.get();
   return std::move(current_);
 }
 

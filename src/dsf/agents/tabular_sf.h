@@ -125,6 +125,15 @@ class TabularSfLearner final : public Learner {
   // [S*A] the library's GPI value max_i ψ_i(s, b)ᵀw, per state on first
   // use (NaN before): the library and w do not change within a task
   std::vector<double> library_q_;
+  // [S] 1 where a row of some policy may differ from `init`: where this
+  // learner wrote a row (of the current policy or a library member), and
+  // where a member it did not make (read from a file on resume, or given by
+  // a caller) differs from init, found by reading that member once when
+  // UseLibrary first sees it. Elsewhere every member holds init, as a new
+  // policy does, so the warm start skips those states.
+  std::vector<uint8_t> visited_;
+  std::vector<const Policy*> known_members_;  // accounted for in visited_
+  const Policy* finished_ = nullptr;          // the last policy handed over
   std::unique_ptr<TabularReplay> replay_;    // replay.per_step > 0
   Observation replayed_next_;                // s' of a replayed transition
 
