@@ -461,7 +461,10 @@ std::string SeedComparisonText(const SeedComparison& c) {
            " at the final iteration, paired by seed (" +
            std::to_string(d.values.size()) +
            (d.values.size() == 1 ? " pair" : " pairs") +
-           (seeds.empty() ? "" : ": seeds " + seeds) + ")";
+           (seeds.empty()
+                ? ""
+                : (d.seeds.size() == 1 ? ": seed " : ": seeds ") + seeds) +
+           ")";
     if (d.has_interval) {
       out += "; 95% CI: Student t, " +
              std::to_string(d.interval.differences.n - 1) +

@@ -206,7 +206,9 @@ TEST_F(CompareSeedsTest, OneSeedHasMeansButNoInterval) {
   EXPECT_DOUBLE_EQ(c->differences[0].differences.mean, 0.5);
   // an empty cell has no value: no SMP value for rdsfols
   EXPECT_EQ(c->groups[1].iterations[0].metrics[1].n, 0);
-  EXPECT_TRUE(Contains(SeedComparisonText(*c), "one seed pair: no interval"));
+  const std::string text = SeedComparisonText(*c);
+  EXPECT_TRUE(Contains(text, "paired by seed (1 pair: seed 0)\n")) << text;
+  EXPECT_TRUE(Contains(text, "one seed pair: no interval")) << text;
 }
 
 TEST_F(CompareSeedsTest, BadFilesAreRefusedWithWhereAndWhat) {
