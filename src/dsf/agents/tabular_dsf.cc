@@ -49,6 +49,23 @@ TabularDsfPolicy::TabularDsfPolicy(int num_states, int num_actions,
   DSF_CHECK_EQ(w_.size(), static_cast<size_t>(feature_dim_));
   DSF_CHECK_EQ(table_.size(),
                static_cast<size_t>(num_states_) * num_actions_ * block_size_);
+  RecheckSorted();
+}
+
+void TabularDsfPolicy::RecheckSorted() {
+  const std::span<const double> t = table_.span();
+  const int n = num_quantiles_, d = feature_dim_;
+  blocks_sorted_ = true;
+  for (size_t b = 0; b < t.size() && blocks_sorted_; b += block_size_) {
+    for (int k = 1; k < n && blocks_sorted_; ++k) {
+      for (int i = 0; i < d; ++i) {
+        if (t[b + k * d + i] < t[b + (k - 1) * d + i]) {
+          blocks_sorted_ = false;
+          break;
+        }
+      }
+    }
+  }
 }
 
 TabularDsfPolicy::TabularDsfPolicy(int num_states, int num_actions,
@@ -96,6 +113,7 @@ void TabularDsfPolicy::Quantiles(const Observation& s,
   DSF_CHECK_EQ(out.size(), static_cast<size_t>(num_actions_) * block_size_);
   const double* src = Block(s.state, 0).data();  // [A*N*D]
   for (size_t k = 0; k < out.size(); ++k) out[k] = src[k];
+  if (blocks_sorted_) return;
   for (int a = 0; a < num_actions_; ++a) {
     SortQuantileColumns(out.subspan(a * block_size_, block_size_),
                         num_quantiles_, feature_dim_);
@@ -121,6 +139,7 @@ StatusOr<std::unique_ptr<Policy>> TabularDsfPolicy::ReadFileBody(
       std::move(head.w), head.fill);
   DSF_RETURN_IF_ERROR(
       ReadPolicyTableRows(in, head.shape, policy->mutable_quantile_table()));
+  policy->RecheckSorted();
   return std::unique_ptr<Policy>(std::move(policy));
 }
 
@@ -178,7 +197,7 @@ void TabularDsfLearner::WarmStartFromLibrary() {
   const size_t row = static_cast<size_t>(num_actions_) * num_quantiles_ *
                      feature_dim_;  // [A*N*D]
   const size_t block = static_cast<size_t>(num_quantiles_) * feature_dim_;
-  double* table = current_->mutable_quantile_table().data();
+  double* table = current_->mutable_sorted_quantile_table().data();
   Observation s;
   for (s.state = 0; s.state < num_states_; ++s.state) {
     // every member holds init at a state no block was stepped at
@@ -273,7 +292,7 @@ double TabularDsfLearner::Step(TabularDsfPolicy& policy,
   const int n = num_quantiles_;
   const int d = feature_dim_;
   const size_t block_size = static_cast<size_t>(n) * d;
-  double* table = policy.mutable_quantile_table().data();
+  double* table = policy.mutable_sorted_quantile_table().data();
   const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
   const std::span<double> pred(table + sa * block_size, block_size);  // [N*D]
   visited_[s] = 1;

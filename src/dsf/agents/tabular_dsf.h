@@ -64,7 +64,21 @@ class TabularDsfPolicy final : public Policy {
   // The raw learned table [S*A*N*D] (quantiles of one (s, a, feature) are
   // not necessarily sorted), and the block of one (s, a) [N*D].
   std::span<const double> quantile_table() const { return table_.span(); }
-  std::span<double> mutable_quantile_table() { return table_.span(); }
+  // Writable; Quantiles then sorts every block it reads, since the writer
+  // may leave blocks unsorted.
+  std::span<double> mutable_quantile_table() {
+    blocks_sorted_ = false;
+    return table_.span();
+  }
+  // Writable for a writer that leaves every block it touches sorted per
+  // feature, as the learner does: Quantiles keeps reading blocks as they
+  // are stored when they all were sorted. REQUIRES: that.
+  std::span<double> mutable_sorted_quantile_table() { return table_.span(); }
+  // Whether every block is sorted per feature (known at construction and
+  // after reading a file); Quantiles copies without sorting when it is.
+  bool blocks_sorted() const { return blocks_sorted_; }
+  // Checks every block again (after ReadPolicyTableRows, say).
+  void RecheckSorted();
   std::span<const double> Block(int s, int a) const {
     return table_.span().subspan(
         (static_cast<size_t>(s) * num_actions_ + a) * block_size_,
@@ -79,6 +93,7 @@ class TabularDsfPolicy final : public Policy {
   size_t block_size_;          // N*D
   Fractions fractions_;        // FixedFractions(N)
   std::vector<double> w_;      // [D]
+  bool blocks_sorted_ = true;  // every block sorted per feature
   TableBuffer table_;          // [S*A*N*D]
 };
 
