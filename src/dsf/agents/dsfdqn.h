@@ -42,6 +42,7 @@
 #include "dsf/distributional/fractions.h"
 #include "dsf/nn/dsf_loss.h"
 #include "dsf/nn/native/dsf_engine.h"
+#include "dsf/nn/native/dsf_net.h"
 #include "dsf/nn/networks.h"
 #include "dsf/risk/bin_weight_cache.h"
 
@@ -355,6 +356,14 @@ class DsfdqnLearner final : public Learner {
   std::vector<DsfNetParams> finished_params_;
   std::vector<std::vector<double>> finished_w_;
 };
+
+// Between the engines (agents/native_dsf_policy.h): the DsfNetwork of `shape` holding native parameters `params` (dsf_net.h's
+// layout: the tensors of its parameters() in order), and back. Building the
+// network leaves libtorch's global generator as it was.
+// REQUIRES: params.size() == shape.NumParams() (and the network's shape).
+DsfNetwork DsfNetworkFromNative(const native::DsfShape& shape,
+                                std::span<const float> params);
+void CopyDsfToNative(const DsfNetworkImpl& network, std::span<float> params);
 
 }  // namespace dsf
 

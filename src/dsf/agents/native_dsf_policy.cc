@@ -6,6 +6,7 @@
 
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/deep_training.h"
+#include "dsf/agents/dsfdqn.h"
 #include "dsf/agents/policy_io.h"
 #include "dsf/core/check.h"
 

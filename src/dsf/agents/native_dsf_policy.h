@@ -14,7 +14,6 @@
 #include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
 #include "dsf/nn/native/dsf_net.h"
-#include "dsf/nn/networks.h"
 
 namespace dsf {
 
@@ -84,14 +83,6 @@ class NativeDsfPolicy final : public Policy {
   mutable std::vector<float> quantiles_;  // [K, A·D]
   mutable std::vector<float> column_;     // [K]
 };
-
-// The DsfNetwork of `shape` holding native parameters `params` (dsf_net.h's
-// layout: the tensors of its parameters() in order), and back. Building the
-// network leaves libtorch's global generator as it was.
-// REQUIRES: params.size() == shape.NumParams() (and the network's shape).
-DsfNetwork DsfNetworkFromNative(const native::DsfShape& shape,
-                                std::span<const float> params);
-void CopyDsfToNative(const DsfNetworkImpl& network, std::span<float> params);
 
 }  // namespace dsf
 
