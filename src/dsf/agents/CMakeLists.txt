@@ -1,7 +1,7 @@
 dsf_library(dsf_agents
   SOURCES deep_training.cc deep_policy.cc dsfdqn.cc dsfdqn_fractions.cc
           dsfdqn_state.cc exact_learner.cc learners.cc
-          policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_replay.cc
+          policy_io.cc replay_buffer.cc sfdqn.cc tabular_dsf.cc tabular_library.cc tabular_replay.cc
           tabular_sf.cc sfdqn_native.cc dsfdqn_native.cc native_dsf_policy.cc
           deep_train_config.cc dsfdqn_config.cc exact_config.cc sfdqn_config.cc
           tabular_dsf_config.cc tabular_sf_config.cc

@@ -157,7 +157,8 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
       use_projected_(config.loss == "projected" || config.loss == "both"),
       fractions_(FixedFractions(config.num_quantiles)),
       risk_values_(risk, fractions_.tau, fractions_.tau_hat),
-      gpi_target_(config.target_action == "gpi") {
+      gpi_target_(config.target_action == "gpi"),
+      library_state_(spec.num_states) {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
@@ -172,7 +173,6 @@ TabularDsfLearner::TabularDsfLearner(const TabularDsfConfig& config,
   column_.resize(num_quantiles_);
   member_quantiles_.resize(static_cast<size_t>(num_actions_) * block);
   action_values_.resize(num_actions_);
-  visited_.assign(num_states_, 0);
   if (config.replay.per_step > 0) {
     replay_ = std::make_unique<TabularReplay>(config.replay, feature_dim_);
   }
@@ -201,7 +201,7 @@ void TabularDsfLearner::WarmStartFromLibrary() {
   Observation s;
   for (s.state = 0; s.state < num_states_; ++s.state) {
     // every member holds init at a state no block was stepped at
-    if (!visited_[s.state]) continue;
+    if (!library_state_.visited(s.state)) continue;
     // the member attaining max_i max_b φ[D_i(s, b)ᵀw] (the lowest i of
     // ties); its sorted quantiles are copied
     const Policy* best = nullptr;
@@ -260,7 +260,7 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
     TabularDsfPolicy& member = *writable_[t.gpi_policy];
     Step(member, member.Task(), s, t.action, t.phi, t.terminated,
          t.next_obs, /*with_library=*/false, config_.lr);
-    changed_[t.gpi_policy] = 1;
+    library_state_.MarkChanged(t.gpi_policy);
     // the library's cached DGPI values of s no longer hold
     if (!library_values_.empty()) {
       library_values_[static_cast<size_t>(s) * num_actions_] =
@@ -295,7 +295,7 @@ double TabularDsfLearner::Step(TabularDsfPolicy& policy,
   double* table = policy.mutable_sorted_quantile_table().data();
   const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
   const std::span<double> pred(table + sa * block_size, block_size);  // [N*D]
-  visited_[s] = 1;
+  library_state_.Visit(s);
 
   if (terminated) {
     // Terminal: the target distribution is the point mass at φ.
@@ -410,47 +410,28 @@ void TabularDsfLearner::UseLibrary(std::span<Policy* const> library) {
                       table->NumQuantiles() == num_quantiles_;
     writable_.push_back(fits ? table : nullptr);
   }
-  changed_.assign(library.size(), 0);
-  // a member this learner did not hand over: the states where it differs
-  // from init join visited_
+  // a member this learner did not hand over: where it differs from init
+  // (every state, for a member that is not a table of N quantiles)
   const uint64_t init = std::bit_cast<uint64_t>(config_.init);
-  for (const Policy* member : library_) {
-    if (std::find(known_members_.begin(), known_members_.end(), member) !=
-        known_members_.end()) {
-      continue;
-    }
-    known_members_.push_back(member);
-    if (member == finished_) continue;  // its every step is in visited_
-    if (member->NumQuantiles() != num_quantiles_) {
-      // not a block table of this shape: every state may differ
-      std::fill(visited_.begin(), visited_.end(), 1);
-      continue;
-    }
+  library_state_.Use(library, [&](const Policy& member, int state) {
+    if (member.NumQuantiles() != num_quantiles_) return true;
     Observation s;
-    for (s.state = 0; s.state < num_states_; ++s.state) {
-      if (visited_[s.state]) continue;
-      member->Quantiles(s, member_quantiles_);
-      for (double x : member_quantiles_) {
-        if (std::bit_cast<uint64_t>(x) != init) {
-          visited_[s.state] = 1;
-          break;
-        }
-      }
-    }
-  }
+    s.state = state;
+    member.Quantiles(s, member_quantiles_);
+    return std::any_of(member_quantiles_.begin(), member_quantiles_.end(),
+                       [&](double x) {
+                         return std::bit_cast<uint64_t>(x) != init;
+                       });
+  });
 }
 
 std::vector<int> TabularDsfLearner::ChangedLibraryMembers() const {
-  std::vector<int> out;
-  for (size_t i = 0; i < changed_.size(); ++i) {
-    if (changed_[i]) out.push_back(static_cast<int>(i));
-  }
-  return out;
+  return library_state_.Changed();
 }
 
 std::unique_ptr<Policy> TabularDsfLearner::FinishTask() {
   DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
-  finished_ = current_.get();
+  library_state_.HandedOver(current_.get());
   return std::move(current_);
 }
 

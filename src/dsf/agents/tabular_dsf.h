@@ -15,6 +15,7 @@
 #include "dsf/agents/policy.h"
 #include "dsf/agents/table_buffer.h"
 #include "dsf/agents/tabular_dsf_config.h"
+#include "dsf/agents/tabular_library.h"
 #include "dsf/agents/tabular_replay.h"
 #include "dsf/core/status.h"
 #include "dsf/distributional/fractions.h"
@@ -157,18 +158,13 @@ class TabularDsfLearner final : public Learner {
   std::vector<double> action_values_;         // [A] scratch
   std::vector<double> library_values_;        // [S*A] per state on first use
   // update_library: the members this learner can update (tabular DSF
-  // policies of N quantiles; nullptr for others) and which it has changed
+  // policies of N quantiles; nullptr for others)
   std::vector<TabularDsfPolicy*> writable_;
-  std::vector<char> changed_;
   std::unique_ptr<TabularReplay> replay_;     // replay.per_step > 0
   Observation replayed_next_;                 // s' of a replayed transition
-  // [S] 1 where a block of some policy may differ from `init` (as
-  // tabular_sf's): where this learner stepped a block, and where a member
-  // it did not hand over differs from init (read once when UseLibrary
-  // first sees it). The warm start skips the other states.
-  std::vector<uint8_t> visited_;
-  std::vector<const Policy*> known_members_;
-  const Policy* finished_ = nullptr;
+  // changed members and the states the warm start reads
+  // (agents/tabular_library.h)
+  TabularLibraryState library_state_;
 
   // One quantile-regression step of policy's block (s, a) at step size
   // alpha toward φ + γ(1 − term) D(s', a'), a' the best action at s' for

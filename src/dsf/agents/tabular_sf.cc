@@ -97,7 +97,7 @@ TabularSfLearner::TabularSfLearner(const TabularSfConfig& config,
       gpi_target_(config.target_action == "gpi"),
       member_psi_(static_cast<size_t>(spec.num_actions) * spec.feature_dim),
       action_q_(spec.num_actions),
-      visited_(spec.num_states, 0) {
+      library_state_(spec.num_states) {
   DSF_CHECK_GT(num_states_, 0);
   DSF_CHECK_GT(num_actions_, 0);
   DSF_CHECK_GT(feature_dim_, 0);
@@ -117,37 +117,20 @@ void TabularSfLearner::UseLibrary(std::span<Policy* const> library) {
                       table->FeatureDim() == feature_dim_;
     writable_.push_back(fits ? table : nullptr);
   }
-  changed_.assign(library.size(), 0);
-  // a member this learner did not hand over: the states where it differs
-  // from init join visited_
+  // a member this learner did not hand over: where it differs from init
   const uint64_t init = std::bit_cast<uint64_t>(config_.init);
-  for (const Policy* member : library_) {
-    if (std::find(known_members_.begin(), known_members_.end(), member) !=
-        known_members_.end()) {
-      continue;
-    }
-    known_members_.push_back(member);
-    if (member == finished_) continue;  // its every write is in visited_
+  library_state_.Use(library, [&](const Policy& member, int state) {
     Observation s;
-    for (s.state = 0; s.state < num_states_; ++s.state) {
-      if (visited_[s.state]) continue;
-      member->Psi(s, member_psi_);
-      for (double x : member_psi_) {
-        if (std::bit_cast<uint64_t>(x) != init) {
-          visited_[s.state] = 1;
-          break;
-        }
-      }
-    }
-  }
+    s.state = state;
+    member.Psi(s, member_psi_);
+    return std::any_of(member_psi_.begin(), member_psi_.end(), [&](double x) {
+      return std::bit_cast<uint64_t>(x) != init;
+    });
+  });
 }
 
 std::vector<int> TabularSfLearner::ChangedLibraryMembers() const {
-  std::vector<int> out;
-  for (size_t i = 0; i < changed_.size(); ++i) {
-    if (changed_[i]) out.push_back(static_cast<int>(i));
-  }
-  return out;
+  return library_state_.Changed();
 }
 
 std::span<double> TabularSfLearner::ActionValues(
@@ -178,7 +161,7 @@ void TabularSfLearner::UpdateMember(int i, const Transition& t) {
   double* row =
       psi + (static_cast<size_t>(t.obs.state) * num_actions_ + t.action) * d;
   const double alpha = config_.lr;  // update_library needs lr_power = 0
-  visited_[t.obs.state] = 1;
+  library_state_.Visit(t.obs.state);
   if (t.terminated) {
     for (int k = 0; k < d; ++k) row[k] += alpha * (t.phi[k] - row[k]);
   } else {
@@ -190,7 +173,7 @@ void TabularSfLearner::UpdateMember(int i, const Transition& t) {
       row[k] += alpha * (t.phi[k] + gamma_ * next[best * d + k] - row[k]);
     }
   }
-  changed_[i] = 1;
+  library_state_.MarkChanged(i);
   // the library's cached GPI values of s no longer hold
   if (!library_q_.empty()) {
     library_q_[static_cast<size_t>(t.obs.state) * num_actions_] =
@@ -218,7 +201,7 @@ void TabularSfLearner::WarmStartFromLibrary() {
   for (s.state = 0; s.state < num_states_; ++s.state) {
     // every member holds init at a state no policy's row was written at,
     // as the new policy does
-    if (!visited_[s.state]) continue;
+    if (!library_state_.visited(s.state)) continue;
     // the member attaining max_i max_b ψ_i(s, b)ᵀw (the lowest i of ties)
     const Policy* best = nullptr;
     double best_q = -INFINITY;
@@ -286,7 +269,7 @@ double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
   const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
   double* row = psi + sa * d;  // [D] ψ(s, a)
   const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
-  visited_[s] = 1;
+  library_state_.Visit(s);
   const double* w = w_.data();
   double td = 0.0;  // δᵀw
 
@@ -336,7 +319,7 @@ double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
 
 std::unique_ptr<Policy> TabularSfLearner::FinishTask() {
   DSF_CHECK_MSG(current_ != nullptr, "FinishTask without BeginTask");
-  finished_ = current_.get();
+  library_state_.HandedOver(current_.get());
   return std::move(current_);
 }
 

@@ -15,6 +15,7 @@
 #include "dsf/agents/learner.h"
 #include "dsf/agents/policy.h"
 #include "dsf/agents/table_buffer.h"
+#include "dsf/agents/tabular_library.h"
 #include "dsf/agents/tabular_replay.h"
 #include "dsf/agents/tabular_sf_config.h"
 #include "dsf/core/status.h"
@@ -117,23 +118,16 @@ class TabularSfLearner final : public Learner {
   bool gpi_target_;                          // target_action == "gpi"
   std::vector<const Policy*> library_;       // UseLibrary's members
   // update_library: the members this learner can update (tabular SF
-  // policies; nullptr for others) and which it has changed in this task
+  // policies; nullptr for others)
   std::vector<TabularSfPolicy*> writable_;
-  std::vector<char> changed_;
   std::vector<double> member_psi_;           // [A*D] scratch
   std::vector<double> action_q_;             // [A] scratch
   // [S*A] the library's GPI value max_i ψ_i(s, b)ᵀw, per state on first
   // use (NaN before): the library and w do not change within a task
   std::vector<double> library_q_;
-  // [S] 1 where a row of some policy may differ from `init`: where this
-  // learner wrote a row (of the current policy or a library member), and
-  // where a member it did not make (read from a file on resume, or given by
-  // a caller) differs from init, found by reading that member once when
-  // UseLibrary first sees it. Elsewhere every member holds init, as a new
-  // policy does, so the warm start skips those states.
-  std::vector<uint8_t> visited_;
-  std::vector<const Policy*> known_members_;  // accounted for in visited_
-  const Policy* finished_ = nullptr;          // the last policy handed over
+  // changed members and the states the warm start reads
+  // (agents/tabular_library.h)
+  TabularLibraryState library_state_;
   std::unique_ptr<TabularReplay> replay_;    // replay.per_step > 0
   Observation replayed_next_;                // s' of a replayed transition
 
