@@ -67,6 +67,9 @@ class NativeDsfPolicy final : public Policy {
 
   const native::DsfShape& shape() const { return shape_; }
   std::span<const float> params() const { return params_; }
+  // Whether it reads its own copy (Own), frozen, rather than a view of
+  // parameters that its owner may change (GpiEvaluator stacks only these).
+  bool owns_params() const { return owned_ != nullptr; }
 
  private:
   // quantiles_ [K, A·D] at eval_tau_ for s.
