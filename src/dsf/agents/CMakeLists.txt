@@ -46,6 +46,7 @@ dsf_test(dsf_dsfdqn_test
            DsfdqnTest.ProjectedLossAloneDoesNotTransferToAnOrthogonalTask
            DsfdqnTest.NativeFixedFractionsLearnOraclePsiAndMonteCarloQuantiles
            DsfdqnTest.NativeSampledFractionsLearnOraclePsiAndMonteCarloQuantiles
+           DsfdqnTest.NativeProposedFractionsLearnOraclePsiAndMonteCarloQuantiles
            DsfdqnTest.NativeProjectedLossAloneDoesNotTransferToAnOrthogonalTask)
 dsf_torch_sources(dsf_dsfdqn_test dsfdqn_test.cc)
 # DSFDQN acting fractions (IQN acts at fresh samples; libtorch).

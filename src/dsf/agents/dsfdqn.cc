@@ -192,12 +192,6 @@ Status ValidateDsfdqnConfig(const DsfdqnConfig& config) {
     return Status::InvalidArgument("dsfdqn.engine \"" + config.engine +
                                    "\" is not torch or native");
   }
-  if (config.engine == "native" && config.fractions == "proposed") {
-    return Status::InvalidArgument(
-        "dsfdqn.engine = \"native\" runs fixed and sampled fractions, not "
-        "fractions = \"proposed\" (FQF): set dsfdqn.engine = \"torch\" for "
-        "proposed fractions, or fractions = \"fixed\" or \"sampled\"");
-  }
   if (config.fractions == "proposed") {
     if (config.proposal.num_fractions != config.num_quantiles) {
       return Status::InvalidArgument(
@@ -261,6 +255,10 @@ DsfdqnLearner::DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
     s.target_quantiles = config_.target_quantiles;
     s.eval_quantiles = config_.eval_quantiles;
     s.sampled = fractions_->kind() == FractionKind::kSampled;
+    s.proposed = fractions_->kind() == FractionKind::kProposed;
+    s.proposal_hidden = config_.proposal.hidden;
+    s.proposal_lr = config_.proposal.lr;
+    s.entropy_coef = config_.proposal.entropy_coef;
     s.loss = loss_kind_ == DsfLossKind::kMarginal
                  ? native::DsfTdLossKind::kMarginal
                  : (loss_kind_ == DsfLossKind::kProjected

@@ -34,8 +34,8 @@
 
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/dsfdqn_config.h"
-#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/agents/learner.h"
+#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/agents/replay_buffer.h"
 #include "dsf/core/rng.h"
 #include "dsf/core/status.h"
@@ -208,13 +208,13 @@ std::unique_ptr<FractionStrategy> MakeFractionStrategy(
 
 // With engine = "native" (docs/design.md §5.2, §10) the networks, the
 // update and acting live in a native::DsfEngine (nn/native/dsf_engine.h):
-// the same update from the same Rng draws, without libtorch. Current() is
-// a NativeDsfPolicy viewing the engine's online parameters (IQN's acting
-// view another one, resampled before every greedy action), FinishTask gives
-// it its own copy; online(), target(), proposal() and TargetActions are
-// refused. Its state has its own magic ("DSFDQNNT") and each engine's
-// restore names the other's state. Fixed and sampled fractions only
-// (ValidateDsfdqnConfig).
+// the same update from the same Rng draws, without libtorch, for every
+// fraction kind. Current() is a NativeDsfPolicy viewing the engine's online
+// parameters (FQF: and its online proposal, evaluated at the proposal for
+// each state; IQN's acting view another one, resampled before every greedy
+// action), FinishTask gives it its own copy; online(), target(), proposal()
+// and TargetActions are refused. Its state has its own magic ("DSFDQNNT")
+// and each engine's restore names the other's state.
 class DsfdqnLearner final : public Learner {
  public:
   // REQUIRES: ValidateDsfdqnConfig(config).ok(); spec has obs_dim,
@@ -339,14 +339,18 @@ class DsfdqnLearner final : public Learner {
 
   // engine = "native": the operator at the K midpoints (the target
   // action's values), the engine (null for torch), the current and IQN
-  // acting policies, the finished networks' parameters (the GPI target set
-  // views them when target_action = "gpi"), per-sample losses, w in float.
+  // acting policies, the finished networks' parameters and (FQF) their
+  // proposals' (the GPI target set views them when target_action = "gpi"),
+  // per-sample losses, w in float.
   std::unique_ptr<BinWeightCache> native_eval_risk_;
   std::unique_ptr<native::DsfEngine> native_;
   std::unique_ptr<NativeDsfPolicy> native_current_;
   std::unique_ptr<NativeDsfPolicy> native_acting_;
   std::vector<std::shared_ptr<const std::vector<float>>> native_finished_;
   std::vector<std::span<const float>> native_library_;
+  std::vector<std::shared_ptr<const std::vector<float>>>
+      native_finished_proposals_;
+  std::vector<std::span<const float>> native_library_proposals_;
   std::vector<float> native_sample_loss_;
   std::vector<float> w_float_;
 
@@ -357,13 +361,21 @@ class DsfdqnLearner final : public Learner {
   std::vector<std::vector<double>> finished_w_;
 };
 
-// Between the engines (agents/native_dsf_policy.h): the DsfNetwork of `shape` holding native parameters `params` (dsf_net.h's
-// layout: the tensors of its parameters() in order), and back. Building the
-// network leaves libtorch's global generator as it was.
-// REQUIRES: params.size() == shape.NumParams() (and the network's shape).
+// Between the engines (agents/native_dsf_policy.h): the DsfNetwork of `shape`
+// holding native parameters `params` (dsf_net.h's layout: the tensors of its
+// parameters() in order), and back. Building the network leaves libtorch's
+// global generator as it was. REQUIRES: params.size() == shape.NumParams() (and
+// the network's shape).
 DsfNetwork DsfNetworkFromNative(const native::DsfShape& shape,
                                 std::span<const float> params);
 void CopyDsfToNative(const DsfNetworkImpl& network, std::span<float> params);
+// The same for an FQF proposal net (nn/native/fraction_proposal.h's
+// layout: the tensors of FractionProposalNetImpl's parameters() in order).
+// REQUIRES: params.size() == shape.NumParams() (and the net's shape).
+FractionProposalNet FractionProposalNetFromNative(
+    const native::ProposalShape& shape, std::span<const float> params);
+void CopyProposalToNative(const FractionProposalNetImpl& net,
+                          std::span<float> params);
 
 }  // namespace dsf
 

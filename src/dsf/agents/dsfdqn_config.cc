@@ -35,8 +35,7 @@ void DsfdqnConfig::Fields(FieldVisitor& v) {
            .min = 0.0});
   v.Field("engine", engine,
           {.help = "torch: libtorch networks and optimizer; native: the same "
-                   "update without libtorch on preallocated buffers (fixed "
-                   "and sampled fractions)",
+                   "update without libtorch on preallocated buffers",
            .choices = {"torch", "native"}});
   v.BeginSection("proposal",
                  "FQF fraction proposal net (fractions = \"proposed\")");

@@ -28,8 +28,8 @@ struct DsfdqnConfig {
   FractionProposalConfig proposal;  // "proposed" only; N is num_quantiles
   // "torch": libtorch networks, autograd and torch::optim::Adam; "native":
   // the same update on preallocated float32 buffers with direct sgemm
-  // calls (nn/native/dsf_engine.h, docs/design.md §5.2, §10), fixed and
-  // sampled fractions
+  // calls (nn/native/dsf_engine.h, docs/design.md §5.2, §10), every
+  // fraction kind
   std::string engine = "torch";
   void Fields(FieldVisitor& v);
 };

@@ -64,8 +64,15 @@ void DsfdqnLearner::NativeBeginTask() {
   updates_ = 0;
   w_float_.assign(w_.begin(), w_.end());
   const native::DsfShape& shape = native_->shape();
-  native_current_ = std::make_unique<NativeDsfPolicy>(
-      shape, native_->online(), w_, config_.eval_quantiles);
+  if (native_->settings().proposed) {
+    // FQF: evaluated and acting at the online proposal for each state
+    const native::FractionProposal& proposal = native_->proposal();
+    native_current_ = std::make_unique<NativeDsfPolicy>(
+        shape, native_->online(), w_, proposal.shape(), proposal.params());
+  } else {
+    native_current_ = std::make_unique<NativeDsfPolicy>(
+        shape, native_->online(), w_, config_.eval_quantiles);
+  }
   // IQN acts at K fresh samples per greedy action
   native_acting_.reset();
   if (fractions_->kind() == FractionKind::kSampled) {
@@ -81,14 +88,17 @@ void DsfdqnLearner::NativeUpdate(Rng& rng) {
   const native::DsfBatch batch{batch_.obs,        batch_.action,
                                batch_.phi,        batch_.next_obs,
                                batch_.terminated, batch_.weights};
-  // a' over the finished networks ("gpi") and the online one, then the
-  // fractions' draws, as the torch path's order
-  const std::span<const std::span<const float>> library =
-      config_.train.target_action == "gpi"
-          ? std::span<const std::span<const float>>(native_library_)
-          : std::span<const std::span<const float>>();
-  last_loss_ =
-      native_->Update(batch, w_float_, library, rng, native_sample_loss_);
+  // a' over the finished networks ("gpi", FQF: each at its own proposal)
+  // and the online one, then the fractions' draws, as the torch path's
+  // order
+  using Spans = std::span<const std::span<const float>>;
+  const bool gpi = config_.train.target_action == "gpi";
+  const Spans library = gpi ? Spans(native_library_) : Spans();
+  const Spans proposals = gpi && native_->settings().proposed
+                              ? Spans(native_library_proposals_)
+                              : Spans();
+  last_loss_ = native_->Update(batch, w_float_, library, rng,
+                               native_sample_loss_, proposals);
   updates_ = native_->updates();
   if (replay_.prioritized()) {
     replay_.UpdatePriorities(std::span(batch_.indices).first(b),
@@ -101,7 +111,15 @@ std::unique_ptr<Policy> DsfdqnLearner::NativeFinishTask() {
   // GPI target set.
   auto params = std::make_shared<const std::vector<float>>(
       native_->online().begin(), native_->online().end());
-  native_current_->Own(params);
+  std::shared_ptr<const std::vector<float>> proposal;
+  if (native_->settings().proposed) {
+    // and of the online proposal, which stays with it
+    const std::span<const float> p = native_->proposal().params();
+    proposal = std::make_shared<const std::vector<float>>(p.begin(), p.end());
+    native_library_proposals_.push_back(*proposal);
+    native_finished_proposals_.push_back(proposal);
+  }
+  native_current_->Own(params, std::move(proposal));
   native_library_.push_back(*params);
   native_finished_.push_back(std::move(params));
   finished_w_.push_back(w_);
@@ -117,10 +135,15 @@ std::unique_ptr<Policy> DsfdqnLearner::NativeFinishTask() {
 //   i64 × 3  tasks begun, updates in the task, transitions observed
 //   f64      the last update's loss
 //   u8       in task
-//   u64      finished networks, then for each: f64 × D w, f32 × P
+//   u64      finished networks, then for each: f64 × D w, f32 × P;
+//            proposed: f32 × Q its proposal
 //   if in task: f64 × D w, f32 × P each: online, target, Adam's m and v;
-//            i64 Adam's step (P = the network's parameters)
+//            i64 Adam's step; proposed: f32 × Q each: the online proposal,
+//            its Adam's m and v; i64 its Adam's step
 //   the replay buffer (ReplayBuffer::Save)
+// (P = the network's parameters, Q = the proposal's.) The proposal's parts
+// follow the fraction kind of the shape, so fixed and sampled states are
+// what they were before FQF ran on this engine.
 
 Status DsfdqnLearner::NativeSaveState(std::ostream& out) const {
   out.write(kNativeStateMagic, sizeof(kNativeStateMagic));
@@ -132,9 +155,11 @@ Status DsfdqnLearner::NativeSaveState(std::ostream& out) const {
   Put(out, last_loss_);
   Put(out, static_cast<uint8_t>(in_task_));
   Put(out, static_cast<uint64_t>(native_finished_.size()));
+  const bool proposed = native_->settings().proposed;
   for (size_t i = 0; i < native_finished_.size(); ++i) {
     for (double x : finished_w_[i]) Put(out, x);
     PutFloats(out, *native_finished_[i]);
+    if (proposed) PutFloats(out, *native_finished_proposals_[i]);
   }
   if (in_task_) {
     for (double x : w_) Put(out, x);
@@ -143,6 +168,13 @@ Status DsfdqnLearner::NativeSaveState(std::ostream& out) const {
     PutFloats(out, native_->adam().m);
     PutFloats(out, native_->adam().v);
     Put(out, native_->adam().step);
+    if (proposed) {
+      const native::FractionProposal& proposal = native_->proposal();
+      PutFloats(out, proposal.params());
+      PutFloats(out, proposal.adam().m);
+      PutFloats(out, proposal.adam().v);
+      Put(out, proposal.adam().step);
+    }
   }
   if (!out) return Status::IoError("writing the DSFDQN state failed");
   return replay_.Save(out);
@@ -200,9 +232,12 @@ Status DsfdqnLearner::NativeRestoreState(std::istream& in) {
     }
     return true;
   };
-  // The finished networks, read aside: the learner changes only at the end.
+  // The finished networks (and proposals), read aside: the learner changes
+  // only at the end.
+  const bool proposed = native_->settings().proposed;
   const int64_t p = native_->shape().NumParams();
-  std::vector<std::shared_ptr<const std::vector<float>>> nets;
+  const int64_t q = proposed ? native_->proposal().shape().NumParams() : 0;
+  std::vector<std::shared_ptr<const std::vector<float>>> nets, proposals;
   std::vector<std::vector<double>> ws;
   for (uint64_t i = 0; i < finished; ++i) {
     std::vector<double> w;
@@ -212,26 +247,48 @@ Status DsfdqnLearner::NativeRestoreState(std::istream& in) {
     }
     nets.push_back(std::move(params));
     ws.push_back(std::move(w));
+    if (proposed) {
+      auto proposal = std::make_shared<std::vector<float>>(q);
+      if (!GetFloats(in, *proposal)) {
+        return Truncated("the proposal of finished network " +
+                         std::to_string(i));
+      }
+      proposals.push_back(std::move(proposal));
+    }
   }
   // The task in progress, into a fresh task of the engine.
   std::vector<double> task_w;
   std::vector<float> online(p), target(p), m(p), v(p);
-  int64_t step = 0;
+  std::vector<float> proposal(q), proposal_m(q), proposal_v(q);
+  int64_t step = 0, proposal_step = 0;
   if (in_task != 0) {
     if (!read_w(&task_w) || !GetFloats(in, online) || !GetFloats(in, target) ||
         !GetFloats(in, m) || !GetFloats(in, v) || !Get(in, &step)) {
       return Truncated("the task's networks and Adam state");
     }
     if (step < 0) return Status::InvalidArgument("negative Adam step");
+    if (proposed) {
+      if (!GetFloats(in, proposal) || !GetFloats(in, proposal_m) ||
+          !GetFloats(in, proposal_v) || !Get(in, &proposal_step)) {
+        return Truncated("the task's proposal and its Adam state");
+      }
+      if (proposal_step < 0) {
+        return Status::InvalidArgument("negative Adam step of the proposal");
+      }
+    }
   }
   if (Status s = replay_.Restore(in); !s.ok()) {
     return s.WithContext("DSFDQN replay buffer");
   }
   native_finished_ = std::move(nets);
+  native_finished_proposals_ = std::move(proposals);
   finished_w_ = std::move(ws);
   native_library_.clear();
   for (const auto& params : native_finished_)
     native_library_.push_back(*params);
+  native_library_proposals_.clear();
+  for (const auto& params : native_finished_proposals_)
+    native_library_proposals_.push_back(*params);
   native_current_.reset();
   native_acting_.reset();
   in_task_ = false;
@@ -244,6 +301,13 @@ Status DsfdqnLearner::NativeRestoreState(std::istream& in) {
     native_->adam().m = std::move(m);
     native_->adam().v = std::move(v);
     native_->adam().step = step;
+    if (proposed) {
+      native::FractionProposal& live = native_->proposal();
+      std::ranges::copy(proposal, live.params().begin());
+      live.adam().m = std::move(proposal_m);
+      live.adam().v = std::move(proposal_v);
+      live.adam().step = proposal_step;
+    }
     native_->set_updates(updates);
   }
   tasks_ = tasks;

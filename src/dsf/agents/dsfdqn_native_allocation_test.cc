@@ -1,7 +1,9 @@
 // Checks that DSFDQN on the native engine allocates nothing per step once
 // warmed up (docs/design.md §10): Observe with its update (minibatch
-// sample, sampled fractions, GPI target over a finished task, prioritized
-// replay) and acting (the IQN acting view resampled, its quantiles), by
+// sample, sampled or FQF-proposed fractions, GPI target over a finished
+// task, prioritized replay) and acting (the IQN acting view resampled, the
+// FQF policy at its proposal for the state; its quantiles with their
+// fractions), by
 // counting calls to the global operator new. A binary of its own, so the
 // replaced operator new sees no other test.
 #include <gtest/gtest.h>
@@ -31,6 +33,8 @@ void ExpectNoAllocations(const char* fractions, const char* risk_spec) {
   config.network.hidden = 64;
   config.train.batch_size = 64;
   config.num_quantiles = config.target_quantiles = config.eval_quantiles = 8;
+  config.proposal.num_fractions = 8;
+  config.proposal.hidden = 32;
   config.train.learning_starts = 100;
   config.train.replay.capacity = 1000;  // small, so the ring wraps
   config.train.replay.prioritized = true;
@@ -56,13 +60,14 @@ void ExpectNoAllocations(const char* fractions, const char* risk_spec) {
   std::unique_ptr<Policy> first = learner.FinishTask();
   learner.BeginTask(std::vector<double>{0.1, 0.2, 0.3, 0.4});
   std::vector<double> quantiles(9 * 8 * 4), psi(9 * 4);
+  Fractions eval_fractions;  // its vectors are reused once warm
   step(0);
-  learner.ActingPolicy(rng).Quantiles(s, quantiles);
+  learner.ActingPolicy(rng).QuantilesAt(s, quantiles, &eval_fractions);
   learner.Current().Psi(s, psi);
   const long before = testing::heap_allocations.load();
   for (int k = 1; k <= 500; ++k) {
     step(k);
-    learner.ActingPolicy(rng).Quantiles(s, quantiles);
+    learner.ActingPolicy(rng).QuantilesAt(s, quantiles, &eval_fractions);
     learner.Current().Psi(s, psi);
   }
   EXPECT_EQ(testing::heap_allocations.load() - before, 0);
@@ -75,6 +80,15 @@ TEST(DsfdqnNativeHotPath, SampledObserveWithUpdatesAndActingAllocateNothing) {
 
 TEST(DsfdqnNativeHotPath, FixedUnderCvarAllocatesNothing) {
   ExpectNoAllocations("fixed", "cvar(0.25)");
+}
+
+TEST(DsfdqnNativeHotPath, ProposedObserveWithUpdatesAndActingAllocateNothing) {
+  ExpectNoAllocations("proposed", "neutral");
+}
+
+// FQF under CVaR: a' from each row's own bin weights at its proposal.
+TEST(DsfdqnNativeHotPath, ProposedUnderCvarAllocatesNothing) {
+  ExpectNoAllocations("proposed", "cvar(0.25)");
 }
 
 }  // namespace

@@ -574,8 +574,9 @@ void ExpectLearnsTheDistributions(const std::string& fractions,
   std::printf(
       "%s %s: |ψ error|/range p95 %.4f max %.4f mean %.4f (worst entry %d), "
       "W1/range p95 %.4f max %.4f mean %.4f (worst entry %d)\n",
-      engine.c_str(), fractions.c_str(), acc.psi_p95, acc.psi_error, acc.psi_mean,
-      acc.psi_worst, acc.w1_p95, acc.w1, acc.w1_mean, acc.w1_worst);
+      engine.c_str(), fractions.c_str(), acc.psi_p95, acc.psi_error,
+      acc.psi_mean, acc.psi_worst, acc.w1_p95, acc.w1, acc.w1_mean,
+      acc.w1_worst);
   ::testing::Test::RecordProperty("p95_psi_error_over_range",
                                   std::to_string(acc.psi_p95));
   ::testing::Test::RecordProperty("max_psi_error_over_range",
@@ -644,9 +645,16 @@ std::vector<torch::Tensor> Parameters(DsfdqnLearner& learner) {
   if (learner.native()) {
     // online, target and Adam's moments of the native engine
     const native::DsfEngine& e = learner.native_engine();
-    for (std::span<const float> v :
-         {e.online(), e.target(), std::span<const float>(e.adam().m),
-          std::span<const float>(e.adam().v)}) {
+    std::vector<std::span<const float>> parts = {
+        e.online(), e.target(), std::span<const float>(e.adam().m),
+        std::span<const float>(e.adam().v)};
+    if (e.settings().proposed) {
+      // and the online proposal with its Adam's moments
+      const native::FractionProposal& p = e.proposal();
+      parts.insert(parts.end(), {p.params(), std::span<const float>(p.adam().m),
+                                 std::span<const float>(p.adam().v)});
+    }
+    for (std::span<const float> v : parts) {
       out.push_back(torch::from_blob(const_cast<float*>(v.data()),
                                      {static_cast<int64_t>(v.size())},
                                      torch::kFloat32)
@@ -805,9 +813,25 @@ TEST_F(DsfdqnTest, NativeFixedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
   ExpectLearnsTheDistributions("fixed", "native");
 }
 
-TEST_F(DsfdqnTest,
-       NativeSampledFractionsLearnOraclePsiAndMonteCarloQuantiles) {
+TEST_F(DsfdqnTest, NativeSampledFractionsLearnOraclePsiAndMonteCarloQuantiles) {
   ExpectLearnsTheDistributions("sampled", "native");
+}
+
+// FQF on the native engine (the native proposal, evaluated at its
+// proposal for each state), with the torch engine's bounds. Measured over
+// train seeds 0, 1, 2 × OPENBLAS_CORETYPE Haswell, Zen (bit for bit the
+// same), Sandybridge and Nehalem on the 2-core AMD EPYC (AVX2, so the
+// native loops ran their AVX2 clone; SkylakeX's kernels stop with SIGILL
+// on it), min-max over the 9 distinct runs:
+//             ψ p95          ψ max          W1 p95         W1 max
+//   proposed  0.022-0.029    0.034-0.051    0.029-0.032    0.047-0.060
+// (mean ψ error 1.0-1.2%, mean W1 2.0-2.1%; about 100 s each on the
+// loaded machine), as the torch engine's proposed spread (0.023-0.032,
+// 0.031-0.047, 0.029-0.035, 0.041-0.057); the bounds are 1.56× (ψ p95),
+// 1.59× (W1 p95) and 1.41× (max) the worst of them.
+TEST_F(DsfdqnTest,
+       NativeProposedFractionsLearnOraclePsiAndMonteCarloQuantiles) {
+  ExpectLearnsTheDistributions("proposed", "native");
 }
 
 // The transfer test on the native engine, with the torch engine's bound.
@@ -830,6 +854,150 @@ TEST_F(DsfdqnTest, NativeSampledFractionsResumeBitForBitWithAFinishedTask) {
   ExpectResumesBitForBit("sampled", /*finished_task=*/true, "native");
 }
 
+// FQF: the online proposal and its Adam are part of the state, and with a
+// finished task its proposal too (the GPI target action evaluates the
+// finished network at it).
+TEST_F(DsfdqnTest, NativeProposedFractionsResumeBitForBit) {
+  ExpectResumesBitForBit("proposed", false, "native");
+}
+
+TEST_F(DsfdqnTest, NativeProposedFractionsResumeBitForBitWithAFinishedTask) {
+  ExpectResumesBitForBit("proposed", /*finished_task=*/true, "native");
+}
+
+// Both engines from the same initial parameters (the torch learner's
+// networks, and FQF's proposal, overwritten with the native engine's
+// draws), on the same minibatches and fraction draws (the same buffer
+// contents and random stream), through two tasks with GPI target actions
+// over the finished one (FQF: each at its own proposal), clipping, a
+// step-size schedule and hard target copies: the parameters agree to float
+// rounding after every task (measured on the AMD EPYC, the largest
+// difference after 151 updates: 4.5e-8 fixed, 3.0e-8 sampled, 3.8e-7
+// proposed and 5.7e-7 its proposal; the bound is 1e-5, and Adam moves a
+// parameter by up to the step size, 1e-4 to 1e-3, per update). κ = 1: the
+// quantile Huber loss's gradient is continuous in δ, so the engines'
+// rounding differences stay that size (the pinball loss's jumps at δ = 0
+// would let one flip move a parameter).
+void ExpectNativeTrainsAsTheTorchEngine(const std::string& fractions) {
+  SCOPED_TRACE(fractions);
+  Mdp mdp = MakeMdp();
+  const auto risk = Risk("neutral");
+  DsfdqnConfig config = SmallConfig(fractions);
+  config.engine = "native";
+  config.kappa = 1.0;
+  config.network.hidden = 16;
+  config.network.num_cosines = 8;
+  config.train.batch_size = 8;
+  config.train.learning_starts = 10;
+  config.train.replay.capacity = 500;
+  config.train.target_every = 7;
+  config.train.target_action = "gpi";
+  config.train.grad_clip = 0.5;
+  config.train.lr_decay_updates = 40;
+  config.num_quantiles = config.target_quantiles = config.eval_quantiles = 4;
+  config.proposal.num_fractions = 4;
+  config.proposal.hidden = 8;
+  DsfdqnLearner native(config, mdp.spec, *risk);
+  config.engine = "torch";
+  DsfdqnLearner torch_learner(config, mdp.spec, *risk);
+  auto flat = [](const std::vector<torch::Tensor>& params) {
+    std::vector<float> out;
+    for (const torch::Tensor& p : params) {
+      const torch::Tensor c = p.detach().contiguous();
+      out.insert(out.end(), c.data_ptr<float>(),
+                 c.data_ptr<float>() + c.numel());
+    }
+    return out;
+  };
+  auto max_diff = [](std::span<const float> a, std::span<const float> b) {
+    EXPECT_EQ(a.size(), b.size());
+    double m = 0.0;
+    for (size_t i = 0; i < a.size() && i < b.size(); ++i) {
+      m = std::max(m, std::fabs(double(a[i]) - double(b[i])));
+    }
+    return m;
+  };
+  // the transitions of both tasks, fixed in advance
+  struct Step {
+    Observation obs;
+    int action;
+    TimeStep next;
+  };
+  Rng env_rng(21);
+  std::vector<Step> steps;
+  TimeStep current;
+  mdp.env->Reset(env_rng, &current);
+  for (int i = 0; i < 160; ++i) {
+    Step s{current.obs, env_rng.UniformInt(mdp.spec.num_actions), {}};
+    mdp.env->Step(s.action, &s.next);
+    current = s.next;
+    if (s.next.terminated || s.next.truncated) {
+      mdp.env->Reset(env_rng, &current);
+    }
+    steps.push_back(std::move(s));
+  }
+  Rng rng_native(3), rng_torch(3);
+  const std::vector<std::vector<double>> tasks = {{0.2, 0.8}, {0.9, 0.1}};
+  for (int task = 0; task < 2; ++task) {
+    native.BeginTask(tasks[task]);
+    torch_learner.BeginTask(tasks[task]);
+    const native::DsfEngine& engine = native.native_engine();
+    {
+      // the torch engine starts from the native engine's initial draws
+      torch::NoGradGuard no_grad;
+      const DsfNetwork from =
+          DsfNetworkFromNative(engine.shape(), engine.online());
+      HardUpdate(*torch_learner.online(), *from);
+      HardUpdate(*torch_learner.target(), *from);
+      if (fractions == "proposed") {
+        const FractionProposalNet proposal = FractionProposalNetFromNative(
+            engine.proposal().shape(), engine.proposal().params());
+        HardUpdate(*torch_learner.proposal(), *proposal);
+      }
+    }
+    for (int i = 80 * task; i < 80 * task + 80; ++i) {
+      const Step& t = steps[i];
+      const Transition transition{t.obs, t.action, t.next.phi, t.next.obs,
+                                  t.next.terminated};
+      native.Observe(transition, rng_native);
+      torch_learner.Observe(transition, rng_torch);
+    }
+    EXPECT_EQ(native.updates(), torch_learner.updates());
+    EXPECT_GT(native.updates(), 60);
+    EXPECT_LT(
+        max_diff(engine.online(), flat(torch_learner.online()->parameters())),
+        1e-5)
+        << "online, task " << task;
+    EXPECT_LT(
+        max_diff(engine.target(), flat(torch_learner.target()->parameters())),
+        1e-5)
+        << "target, task " << task;
+    if (fractions == "proposed") {
+      EXPECT_LT(max_diff(engine.proposal().params(),
+                         flat(torch_learner.proposal()->parameters())),
+                1e-5)
+          << "proposal, task " << task;
+    }
+    EXPECT_NEAR(native.last_loss(), torch_learner.last_loss(),
+                1e-4 * std::fabs(torch_learner.last_loss()))
+        << "task " << task;
+    native.FinishTask();
+    torch_learner.FinishTask();
+  }
+}
+
+TEST_F(DsfdqnTest, NativeFixedFractionsTrainAsTheTorchEngine) {
+  ExpectNativeTrainsAsTheTorchEngine("fixed");
+}
+
+TEST_F(DsfdqnTest, NativeSampledFractionsTrainAsTheTorchEngine) {
+  ExpectNativeTrainsAsTheTorchEngine("sampled");
+}
+
+TEST_F(DsfdqnTest, NativeProposedFractionsTrainAsTheTorchEngine) {
+  ExpectNativeTrainsAsTheTorchEngine("proposed");
+}
+
 // Each engine's restore names the other's state.
 TEST_F(DsfdqnTest, EachEngineRefusesTheOthersState) {
   const auto risk = Risk("neutral");
@@ -845,7 +1013,8 @@ TEST_F(DsfdqnTest, EachEngineRefusesTheOthersState) {
     saved.BeginTask(std::vector<double>{1.0});
     std::stringstream state;
     ASSERT_TRUE(saved.SaveState(state).ok());
-    const std::string other = std::string(engine) == "torch" ? "native" : "torch";
+    const std::string other =
+        std::string(engine) == "torch" ? "native" : "torch";
     DsfdqnConfig other_config = config;
     other_config.engine = other;
     DsfdqnLearner restoring(other_config, spec, *risk);
@@ -858,28 +1027,36 @@ TEST_F(DsfdqnTest, EachEngineRefusesTheOthersState) {
   }
 }
 
-TEST_F(DsfdqnTest, NativeEngineRefusesProposedFractionsNamingTheTorchEngine) {
-  DsfdqnConfig config = SmallConfig("proposed");
-  config.engine = "native";
+TEST_F(DsfdqnTest, EitherEngineRunsEveryFractionKindAndNoOtherEngineIs) {
+  for (const char* fractions : {"fixed", "sampled", "proposed"}) {
+    for (const char* engine : {"torch", "native"}) {
+      DsfdqnConfig config = SmallConfig(fractions);
+      config.engine = engine;
+      EXPECT_TRUE(ValidateDsfdqnConfig(config).ok())
+          << fractions << ", " << engine;
+    }
+  }
+  DsfdqnConfig config = SmallConfig("fixed");
+  config.engine = "cuda";
   const Status s = ValidateDsfdqnConfig(config);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("dsfdqn.engine = \"torch\""), std::string::npos)
+  EXPECT_NE(s.message().find("\"cuda\" is not torch or native"),
+            std::string::npos)
       << s.message();
-  config.engine = "cuda";
-  config.fractions = "fixed";
-  EXPECT_FALSE(ValidateDsfdqnConfig(config).ok());
-  config.engine = "native";
-  EXPECT_TRUE(ValidateDsfdqnConfig(config).ok());
 }
 
 // A native policy's file is the torch policy's of the same parameters but
-// for its kind tag (7 instead of 4), and reads back as a native policy with
-// the same parameters bit for bit; rewriting the tag makes it a torch
-// policy with the same quantiles.
-TEST_F(DsfdqnTest, NativePolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
+// for its kind tag (7 instead of 4; FQF: 8 instead of 5, the proposal's
+// archive included), and reads back as a native policy with the same
+// parameters bit for bit; rewriting the tag makes it a torch policy with
+// the same quantiles, fractions and ψ.
+void ExpectNativePolicyFileIsTheTorchOnesWithItsOwnTag(
+    const std::string& fractions) {
+  SCOPED_TRACE(fractions);
+  const bool proposed = fractions == "proposed";
   Mdp mdp = MakeMdp();
   const auto risk = Risk("neutral");
-  DsfdqnConfig config = SmallConfig("sampled");
+  DsfdqnConfig config = SmallConfig(fractions);
   config.engine = "native";
   config.network.hidden = 16;
   config.train.batch_size = 8;
@@ -890,19 +1067,29 @@ TEST_F(DsfdqnTest, NativePolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
   Collect(mdp, learner, 60, rng);
   const std::unique_ptr<Policy> policy = learner.FinishTask();
   const auto& native_policy = dynamic_cast<const NativeDsfPolicy&>(*policy);
+  EXPECT_EQ(native_policy.FractionsDependOnState(), proposed);
 
   std::stringstream native_file, torch_file;
   ASSERT_TRUE(WritePolicy(*policy, native_file).ok());
-  const DsfNetPolicy torch_policy(
-      DsfNetworkFromNative(native_policy.shape(), native_policy.params()),
-      {0.3, 0.7}, config.eval_quantiles);
+  const DsfNetwork net =
+      DsfNetworkFromNative(native_policy.shape(), native_policy.params());
+  const DsfNetPolicy torch_policy =
+      proposed ? DsfNetPolicy(net, {0.3, 0.7},
+                              FractionProposalNetFromNative(
+                                  native_policy.proposal_shape(),
+                                  native_policy.proposal_params()))
+               : DsfNetPolicy(net, {0.3, 0.7}, config.eval_quantiles);
   ASSERT_TRUE(WritePolicy(torch_policy, torch_file).ok());
   // magic (8 bytes), version (4), then the kind tag (4, little-endian)
   std::string native_bytes = native_file.str();
   const std::string torch_bytes = torch_file.str();
+  const uint32_t native_kind = proposed ? NativeDsfPolicy::kFileKindProposed
+                                        : NativeDsfPolicy::kFileKind;
+  const uint32_t torch_kind = proposed ? DsfNetPolicy::kFileKindProposed
+                                       : DsfNetPolicy::kFileKindMidpoints;
   ASSERT_EQ(native_bytes.size(), torch_bytes.size());
-  EXPECT_EQ(native_bytes[12], char{NativeDsfPolicy::kFileKind});
-  EXPECT_EQ(torch_bytes[12], char{DsfNetPolicy::kFileKindMidpoints});
+  EXPECT_EQ(native_bytes[12], static_cast<char>(native_kind));
+  EXPECT_EQ(torch_bytes[12], static_cast<char>(torch_kind));
   EXPECT_EQ(native_bytes.substr(16), torch_bytes.substr(16));
 
   auto read = ReadPolicy(native_file);
@@ -911,25 +1098,33 @@ TEST_F(DsfdqnTest, NativePolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
   ASSERT_NE(read_native, nullptr);
   EXPECT_EQ(read_native->shape(), native_policy.shape());
   EXPECT_EQ(read_native->NumQuantiles(), config.eval_quantiles);
-  ASSERT_EQ(read_native->params().size(), native_policy.params().size());
-  EXPECT_EQ(
-      std::memcmp(read_native->params().data(), native_policy.params().data(),
-                  native_policy.params().size_bytes()),
-      0);
+  EXPECT_EQ(read_native->FractionsDependOnState(), proposed);
+  auto bitwise_equal = [](std::span<const float> a, std::span<const float> b) {
+    return a.size() == b.size() &&
+           std::memcmp(a.data(), b.data(), a.size_bytes()) == 0;
+  };
+  EXPECT_TRUE(bitwise_equal(read_native->params(), native_policy.params()));
+  if (proposed) {
+    EXPECT_EQ(read_native->proposal_shape(), native_policy.proposal_shape());
+    EXPECT_TRUE(bitwise_equal(read_native->proposal_params(),
+                              native_policy.proposal_params()));
+  }
 
-  native_bytes[12] = char{DsfNetPolicy::kFileKindMidpoints};
+  native_bytes[12] = static_cast<char>(torch_kind);
   std::stringstream retagged(native_bytes);
   auto as_torch = ReadPolicy(retagged);
   ASSERT_TRUE(as_torch.ok()) << as_torch.status().message();
   EXPECT_EQ((*as_torch)->Kind(), PolicyKind::kDsfNet);
-  const int n = mdp.spec.num_actions * config.eval_quantiles *
-                mdp.spec.feature_dim;
+  EXPECT_EQ((*as_torch)->FractionsDependOnState(), proposed);
+  const int n =
+      mdp.spec.num_actions * config.eval_quantiles * mdp.spec.feature_dim;
   const int a_d = mdp.spec.num_actions * mdp.spec.feature_dim;
   for (int s = 0; s < 5; ++s) {
     const Observation obs = OneHot(s, mdp.spec.num_states);
     std::vector<double> want(n), got(n), psi_want(a_d), psi_got(a_d);
-    policy->Quantiles(obs, want);
-    (*as_torch)->Quantiles(obs, got);
+    Fractions f_want, f_got;
+    policy->QuantilesAt(obs, want, &f_want);
+    (*as_torch)->QuantilesAt(obs, got, &f_got);
     policy->Psi(obs, psi_want);
     (*as_torch)->Psi(obs, psi_got);
     for (int i = 0; i < n; ++i) {
@@ -937,10 +1132,138 @@ TEST_F(DsfdqnTest, NativePolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
           << "state " << s << " quantile entry " << i;
     }
     for (int i = 0; i < a_d; ++i) {
-      EXPECT_NEAR(psi_got[i], psi_want[i], 1e-5 * (1.0 + std::fabs(psi_want[i])))
+      EXPECT_NEAR(psi_got[i], psi_want[i],
+                  1e-5 * (1.0 + std::fabs(psi_want[i])))
           << "state " << s << " psi entry " << i;
     }
+    ASSERT_EQ(f_got.tau.size(), f_want.tau.size());
+    for (size_t k = 0; k < f_want.tau.size(); ++k) {
+      EXPECT_NEAR(f_got.tau[k], f_want.tau[k], 1e-6) << "state " << s;
+    }
   }
+}
+
+TEST_F(DsfdqnTest, NativePolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
+  ExpectNativePolicyFileIsTheTorchOnesWithItsOwnTag("sampled");
+}
+
+TEST_F(DsfdqnTest,
+       NativeProposedPolicyFilesAreTheTorchEnginesFilesWithTheirOwnTag) {
+  ExpectNativePolicyFileIsTheTorchOnesWithItsOwnTag("proposed");
+}
+
+// A native FQF policy is evaluated at its proposal's fractions for each
+// state, as the torch FQF policy of the same parameters
+// (ProposalPolicyIsEvaluatedAtItsProposalForEachState checks that one
+// against its definition): the same fractions, sorted quantiles and ψ =
+// Σ_k (τ_{k+1} − τ_k) D(τ̂_k), different fractions for two states; it
+// views the parameters it was given until Own hands it copies.
+TEST_F(DsfdqnTest, NativeProposalPolicyIsEvaluatedAtItsProposalForEachState) {
+  constexpr int kObs = 5, kA = 4, kD = 3, kK = 6;
+  const native::DsfShape shape{
+      .obs = kObs, .actions = kA, .features = kD, .hidden = 16, .cosines = 8};
+  const native::ProposalShape pshape{
+      .embedding = 16, .hidden = 8, .fractions = kK};
+  Rng init(5);
+  std::vector<float> params(shape.NumParams()), proposal(pshape.NumParams());
+  native::InitDsfNet(shape, init, params);
+  native::InitMlp(pshape.mlp(), init, proposal);
+  // logits that vary with the state, so the fractions are far from k/K
+  for (float& x : proposal) x *= 2.5f;
+  NativeDsfPolicy policy(shape, params, {0.2, 0.3, 0.5}, pshape, proposal);
+  const DsfNetPolicy want_policy(
+      DsfNetworkFromNative(shape, params), {0.2, 0.3, 0.5},
+      FractionProposalNetFromNative(pshape, proposal));
+  EXPECT_TRUE(policy.FractionsDependOnState());
+  EXPECT_TRUE(policy.FractionsVary());
+  EXPECT_EQ(policy.NumQuantiles(), kK);
+  EXPECT_EQ(policy.FileKind(), NativeDsfPolicy::kFileKindProposed);
+  EXPECT_EQ(policy.Kind(), PolicyKind::kOther);
+  std::vector<std::vector<double>> edges;
+  std::vector<double> psi_before;
+  Observation first;
+  for (int s = 0; s < 2; ++s) {
+    Observation obs;
+    for (int i = 0; i < kObs; ++i) obs.x.push_back(s == 0 ? 0.5f * i : -1.0f);
+    if (s == 0) first = obs;
+    std::vector<double> q(kA * kK * kD), psi(kA * kD);
+    std::vector<double> want_q(q.size()), want_psi(psi.size());
+    Fractions f, want_f;
+    policy.QuantilesAt(obs, q, &f);
+    policy.Psi(obs, psi);
+    want_policy.QuantilesAt(obs, want_q, &want_f);
+    want_policy.Psi(obs, want_psi);
+    ASSERT_EQ(f.tau.size(), static_cast<size_t>(kK + 1));
+    ASSERT_EQ(f.tau_hat.size(), static_cast<size_t>(kK));
+    for (int k = 0; k <= kK; ++k) EXPECT_NEAR(f.tau[k], want_f.tau[k], 1e-6);
+    for (int k = 0; k < kK; ++k) {
+      EXPECT_NEAR(f.tau_hat[k], want_f.tau_hat[k], 1e-6);
+    }
+    for (size_t i = 0; i < q.size(); ++i) {
+      EXPECT_NEAR(q[i], want_q[i], 1e-5 * (1.0 + std::fabs(want_q[i])));
+    }
+    for (size_t i = 0; i < psi.size(); ++i) {
+      EXPECT_NEAR(psi[i], want_psi[i], 1e-5 * (1.0 + std::fabs(want_psi[i])));
+    }
+    edges.push_back(f.tau);
+    if (s == 0) psi_before = psi;
+  }
+  double largest = 0.0;  // between the two states' edges
+  for (int k = 0; k <= kK; ++k) {
+    largest = std::max(largest, std::abs(edges[0][k] - edges[1][k]));
+  }
+  EXPECT_GT(largest, 0.05);
+
+  // a view until Own: a change of the proposal shows, then copies
+  policy.Own(std::make_shared<const std::vector<float>>(params),
+             std::make_shared<const std::vector<float>>(proposal));
+  std::fill(proposal.begin(), proposal.end(), 0.0f);
+  std::fill(params.begin(), params.end(), 0.0f);
+  std::vector<double> psi_after(kA * kD);
+  policy.Psi(first, psi_after);
+  EXPECT_EQ(psi_after, psi_before);
+}
+
+// FQF on the native engine acts with Current() at the online proposal for
+// each state, draws nothing from the stream, and hands over a frozen copy.
+TEST_F(DsfdqnTest, NativeProposedLearnerActsWithCurrentAtItsProposal) {
+  Mdp mdp = MakeMdp();
+  const auto risk = Risk("neutral");
+  DsfdqnConfig config = SmallConfig("proposed");
+  config.engine = "native";
+  config.network.hidden = 16;
+  config.train.batch_size = 8;
+  config.train.learning_starts = 20;
+  DsfdqnLearner learner(config, mdp.spec, *risk);
+  learner.BeginTask(std::vector<double>{0.3, 0.7});
+  Rng rng(3);
+  const std::string before = rng.SaveState();
+  const Policy& acting = learner.ActingPolicy(rng);
+  EXPECT_EQ(&acting, &learner.Current());
+  EXPECT_EQ(rng.SaveState(), before);
+  EXPECT_TRUE(acting.FractionsDependOnState());
+  const auto& current = dynamic_cast<const NativeDsfPolicy&>(acting);
+  EXPECT_EQ(current.params().data(), learner.native_engine().online().data());
+  EXPECT_EQ(current.proposal_params().data(),
+            learner.native_engine().proposal().params().data());
+
+  const Observation obs = OneHot(3, mdp.spec.num_states);
+  const int n =
+      mdp.spec.num_actions * config.eval_quantiles * mdp.spec.feature_dim;
+  std::vector<double> q_before(n), q_after(n), q_frozen(n);
+  current.Quantiles(obs, q_before);
+  Collect(mdp, learner, 60, rng);  // 41 updates
+  current.Quantiles(obs, q_after);
+  EXPECT_NE(q_before, q_after);  // it follows the updates
+  const std::unique_ptr<Policy> policy = learner.FinishTask();
+  ASSERT_EQ(policy.get(), &current);
+  EXPECT_NE(current.params().data(), learner.native_engine().online().data());
+  EXPECT_NE(current.proposal_params().data(),
+            learner.native_engine().proposal().params().data());
+  learner.BeginTask(std::vector<double>{1.0, 0.0});
+  Collect(mdp, learner, 40, rng);
+  policy->Quantiles(obs, q_frozen);
+  EXPECT_EQ(q_frozen, q_after);  // frozen
 }
 
 // IQN acting: the acting view draws K sorted fractions with edges k/K per

@@ -56,6 +56,10 @@ const std::vector<PolicyFileKind>& FileKinds() {
         {.tag = NativeDsfPolicy::kFileKind,
          .name = "DSF network of the native engine",
          .read = &NativeDsfPolicy::ReadFileBody},
+        {.tag = NativeDsfPolicy::kFileKindProposed,
+         .name = "DSF network with a fraction proposal net of the native "
+                 "engine",
+         .read = &NativeDsfPolicy::ReadProposedFileBody},
     };
     for (size_t i = 0; i < k.size(); ++i) {
       DSF_CHECK_MSG(k[i].tag != 0, "policy file kind 0 is reserved");

@@ -22,7 +22,9 @@
 // network, 4 DSF network at K midpoints, 5 DSF network with an FQF
 // proposal net, 6 SF network of the native engine (kind 3's body, read
 // back as NativeSfPolicy) (agents/deep_policy.cc), 7 DSF network of the
-// native engine (kind 4's body, read back as NativeDsfPolicy;
+// native engine (kind 4's body, read back as NativeDsfPolicy), 8 DSF
+// network with an FQF proposal net of the native engine (kind 5's body,
+// read back as NativeDsfPolicy with its proposal;
 // agents/native_dsf_policy.cc).
 #ifndef DSF_AGENTS_POLICY_IO_H_
 #define DSF_AGENTS_POLICY_IO_H_

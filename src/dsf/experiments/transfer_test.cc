@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/core/weights.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
@@ -219,6 +220,61 @@ TEST_F(SavedRunTest, EvaluationReproducesTheLastIterationOfEvalCsv) {
   }
   EXPECT_EQ(std::count(expected.begin(), expected.end(), '\n'), 8);
   EXPECT_EQ(csv, header + "\n" + expected);
+}
+
+TEST_F(SavedRunTest, NativeFqfRunIsTransferredAndEvaluatedAsItRan) {
+  // DSFDQN with proposed fractions on the native engine (policy files of
+  // kind 8, agents/native_dsf_policy.h), a tiny budget: the library reads
+  // back as native FQF policies, each evaluated at its proposal for the
+  // state; `dsf eval` writes the run's last eval.csv rows digit for digit
+  // (the same native evaluation of the same parameters) and `dsf
+  // transfer` acts under any operator.
+  const std::string dir = Train(
+      "dst_rdsfols_deep.toml",
+      {"learner.dsfdqn.fractions=proposed", "learner.dsfdqn.engine=native",
+       "learner.dsfdqn.num_quantiles=4", "learner.dsfdqn.target_quantiles=4",
+       "learner.dsfdqn.eval_quantiles=4",
+       "learner.dsfdqn.proposal.num_fractions=4",
+       "learner.dsfdqn.network.hidden=16", "learner.dsfdqn.batch_size=16",
+       "learner.dsfdqn.learning_starts=100",
+       "learner.dsfdqn.replay.capacity=1000", "train.steps=300",
+       "ols.max_iterations=2", "eval.test_tasks=3"});
+  auto run = LoadSavedRun(dir);
+  ASSERT_TRUE(run.ok()) << run.status().message();
+  ASSERT_EQ(run->iteration, 2);
+  ASSERT_GE(run->library.size(), 1);
+  for (int i = 0; i < run->library.size(); ++i) {
+    const Policy& member = run->library.at(i);
+    EXPECT_NE(dynamic_cast<const NativeDsfPolicy*>(&member), nullptr) << i;
+    EXPECT_TRUE(member.FractionsDependOnState()) << i;
+    EXPECT_EQ(member.FileKind(), NativeDsfPolicy::kFileKindProposed) << i;
+  }
+  auto e = EvaluateSavedRun(*run);
+  ASSERT_TRUE(e.ok()) << e.status().message();
+  auto eval = ReadFile(dir + "/eval.csv");
+  ASSERT_TRUE(eval.ok());
+  std::istringstream lines(*eval);
+  std::string line, header, expected;
+  std::getline(lines, header);
+  while (std::getline(lines, line)) {
+    if (line.rfind("2,", 0) == 0) expected += line + "\n";
+  }
+  EXPECT_EQ(std::count(expected.begin(), expected.end(), '\n'), 3);
+  EXPECT_EQ(EvaluationCsv(*e), header + "\n" + expected);
+
+  TransferOptions options;
+  options.w = {0.5, 0.5};
+  options.episodes = 1;
+  auto neutral = Transfer(*run, options);
+  ASSERT_TRUE(neutral.ok()) << neutral.status().message();
+  options.risk = "cvar(0.25)";
+  auto cvar = Transfer(*run, options);
+  ASSERT_TRUE(cvar.ok()) << cvar.status().message();
+  EXPECT_EQ(cvar->risk, "cvar(0.25)");
+  EXPECT_TRUE(std::isfinite(neutral->eval.predicted));
+  EXPECT_TRUE(std::isfinite(cvar->eval.predicted));
+  // CVaR(0.25) of each member's D(s0, a)ᵀw is at most its mean
+  EXPECT_LE(cvar->eval.predicted, neutral->eval.predicted + 1e-9);
 }
 
 TEST_F(SavedRunTest, LoadingSaysWhatIsMissing) {

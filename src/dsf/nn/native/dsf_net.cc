@@ -337,9 +337,21 @@ DsfSingleForward::DsfSingleForward(const DsfShape& shape, int max_fractions)
 void DsfSingleForward::Quantiles(std::span<const float> params,
                                  const float* obs, const float* tau, int k,
                                  float* out) {
+  Embed(params, obs);
+  QuantilesOfEmbedding(params, tau, k, out);
+}
+
+std::span<const float> DsfSingleForward::Embed(std::span<const float> params,
+                                               const float* obs) {
+  DsfTorso(shape_, params, obs, 1, e_.data());
+  return e_;
+}
+
+void DsfSingleForward::QuantilesOfEmbedding(std::span<const float> params,
+                                            const float* tau, int k,
+                                            float* out) {
   DSF_CHECK_GE(k, 1);
   DSF_CHECK_LE(k, acts_.max_rows());
-  DsfTorso(shape_, params, obs, 1, e_.data());
   DsfFeatures(shape_, params, e_.data(), tau, 1, k, acts_);
   DsfHeadAll(shape_, params, acts_.features(), k, out);
 }

@@ -129,6 +129,13 @@ class DsfSingleForward {
   // REQUIRES: 1 <= k <= max_fractions.
   void Quantiles(std::span<const float> params, const float* obs,
                  const float* tau, int k, float* out);
+  // Quantiles in two halves, for a caller that reads the torso embedding
+  // in between (the FQF policy's proposal): e [H] of obs, kept; then out
+  // [k, A·D] of that embedding at tau [k]. REQUIRES (the second): an Embed
+  // with the same params before it; 1 <= k <= max_fractions.
+  std::span<const float> Embed(std::span<const float> params, const float* obs);
+  void QuantilesOfEmbedding(std::span<const float> params, const float* tau,
+                            int k, float* out);
   const DsfShape& shape() const { return shape_; }
 
  private:
