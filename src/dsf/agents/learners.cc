@@ -157,7 +157,7 @@ const std::vector<LearnerEntry>& Registry() {
                    "learner.tabular_sf.lr_power = 0 (it is " +
                    std::to_string(c.tabular_sf.lr_power) + ")");
              }
-             return Status::Ok();
+             return c.tabular_sf.replay.Validate("learner.tabular_sf.replay");
            },
        .footprint =
            [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
@@ -194,7 +194,8 @@ const std::vector<LearnerEntry>& Registry() {
                    "needs learner.tabular_dsf.lr_power = 0 (it is " +
                    std::to_string(c.tabular_dsf.lr_power) + ")");
              }
-             return Status::Ok();
+             return c.tabular_dsf.replay.Validate(
+                 "learner.tabular_dsf.replay");
            },
        .policy_quantiles =
            [](const LearnerConfig& c) { return c.tabular_dsf.num_quantiles; },
@@ -219,7 +220,7 @@ const std::vector<LearnerEntry>& Registry() {
            }},
       {.info = {.kind = "sfdqn",
                 .help = "deep successor features, SFDQN (Barreto et al. "
-                        "2017), libtorch",
+                        "2017), native engine or libtorch",
                 .distributional = false},
        .section_help = "deep SF learner (SFDQN)",
        .fields = [](LearnerConfig& c, FieldVisitor& v) { c.sfdqn.Fields(v); },
@@ -246,7 +247,8 @@ const std::vector<LearnerEntry>& Registry() {
            }},
       {.info = {.kind = "dsfdqn",
                 .help = "deep distributional SFs, DSFDQN (Algorithm 1) with "
-                        "fixed/sampled/proposed fractions, libtorch",
+                        "fixed/sampled/proposed fractions, native engine or "
+                        "libtorch",
                 .distributional = true},
        .section_help = "deep DSF learner (DSFDQN, Algorithm 1)",
        .fields = [](LearnerConfig& c, FieldVisitor& v) { c.dsfdqn.Fields(v); },

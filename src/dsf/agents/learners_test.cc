@@ -282,6 +282,28 @@ TEST(ValidateLearner, TabularDsfUpdateLibraryNeedsAConstantStepSize) {
   EXPECT_TRUE(ValidateLearner(c, spec, nullptr).ok());
 }
 
+TEST(ValidateLearner, ReprioritizeNeedsAPrioritizedReplay) {
+  EnvSpec spec = ContinuousSpec();
+  spec.num_states = 100;
+  for (const std::string kind : {"tabular_sf", "tabular_dsf"}) {
+    LearnerConfig c;
+    c.kind = kind;
+    TabularReplayConfig& replay =
+        kind == "tabular_sf" ? c.tabular_sf.replay : c.tabular_dsf.replay;
+    replay.per_step = 5;
+    replay.prioritized = false;
+    replay.reprioritize = true;
+    const Status s = ValidateLearner(c, spec, nullptr);
+    ASSERT_FALSE(s.ok()) << kind;
+    EXPECT_NE(s.message().find("learner." + kind +
+                               ".replay.reprioritize = true"),
+              std::string::npos)
+        << s.message();
+    replay.prioritized = true;
+    EXPECT_TRUE(ValidateLearner(c, spec, nullptr).ok()) << kind;
+  }
+}
+
 TEST(ValidateLearner, RefusesAFootprintAboveTheLimitNamingItsParts) {
   LearnerConfig c;
   c.kind = "sfdqn";

@@ -191,6 +191,38 @@ void TabularDsfLearner::BeginTask(std::span<const double> w) {
     library_values_.assign(static_cast<size_t>(num_states_) * num_actions_,
                            std::numeric_limits<double>::quiet_NaN());
   }
+  if (replay_ != nullptr && config_.replay.reprioritize) {
+    // the mean TD error of each stored transition under this task's first
+    // policy and target (as tabular_sf)
+    const double* table = current_->mutable_sorted_quantile_table().data();
+    const size_t block_size = static_cast<size_t>(num_quantiles_) * feature_dim_;
+    replay_->Reprioritize([&](int64_t i) {
+      const size_t sa = static_cast<size_t>(replay_->state(i)) * num_actions_ +
+                        replay_->action(i);
+      replayed_next_.state = replay_->next_state(i);
+      FillTarget(table, w_, replay_->phi(i), replay_->terminated(i),
+                 replayed_next_, gpi_target_);
+      return MeanTd(std::span<const double>(table + sa * block_size,
+                                            block_size),
+                    w_);
+    });
+  }
+  if (replay_ != nullptr) {
+    // replay.sweeps: every stored transition, newest first (as tabular_sf)
+    for (int pass = 0; pass < config_.replay.sweeps; ++pass) {
+      for (int64_t k = 0; k < replay_->size(); ++k) {
+        const int64_t i = replay_->Newest(k);
+        replayed_next_.state = replay_->next_state(i);
+        const int rs = replay_->state(i), ra = replay_->action(i);
+        const size_t rsa = static_cast<size_t>(rs) * num_actions_ + ra;
+        const double delta =
+            Step(*current_, w_, rs, ra, replay_->phi(i),
+                 replay_->terminated(i), replayed_next_, gpi_target_,
+                 StepSize(config_.lr, config_.lr_power, counts_[rsa]++));
+        replay_->SetPriority(i, delta);
+      }
+    }
+  }
 }
 
 void TabularDsfLearner::WarmStartFromLibrary() {
@@ -284,19 +316,15 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   }
 }
 
-double TabularDsfLearner::Step(TabularDsfPolicy& policy,
-                               std::span<const double> w, int s, int a,
-                               std::span<const double> phi, bool terminated,
-                               const Observation& next_obs, bool with_library,
-                               double alpha) {
+void TabularDsfLearner::FillTarget(const double* table,
+                                   std::span<const double> w,
+                                   std::span<const double> phi,
+                                   bool terminated,
+                                   const Observation& next_obs,
+                                   bool with_library) {
   const int n = num_quantiles_;
   const int d = feature_dim_;
   const size_t block_size = static_cast<size_t>(n) * d;
-  double* table = policy.mutable_sorted_quantile_table().data();
-  const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
-  const std::span<double> pred(table + sa * block_size, block_size);  // [N*D]
-  library_state_.Visit(s);
-
   if (terminated) {
     // Terminal: the target distribution is the point mass at φ.
     for (int j = 0; j < n; ++j) {
@@ -353,7 +381,12 @@ double TabularDsfLearner::Step(TabularDsfPolicy& policy,
       }
     }
   }
+}
 
+double TabularDsfLearner::MeanTd(std::span<const double> pred,
+                                 std::span<const double> w) const {
+  const int n = num_quantiles_;
+  const int d = feature_dim_;
   // δᵀw: the target's mean (masses 1/M) minus the prediction's (1/N).
   double td = 0.0;
   for (int j = 0; j < n; ++j) {
@@ -361,7 +394,24 @@ double TabularDsfLearner::Step(TabularDsfPolicy& policy,
       td += (target_[j * d + i] - pred[j * d + i]) * w[i];
     }
   }
-  td /= n;
+  return td / n;
+}
+
+double TabularDsfLearner::Step(TabularDsfPolicy& policy,
+                               std::span<const double> w, int s, int a,
+                               std::span<const double> phi, bool terminated,
+                               const Observation& next_obs, bool with_library,
+                               double alpha) {
+  const int n = num_quantiles_;
+  const int d = feature_dim_;
+  const size_t block_size = static_cast<size_t>(n) * d;
+  double* table = policy.mutable_sorted_quantile_table().data();
+  const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
+  const std::span<double> pred(table + sa * block_size, block_size);  // [N*D]
+  library_state_.Visit(s);
+
+  FillTarget(table, w, phi, terminated, next_obs, with_library);
+  const double td = MeanTd(pred, w);
 
   // ∂J/∂D(s, a) of the configured loss [N*D] (docs/design.md §5.2).
   if (use_marginal_ && config_.kappa == 0.0) {

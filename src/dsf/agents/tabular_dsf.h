@@ -171,6 +171,14 @@ class TabularDsfLearner final : public Learner {
   // w of policy (with_library: over the library too, the cached DGPI
   // values of task w_). Returns δᵀw before the step, δ the difference of
   // the target's and the prediction's means.
+  // The target samples φ + γ D(s', a') [M*D] into target_ (the point mass
+  // at φ when terminated), a' the greedy action of `table` at s' for w or,
+  // with_library, the DGPI action over the library and `table`.
+  void FillTarget(const double* table, std::span<const double> w,
+                  std::span<const double> phi, bool terminated,
+                  const Observation& next_obs, bool with_library);
+  // δᵀw of target_ against the block pred [N*D]: the difference of means.
+  double MeanTd(std::span<const double> pred, std::span<const double> w) const;
   double Step(TabularDsfPolicy& policy, std::span<const double> w, int s,
               int a, std::span<const double> phi, bool terminated,
               const Observation& next_obs, bool with_library, double alpha);

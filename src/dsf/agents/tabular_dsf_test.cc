@@ -405,6 +405,82 @@ TEST(TabularDsfLearner, ReplaysAStoredTransitionAfterEachStep) {
   EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.45);
 }
 
+// replay.reprioritize by hand (one quantile, pinball loss, lr 0.5, γ = 0.9,
+// per_step 1) on the 3-state chain. Task 1, w1 = (1, 0): the step T =
+// 0 --right--> 1 with φ = (1, 0) moves D(0, right) from 0 to (0.25, 0) and
+// its replay (δᵀw1 = 0.75) to (0.5, 0), leaving priority 0.75. Task 2, w2 =
+// (0.3, 0.7), GPI target, warm start, library {task 1's policy M, B} with
+// D_B(1, left) = (0, 0.5) (w = (0, 1)): the new policy starts with M's
+// blocks at state 0 (mean value 0.15 > 0) and B's at state 1 (0.35 > 0), so
+// T's target takes a' = left at s' = 1: (1, 0) + 0.9·(0, 0.5) = (1, 0.45),
+// δ = (0.5, 0.45), δᵀw2 = 0.465. Without the option T keeps 0.75.
+TEST(TabularDsfLearner, ReprioritizesTheBufferForEachNewTask) {
+  const auto neutral = MakeRiskOperator("neutral");
+  ASSERT_TRUE(neutral.ok());
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  for (const bool reprioritize : {true, false}) {
+    TabularDsfConfig config;
+    config.num_quantiles = 1;
+    config.lr = 0.5;
+    config.kappa = 0.0;
+    config.target_action = "gpi";
+    config.warm_start = "gpi";
+    config.replay.per_step = 1;
+    config.replay.capacity = 4;
+    config.replay.reprioritize = reprioritize;
+    TabularDsfLearner learner(config, spec, **neutral);
+    learner.UseLibrary({});
+    learner.BeginTask(std::vector<double>{1.0, 0.0});
+    Rng rng(0);
+    const std::vector<double> phi = {1.0, 0.0};
+    learner.Observe({State(0), 1, phi, State(1), false}, rng);
+    EXPECT_DOUBLE_EQ(learner.current_policy().Block(0, 1)[0], 0.5);
+    EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.75);
+    const std::unique_ptr<Policy> m = learner.FinishTask();
+    std::vector<double> b(12, 0.0);
+    b[(1 * 2 + 0) * 2 + 1] = 0.5;
+    TabularDsfPolicy member_b(3, 2, 2, 1, {0.0, 1.0}, b);
+    learner.UseLibrary(std::vector<Policy*>{m.get(), &member_b});
+    learner.BeginTask(std::vector<double>{0.3, 0.7});
+    SCOPED_TRACE(reprioritize);
+    EXPECT_DOUBLE_EQ(learner.current_policy().Block(1, 0)[1], 0.5);
+    EXPECT_NEAR(learner.replay()->priority(0), reprioritize ? 0.465 : 0.75,
+                1e-15);
+  }
+}
+
+// replay.sweeps = 1 by hand (one quantile, pinball loss: each step moves a
+// quantile by α·τ̂ = 0.25 toward its target, α = 0.5, γ = 0.9) on the
+// 3-state chain: task 1 stores T1 = 0 --right--> 1 (φ = 0) and T2 =
+// 1 --right--> end (φ = (1, 0)). Task 2 (w2 = (0.3, 0.7)) starts from D = 0
+// and sweeps newest first: T2 moves D(1, right) to (0.25, 0), then T1's
+// target (a' = right) is 0.9·(0.25, 0) = (0.225, 0) > 0, so D(0, right)
+// moves to (0.25, 0). Oldest first, T1 would have had the target 0 (a tie,
+// no move).
+TEST(TabularDsfLearner, SweepsTheBufferNewestFirstAtTheStartOfATask) {
+  const auto neutral = MakeRiskOperator("neutral");
+  ASSERT_TRUE(neutral.ok());
+  TabularDsfConfig config;
+  config.num_quantiles = 1;
+  config.lr = 0.5;
+  config.kappa = 0.0;
+  config.replay.per_step = 1;
+  config.replay.capacity = 4;
+  config.replay.sweeps = 1;
+  TabularDsfLearner learner(config, TinySpec(3, 2, 2, 0.9), **neutral);
+  learner.BeginTask(std::vector<double>{1.0, 0.0});
+  Rng rng(0);
+  const std::vector<double> none = {0.0, 0.0}, right = {1.0, 0.0};
+  learner.Observe({State(0), 1, none, State(1), false}, rng);
+  learner.Observe({State(1), 1, right, State(2), true}, rng);
+  learner.FinishTask();
+  learner.BeginTask(std::vector<double>{0.3, 0.7});
+  EXPECT_DOUBLE_EQ(learner.current_policy().Block(1, 1)[0], 0.25);
+  EXPECT_DOUBLE_EQ(learner.current_policy().Block(0, 1)[0], 0.25);
+  EXPECT_DOUBLE_EQ(learner.current_policy().Block(0, 1)[1], 0.0);
+  EXPECT_DOUBLE_EQ(learner.current_policy().Block(0, 0)[0], 0.0);
+}
+
 // Two tasks on a 4-state MDP of random transitions with replay, the GPI
 // target, update_library and the warm start: the second task from a
 // learner restored after the first (its library the first task's policy,
@@ -419,6 +495,8 @@ TEST(TabularDsfLearner, ReplayStateResumesBitForBit) {
   config.warm_start = "gpi";
   config.replay.per_step = 3;
   config.replay.capacity = 64;
+  config.replay.reprioritize = true;
+  config.replay.sweeps = 1;
   const EnvSpec spec = TinySpec(4, 2, 2, 0.9);
   const auto table_of = [](const Policy& p) {
     const auto t = static_cast<const TabularDsfPolicy&>(p).quantile_table();

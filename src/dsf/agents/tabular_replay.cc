@@ -102,6 +102,35 @@ void TabularReplayConfig::Fields(FieldVisitor& v) {
                    "(SFOLS reference: 0.01)",
            .min = 0.0,
            .min_exclusive = true});
+  v.Field("reprioritize", reprioritize,
+          {.help = "at the start of every task, recompute each stored "
+                   "transition's priority max(|δᵀw|, priority_floor) for "
+                   "the new task's w under its first policy and target, "
+                   "so experience of earlier tasks is replayed where it "
+                   "matters for this one (beyond the SFOLS reference, "
+                   "which keeps the last task's priorities); needs "
+                   "prioritized"});
+  v.Field("sweeps", sweeps,
+          {.help = "at the start of every task (after reprioritize), replay "
+                   "every stored transition this many times, newest first: "
+                   "a backward pass through each stored episode carries "
+                   "values from its end to its start in one sweep (Lee et "
+                   "al. 2019); costs sweeps x stored transitions updates "
+                   "per task, no environment steps (beyond the SFOLS "
+                   "reference); 0 = none",
+           .min = 0.0,
+           .max = 100.0});
+}
+
+Status TabularReplayConfig::Validate(const std::string& section) const {
+  if (reprioritize && !prioritized) {
+    return Status::InvalidArgument(
+        section + ".reprioritize = true recomputes the priorities of a "
+                  "prioritized buffer, but " + section +
+        ".prioritized = false: set prioritized = true or reprioritize = "
+        "false");
+  }
+  return Status::Ok();
 }
 
 TabularReplay::TabularReplay(const TabularReplayConfig& config,
@@ -122,6 +151,11 @@ double TabularReplay::Floored(double priority) const {
   return std::isfinite(priority)
              ? std::max(std::abs(priority), config_.priority_floor)
              : config_.priority_floor;
+}
+
+void TabularReplay::AssignFloored() {
+  DSF_CHECK(config_.prioritized);
+  tree_.Assign(floored_);
 }
 
 int64_t TabularReplay::Add(int state, int action, std::span<const double> phi,
@@ -166,6 +200,7 @@ double TabularReplay::BytesFor(const TabularReplayConfig& config,
       if (size == 8.0) break;
       n = size / 8.0;
     }
+    if (config.reprioritize) bytes += c * sizeof(double);  // the scratch
   }
   return bytes;
 }

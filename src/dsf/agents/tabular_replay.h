@@ -16,6 +16,7 @@
 #include <istream>
 #include <ostream>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "dsf/core/fields.h"
@@ -65,7 +66,17 @@ struct TabularReplayConfig {
   int64_t capacity = 1000000;  // transitions kept (a ring)
   bool prioritized = true;   // ∝ max(|δᵀw|, priority_floor), else uniform
   double priority_floor = 0.01;  // smallest priority (SFOLS reference)
+  // At the start of every task each stored transition's priority is
+  // recomputed for the new task's w (the priorities a task leaves are its
+  // own |δᵀw|); prioritized only.
+  bool reprioritize = false;
+  // Passes over the whole buffer at the start of every task, newest
+  // transition first, each replayed once per pass (0 = none).
+  int sweeps = 0;
   void Fields(FieldVisitor& v);
+  // An error naming the key when reprioritize is set without prioritized;
+  // `section` is the config section (learner.tabular_sf.replay).
+  Status Validate(const std::string& section) const;
 };
 
 class TabularReplay {
@@ -81,6 +92,14 @@ class TabularReplay {
   // A slot: uniform, or by priority. REQUIRES: size() > 0.
   int64_t Sample(Rng& rng) const;
   void SetPriority(int64_t slot, double priority);
+  // Every stored slot i takes max(|priority_of(i)|, floor), as SetPriority
+  // would, and the tree is summed once. REQUIRES: prioritized.
+  template <class PriorityOf>
+  void Reprioritize(PriorityOf&& priority_of) {
+    floored_.resize(static_cast<size_t>(size_));
+    for (int64_t i = 0; i < size_; ++i) floored_[i] = Floored(priority_of(i));
+    AssignFloored();
+  }
 
   int state(int64_t i) const { return state_[i]; }
   int action(int64_t i) const { return action_[i]; }
@@ -91,6 +110,11 @@ class TabularReplay {
                                                  feature_dim_);
   }
   int64_t size() const { return size_; }
+  // The slot of the k-th newest transition (0: the last added).
+  // REQUIRES: 0 <= k < size().
+  int64_t Newest(int64_t k) const {
+    return (next_ - 1 - k + 2 * config_.capacity) % config_.capacity;
+  }
   // The stored priority of a slot (1 for every slot when uniform).
   double priority(int64_t i) const {
     return config_.prioritized ? tree_.Leaf(i) : 1.0;
@@ -106,6 +130,7 @@ class TabularReplay {
 
  private:
   double Floored(double priority) const;
+  void AssignFloored();  // floored_ into the tree
 
   TabularReplayConfig config_;
   int feature_dim_;
@@ -113,6 +138,7 @@ class TabularReplay {
   std::vector<uint8_t> terminated_;                   // [C]
   std::vector<double> phi_;                           // [C*D]
   WideSumTree tree_;                                  // prioritized only
+  std::vector<double> floored_;  // AssignPriorities' scratch [size]
   int64_t size_ = 0;
   int64_t next_ = 0;
 };

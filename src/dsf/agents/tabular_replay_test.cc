@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <sstream>
 #include <vector>
 
@@ -155,12 +156,103 @@ TEST(TabularSfLearner, ReplaysAStoredTransitionAfterEachStep) {
   EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.3);
 }
 
+// replay.reprioritize on the 3-state chain, γ = 0.9, lr 0.5, per_step 1.
+// Task 1, w1 = (1, 0): the step T = 0 --right--> 1 with φ = (1, 0) moves
+// ψ(0, right) from 0 to 0.5·(1, 0) = (0.5, 0); its replay to (0.75, 0),
+// leaving T's priority |δᵀw1| = 0.5. Task 2, w2 = (0.3, 0.7), GPI target,
+// warm start, library {task 1's policy M, B} where B (w = (0, 1)) has
+// ψ_B(1, left) = (0, 0.5): the new policy starts with M's rows at state 0
+// (q = 0.225 > 0) and B's at state 1 (0.35 > 0). T's TD error under it:
+// a' = left at s' = 1 (0.35 against 0), δ = (1, 0) + 0.9·(0, 0.5) −
+// (0.75, 0) = (0.25, 0.45), δᵀw2 = 0.39. Without the option T keeps 0.5.
+TEST(TabularSfLearner, ReprioritizesTheBufferForEachNewTask) {
+  const EnvSpec spec = TinySpec(3, 2, 2, 0.9);
+  for (const bool reprioritize : {true, false}) {
+    TabularSfConfig config;
+    config.lr = 0.5;
+    config.target_action = "gpi";
+    config.warm_start = "gpi";
+    config.replay = Config(4, true);
+    config.replay.reprioritize = reprioritize;
+    TabularSfLearner learner(config, spec);
+    learner.UseLibrary({});
+    learner.BeginTask(std::vector<double>{1.0, 0.0});
+    Rng rng(0);
+    const std::vector<double> phi = {1.0, 0.0};
+    learner.Observe({State(0), 1, phi, State(1), false}, rng);
+    EXPECT_DOUBLE_EQ(learner.current_policy().StateRow(0)[2], 0.75);
+    EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.5);
+    const std::unique_ptr<Policy> m = learner.FinishTask();
+    std::vector<double> b(12, 0.0);
+    b[(1 * 2 + 0) * 2 + 1] = 0.5;
+    TabularSfPolicy member_b(3, 2, 2, {0.0, 1.0}, b);
+    learner.UseLibrary(std::vector<Policy*>{m.get(), &member_b});
+    learner.BeginTask(std::vector<double>{0.3, 0.7});
+    SCOPED_TRACE(reprioritize);
+    EXPECT_DOUBLE_EQ(learner.current_policy().StateRow(1)[1], 0.5);
+    EXPECT_NEAR(learner.replay()->priority(0), reprioritize ? 0.39 : 0.5,
+                1e-15);
+  }
+}
+
+// A terminal transition's TD error is φ − ψ(s, a): the step 0 --right-->
+// end with φ = (1, 0) under w1 = (1, 0) leaves priority 0.5 (as above);
+// task 2 without a library or warm start starts from ψ = 0, so its
+// priority becomes |(1, 0)ᵀ(0.3, 0.7)| = 0.3.
+TEST(TabularSfLearner, ReprioritizesATerminalTransitionFromPhiAlone) {
+  TabularSfConfig config;
+  config.lr = 0.5;
+  config.replay = Config(4, true);
+  config.replay.reprioritize = true;
+  TabularSfLearner learner(config, TinySpec(2, 2, 2, 0.9));
+  learner.BeginTask(std::vector<double>{1.0, 0.0});
+  Rng rng(0);
+  const std::vector<double> phi = {1.0, 0.0};
+  learner.Observe({State(0), 1, phi, State(1), true}, rng);
+  EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.5);
+  learner.FinishTask();
+  learner.BeginTask(std::vector<double>{0.3, 0.7});
+  EXPECT_DOUBLE_EQ(learner.replay()->priority(0), 0.3);
+}
+
+// replay.sweeps = 1 on the 3-state chain (γ = 0.9, lr 0.5, own target):
+// task 1 stores T1 = 0 --right--> 1 (φ = 0), then T2 = 1 --right--> end
+// (φ = (1, 0)). Task 2, w2 = (0.3, 0.7), starts from ψ = 0 and replays the
+// buffer newest first: T2 gives ψ(1, right) = 0.5·(1, 0) = (0.5, 0), then
+// T1 bootstraps from it (a' = right, 0.15 > 0): ψ(0, right) = 0.5·0.9·
+// (0.5, 0) = (0.225, 0). Oldest first T1 would have read ψ(1, ·) = 0. The
+// priorities are the sweep's |δᵀw2|: T2 0.3, T1 0.45·0.3 = 0.135.
+TEST(TabularSfLearner, SweepsTheBufferNewestFirstAtTheStartOfATask) {
+  TabularSfConfig config;
+  config.lr = 0.5;
+  config.replay = Config(4, true);
+  config.replay.sweeps = 1;
+  TabularSfLearner learner(config, TinySpec(3, 2, 2, 0.9));
+  learner.BeginTask(std::vector<double>{1.0, 0.0});
+  Rng rng(0);
+  const std::vector<double> none = {0.0, 0.0}, right = {1.0, 0.0};
+  learner.Observe({State(0), 1, none, State(1), false}, rng);
+  learner.Observe({State(1), 1, right, State(2), true}, rng);
+  learner.FinishTask();
+  learner.BeginTask(std::vector<double>{0.3, 0.7});
+  const auto psi = learner.current_policy().psi_table();
+  const std::vector<double> want = {0, 0, 0.225, 0, 0, 0, 0.5, 0, 0, 0, 0, 0};
+  ASSERT_EQ(psi.size(), want.size());
+  for (size_t k = 0; k < want.size(); ++k) {
+    EXPECT_NEAR(psi[k], want[k], 1e-15) << k;
+  }
+  EXPECT_NEAR(learner.replay()->priority(0), 0.135, 1e-15);
+  EXPECT_NEAR(learner.replay()->priority(1), 0.3, 1e-15);
+}
+
 TEST(TabularSfLearner, ReplayStateResumesBitForBit) {
   // two tasks on a 4-state MDP of random transitions; the second task from
   // a learner restored after the first equals the uninterrupted one
   TabularSfConfig config;
   config.replay = Config(64, true);
   config.replay.per_step = 3;
+  config.replay.reprioritize = true;
+  config.replay.sweeps = 1;
   const EnvSpec spec = TinySpec(4, 2, 2, 0.9);
   const auto run_task = [&](TabularSfLearner& learner, Rng& rng,
                             std::vector<double> w) {

@@ -192,6 +192,40 @@ void TabularSfLearner::BeginTask(std::span<const double> w) {
   if (gpi_target_ && !library_.empty()) {
     library_q_.assign(pairs, std::numeric_limits<double>::quiet_NaN());
   }
+  if (replay_ != nullptr && config_.replay.reprioritize) {
+    replay_->Reprioritize([this](int64_t i) { return ReplayedTd(i); });
+  }
+  if (replay_ != nullptr) {
+    for (int pass = 0; pass < config_.replay.sweeps; ++pass) {
+      for (int64_t k = 0; k < replay_->size(); ++k) {
+        const int64_t i = replay_->Newest(k);
+        replayed_next_.state = replay_->next_state(i);
+        const double delta = Update(
+            replay_->state(i), replay_->action(i), replay_->phi(i),
+            replay_->next_state(i), replay_->terminated(i), replayed_next_);
+        replay_->SetPriority(i, delta);
+      }
+    }
+  }
+}
+
+double TabularSfLearner::ReplayedTd(int64_t i) {
+  const int d = feature_dim_;
+  const std::span<const double> phi = replay_->phi(i);
+  const size_t sa =
+      static_cast<size_t>(replay_->state(i)) * num_actions_ + replay_->action(i);
+  const double* row = current_->psi_table().data() + sa * d;
+  const double* best = nullptr;
+  if (!replay_->terminated(i)) {
+    replayed_next_.state = replay_->next_state(i);
+    best = TargetRow(replayed_next_.state, replayed_next_);
+  }
+  double td = 0.0;
+  for (int k = 0; k < d; ++k) {
+    const double target = best == nullptr ? phi[k] : phi[k] + gamma_ * best[k];
+    td += (target - row[k]) * w_[k];
+  }
+  return td;
 }
 
 void TabularSfLearner::WarmStartFromLibrary() {
@@ -261,28 +295,11 @@ void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
   }
 }
 
-double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
-                                int s2, bool terminated,
-                                const Observation& next_obs) {
+const double* TabularSfLearner::TargetRow(int s2,
+                                         const Observation& next_obs) {
   const int d = feature_dim_;
-  double* psi = current_->mutable_psi_table().data();
-  const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
-  double* row = psi + sa * d;  // [D] ψ(s, a)
-  const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
-  library_state_.Visit(s);
   const double* w = w_.data();
-  double td = 0.0;  // δᵀw
-
-  // Terminal: the target is φ alone (no bootstrap).
-  if (terminated) {
-    for (int i = 0; i < d; ++i) {
-      const double delta = phi[i] - row[i];
-      td += delta * w[i];
-      row[i] += alpha * delta;
-    }
-    return td;
-  }
-
+  double* psi = current_->mutable_psi_table().data();
   // a' = argmax_b q(b), lowest index among ties, with q(b) = ψ(s', b)ᵀw;
   // with the GPI target q(b) = max over the library and this policy of
   // ψ_i(s', b)ᵀw, the action GpiArgmax picks
@@ -305,8 +322,32 @@ double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
     }
     for (int b = 0; b < num_actions_; ++b) q[b] = std::max(q[b], lib[b]);
   }
-  const double* best =
-      next + static_cast<size_t>(Argmax(action_q_)) * d;
+  return next + static_cast<size_t>(Argmax(action_q_)) * d;
+}
+
+double TabularSfLearner::Update(int s, int a, std::span<const double> phi,
+                                int s2, bool terminated,
+                                const Observation& next_obs) {
+  const int d = feature_dim_;
+  double* psi = current_->mutable_psi_table().data();
+  const size_t sa = static_cast<size_t>(s) * num_actions_ + a;
+  double* row = psi + sa * d;  // [D] ψ(s, a)
+  const double alpha = StepSize(config_.lr, config_.lr_power, counts_[sa]++);
+  library_state_.Visit(s);
+  const double* w = w_.data();
+  double td = 0.0;  // δᵀw
+
+  // Terminal: the target is φ alone (no bootstrap).
+  if (terminated) {
+    for (int i = 0; i < d; ++i) {
+      const double delta = phi[i] - row[i];
+      td += delta * w[i];
+      row[i] += alpha * delta;
+    }
+    return td;
+  }
+
+  const double* best = TargetRow(s2, next_obs);
 
   // ψ(s,a) += α [φ + γ ψ(s', a') − ψ(s,a)], read before write (s' may be s).
   for (int i = 0; i < d; ++i) {

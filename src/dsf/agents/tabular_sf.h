@@ -143,6 +143,15 @@ class TabularSfLearner final : public Learner {
   // update_library: member i's own update from the transition.
   void UpdateMember(int i, const Transition& t);
 
+  // ψ(s', a') of the current policy at the target action a' (the greedy
+  // or, with target_action = "gpi", the GPI action over the library and
+  // this policy); next_obs is s' as the library's policies read it.
+  const double* TargetRow(int s2, const Observation& next_obs);
+
+  // δᵀw of stored transition i under the current policy and target,
+  // without an update (replay.reprioritize).
+  double ReplayedTd(int64_t i);
+
   // One TD update of ψ(s, a) from (s, a, φ, s', terminated); next_obs is
   // s' as the library's policies read it. Returns δᵀw before the update.
   double Update(int s, int a, std::span<const double> phi, int s2,

@@ -373,7 +373,8 @@ TEST_F(DsfBinary, RunKilledInAnIterationResumesToTheSameResults) {
   // needs the per-iteration streams to be rebuilt correctly on resume; the
   // second run adds what carries state across iterations besides the
   // policies: the replay buffer, library members updated in place, the
-  // warm start from them, the ε decay and GPI-LS's priority episodes
+  // warm start from them, the replay's sweeps and new priorities at each
+  // task's start, the ε decay and GPI-LS's priority episodes
   const char* source = std::getenv("DSF_SOURCE_DIR");
   ASSERT_NE(source, nullptr);
   const std::string l = " --set learner.tabular_sf.";
@@ -381,7 +382,8 @@ TEST_F(DsfBinary, RunKilledInAnIterationResumesToTheSameResults) {
        {std::string(),
         l + "target_action=gpi" + l + "update_library=true" + l +
             "warm_start=gpi" + l + "replay.per_step=2" + l +
-            "replay.capacity=5000 --set ols.priority=gpi"
+            "replay.capacity=5000" + l + "replay.sweeps=1" + l +
+            "replay.reprioritize=true --set ols.priority=gpi"
             " --set train.epsilon_final=0.05"
             " --set train.epsilon_decay_steps=10000"}) {
     SCOPED_TRACE(extra);
