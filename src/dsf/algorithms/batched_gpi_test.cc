@@ -2,17 +2,22 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/deep_training.h"
+#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/agents/tabular_sf.h"
 #include "dsf/agents/test_util.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/core/rng.h"
 #include "dsf/core/weights.h"
+#include "dsf/nn/native/dsf_net.h"
 #include "dsf/nn/native/mlp.h"
 #include "dsf/nn/threads.h"
 #include "dsf/risk/risk_operator.h"
@@ -458,7 +463,8 @@ GpiChoice PerPolicy(std::span<const Policy* const> policies,
 TEST_F(BatchedGpiTest, NativeSfLibraryEqualsThePerPolicyPath) {
   using native_stack::NativeLibrary;
   using native_stack::PerPolicy;
-  const RiskOperator& risk = *Risk("neutral");
+  const std::unique_ptr<RiskOperator> owned_risk = Risk("neutral");
+  const RiskOperator& risk = *owned_risk;
   for (int p : {1, 4, 16}) {
     const std::vector<std::unique_ptr<Policy>> library =
         NativeLibrary(p, 10 + p);
@@ -486,9 +492,9 @@ TEST_F(BatchedGpiTest, NativeSfLibraryEqualsThePerPolicyPath) {
       EXPECT_NEAR(got.value, want.value, kTol) << "P " << p << ", call " << k;
       from_current += got.policy == p;
       // Choose(library, extra): the same set, the same choice
-      const GpiChoice apart = gpi.Choose(
-          std::span<const Policy* const>(policies).first(p), current, s, w,
-          risk);
+      const GpiChoice apart =
+          gpi.Choose(std::span<const Policy* const>(policies).first(p), current,
+                     s, w, risk);
       EXPECT_EQ(apart.action, got.action);
       EXPECT_EQ(apart.policy, got.policy);
     }
@@ -512,7 +518,8 @@ TEST_F(BatchedGpiTest, NativeSfLibraryEqualsThePerPolicyPath) {
 // A library of native policies of two shapes, or mixed with a libtorch
 // policy, is evaluated one policy at a time: the same values.
 TEST_F(BatchedGpiTest, MixedNativeLibrariesTakeThePerPolicyPath) {
-  const RiskOperator& risk = *Risk("neutral");
+  const std::unique_ptr<RiskOperator> owned_risk = Risk("neutral");
+  const RiskOperator& risk = *owned_risk;
   std::vector<std::unique_ptr<Policy>> library =
       native_stack::NativeLibrary(2, 3);
   const native::MlpShape wide{kObs, 2 * kH, 2, kA * kD};
@@ -536,6 +543,227 @@ TEST_F(BatchedGpiTest, MixedNativeLibrariesTakeThePerPolicyPath) {
     EXPECT_EQ(got.action, want.action);
     EXPECT_EQ(got.policy, want.policy);
     EXPECT_EQ(got.value, want.value);
+    EXPECT_EQ(gpi.native_restacks(), 0);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Native DSF policies (NativeDsfPolicy): GpiEvaluator's native DSF stack.
+
+namespace native_dsf_stack {
+
+// Reacher's obs, A and D, H kH, C 16 cosines, K = kK midpoints.
+native::DsfShape Shape(int hidden = kH) {
+  return {.obs = kObs,
+          .actions = kA,
+          .features = kD,
+          .hidden = hidden,
+          .cosines = 16};
+}
+
+// A policy viewing params, or owning a copy of them (own).
+std::unique_ptr<NativeDsfPolicy> Member(const native::DsfShape& shape,
+                                        std::span<const float> params, bool own,
+                                        int k = kK) {
+  auto policy = std::make_unique<NativeDsfPolicy>(
+      shape, params, std::vector<double>(kD, 1.0 / kD), k);
+  if (own) {
+    policy->Own(std::make_shared<const std::vector<float>>(params.begin(),
+                                                           params.end()));
+  }
+  return policy;
+}
+
+// P owning members drawn from seed.
+std::vector<std::unique_ptr<Policy>> Library(int p, uint64_t seed,
+                                             int hidden = kH) {
+  const native::DsfShape shape = Shape(hidden);
+  Rng rng(seed);
+  std::vector<std::unique_ptr<Policy>> out;
+  std::vector<float> params(shape.NumParams());
+  for (int i = 0; i < p; ++i) {
+    native::InitDsfNet(shape, rng, params);
+    out.push_back(Member(shape, params, /*own=*/true));
+  }
+  return out;
+}
+
+// values [P*A] one policy at a time (GpiEvaluator::ActionValues).
+std::vector<double> PerPolicy(std::span<const Policy* const> policies,
+                              const Observation& s, std::span<const double> w,
+                              const RiskOperator& risk) {
+  GpiEvaluator one(kA, kD);
+  std::vector<double> values(policies.size() * kA);
+  for (size_t i = 0; i < policies.size(); ++i) {
+    one.ActionValues(*policies[i], s, w, risk,
+                     std::span<double>(values).subspan(i * kA, kA));
+  }
+  return values;
+}
+
+// The gap between the best and the second-best value: a choice is compared
+// only where the two paths' rounding cannot reorder them.
+double Gap(std::span<const double> values) {
+  std::vector<double> v(values.begin(), values.end());
+  std::sort(v.begin(), v.end(), std::greater<>());
+  return v[0] - v[1];
+}
+
+}  // namespace native_dsf_stack
+
+// Over P = 1, 4 and 16 frozen members, one member viewing parameters that
+// change between calls (the policy being learned) and one IQN acting view
+// at fresh fractions (both evaluated by their own forward), under the
+// neutral operator (equal bin weights: the head on the mean over K) and
+// CVaR(0.25) (sorted quantiles): every (policy, action) value equals the
+// per-policy path's within 1e-5 relative (float rounding of the two
+// forwards: at most 4.6e-8 seen, OpenBLAS Haswell and Zen kernels) at 30
+// random observations and w each, and the choice is GpiArgmax's of the
+// per-policy values wherever their best two are more than 1e-4 apart; the
+// frozen members are stacked once, and again when the learned member comes
+// to own its parameters.
+TEST_F(BatchedGpiTest, NativeDsfLibraryEqualsThePerPolicyPath) {
+  using native_dsf_stack::Gap;
+  using native_dsf_stack::Member;
+  using native_dsf_stack::PerPolicy;
+  const native::DsfShape shape = native_dsf_stack::Shape();
+  for (const char* risk_name : {"neutral", "cvar(0.25)"}) {
+    const std::unique_ptr<RiskOperator> owned_risk = Risk(risk_name);
+    const RiskOperator& risk = *owned_risk;
+    for (int p : {1, 4, 16}) {
+      SCOPED_TRACE(::testing::Message() << risk_name << ", P " << p);
+      const std::vector<std::unique_ptr<Policy>> library =
+          native_dsf_stack::Library(p, 20 + p);
+      std::vector<float> learning(shape.NumParams());
+      Rng rng(p);
+      native::InitDsfNet(shape, rng, learning);
+      const std::unique_ptr<NativeDsfPolicy> current =
+          Member(shape, learning, /*own=*/false);
+      const std::unique_ptr<NativeDsfPolicy> acting =
+          Member(shape, learning, /*own=*/false);
+      std::vector<const Policy*> policies = native_stack::View(library);
+      policies.push_back(current.get());
+      policies.push_back(acting.get());
+      GpiEvaluator gpi(kA, kD);
+      std::vector<double> got(policies.size() * kA);
+      int compared = 0;
+      for (int k = 0; k < 30; ++k) {
+        Observation s;
+        for (int i = 0; i < kObs; ++i) {
+          s.x.push_back(float(rng.Uniform(-2, 2)));
+        }
+        std::vector<double> w(kD);
+        for (double& x : w) x = rng.Uniform(0, 1);
+        // the learner's update and a fresh draw of the acting fractions
+        for (float& x : learning) x += float(rng.Uniform(-0.01, 0.01));
+        acting->ResampleFractions(rng);
+        gpi.LibraryValues(policies, s, w, risk, got);
+        const std::vector<double> want = PerPolicy(policies, s, w, risk);
+        for (size_t i = 0; i < want.size(); ++i) {
+          EXPECT_NEAR(got[i], want[i], 1e-5 * std::max(1.0, std::abs(want[i])))
+              << "call " << k << ", policy " << i / kA << ", action " << i % kA;
+        }
+        const GpiChoice choice = gpi.Choose(policies, s, w, risk);
+        const GpiChoice expected =
+            GpiArgmax(want, static_cast<int>(policies.size()), kA);
+        if (Gap(want) > 1e-4) {
+          EXPECT_EQ(choice.action, expected.action) << "call " << k;
+          EXPECT_EQ(choice.policy, expected.policy) << "call " << k;
+          ++compared;
+        }
+        EXPECT_NEAR(choice.value, expected.value,
+                    1e-5 * std::max(1.0, std::abs(expected.value)));
+        // Choose(library, extra) with the acting view apart: the same set
+        const GpiChoice apart =
+            gpi.Choose(std::span<const Policy* const>(policies).first(p + 1),
+                       *acting, s, w, risk);
+        EXPECT_EQ(apart.action, choice.action);
+        EXPECT_EQ(apart.policy, choice.policy);
+      }
+      EXPECT_GT(compared, 20);
+      EXPECT_EQ(gpi.native_restacks(), 1);
+
+      // FinishTask: the learned member gets its own copy, and is stacked.
+      current->Own(std::make_shared<const std::vector<float>>(learning));
+      Observation s;
+      s.x.assign(kObs, 0.5f);
+      const std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+      gpi.LibraryValues(policies, s, w, risk, got);
+      const std::vector<double> want = PerPolicy(policies, s, w, risk);
+      for (size_t i = 0; i < want.size(); ++i) {
+        EXPECT_NEAR(got[i], want[i], 1e-5 * std::max(1.0, std::abs(want[i])));
+      }
+      EXPECT_EQ(gpi.native_restacks(), 2);
+    }
+  }
+}
+
+// Two stacked members with the same parameters tie on every action: the
+// choice goes to the lower of the two, as GpiArgmax's rule, ahead of a
+// member that is lower everywhere (its head bias lowered by 100).
+TEST_F(BatchedGpiTest, NativeDsfStackBreaksTiesAsGpiArgmax) {
+  const native::DsfShape shape = native_dsf_stack::Shape();
+  std::vector<float> a(shape.NumParams()), low(shape.NumParams());
+  Rng rng(7);
+  native::InitDsfNet(shape, rng, a);
+  native::InitDsfNet(shape, rng, low);
+  float* bias = low.data() + shape.BiasOffset(native::DsfShape::kHead);
+  for (int j = 0; j < shape.out(); ++j) bias[j] -= 100.0f;
+  const auto lowest = native_dsf_stack::Member(shape, low, true);
+  const auto twin0 = native_dsf_stack::Member(shape, a, true);
+  const auto twin1 = native_dsf_stack::Member(shape, a, true);
+  const std::vector<const Policy*> policies = {lowest.get(), twin0.get(),
+                                               twin1.get()};
+  for (const char* risk_name : {"neutral", "cvar(0.25)"}) {
+    const std::unique_ptr<RiskOperator> owned_risk = Risk(risk_name);
+    const RiskOperator& risk = *owned_risk;
+    GpiEvaluator gpi(kA, kD);
+    for (int k = 0; k < 20; ++k) {
+      Observation s;
+      for (int i = 0; i < kObs; ++i) s.x.push_back(float(rng.Uniform(-2, 2)));
+      const std::vector<double> w = {0.4, 0.3, 0.2, 0.1};
+      std::vector<double> values(3 * kA);
+      gpi.LibraryValues(policies, s, w, risk, values);
+      for (int act = 0; act < kA; ++act) {
+        EXPECT_EQ(values[kA + act], values[2 * kA + act]) << risk_name;
+      }
+      const GpiChoice choice = gpi.Choose(policies, s, w, risk);
+      EXPECT_EQ(choice.policy, 1) << risk_name;
+      EXPECT_EQ(choice.action, GpiArgmax(values, 3, kA).action);
+    }
+    EXPECT_EQ(gpi.native_restacks(), 1);
+  }
+}
+
+// A library of native DSF policies of two shapes, of two K, or mixed with
+// a native SF policy, is evaluated one policy at a time: the very values of
+// the per-policy path, and nothing stacked.
+TEST_F(BatchedGpiTest, MixedNativeDsfLibrariesTakeThePerPolicyPath) {
+  const std::unique_ptr<RiskOperator> owned_risk = Risk("cvar(0.25)");
+  const RiskOperator& risk = *owned_risk;
+  const native::DsfShape shape = native_dsf_stack::Shape();
+  const native::DsfShape wide = native_dsf_stack::Shape(2 * kH);
+  Rng rng(9);
+  std::vector<float> p0(shape.NumParams()), p1(wide.NumParams());
+  native::InitDsfNet(shape, rng, p0);
+  native::InitDsfNet(wide, rng, p1);
+  const auto narrow = native_dsf_stack::Member(shape, p0, true);
+  const auto other_shape = native_dsf_stack::Member(wide, p1, true);
+  const auto other_k = native_dsf_stack::Member(shape, p0, true, 2 * kK);
+  const std::vector<std::unique_ptr<Policy>> sf =
+      native_stack::NativeLibrary(1, 3);
+  const std::vector<std::vector<const Policy*>> libraries = {
+      {narrow.get(), other_shape.get()},
+      {narrow.get(), other_k.get()},
+      {narrow.get(), sf[0].get()}};
+  for (const std::vector<const Policy*>& policies : libraries) {
+    GpiEvaluator gpi(kA, kD);
+    Observation s;
+    for (int i = 0; i < kObs; ++i) s.x.push_back(float(rng.Uniform(-2, 2)));
+    const std::vector<double> w = {0.4, 0.3, 0.2, 0.1};
+    std::vector<double> got(policies.size() * kA);
+    gpi.LibraryValues(policies, s, w, risk, got);
+    EXPECT_EQ(got, native_dsf_stack::PerPolicy(policies, s, w, risk));
     EXPECT_EQ(gpi.native_restacks(), 0);
   }
 }

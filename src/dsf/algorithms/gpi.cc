@@ -5,8 +5,10 @@
 #include <utility>
 
 #include "dsf/agents/deep_policy.h"
+#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/algorithms/batched_gpi.h"
 #include "dsf/core/check.h"
+#include "dsf/nn/native/dsf_stack.h"
 #include "dsf/nn/native/mlp.h"
 
 namespace dsf {
@@ -40,8 +42,7 @@ class NativeSfStack {
       same = same && owned < keys_.size() && keys_[owned] == p->params().data();
       slot_[i] = static_cast<int>(owned++);
     }
-    if (!same || owned != keys_.size() ||
-        !(stack_.shape() == first->shape())) {
+    if (!same || owned != keys_.size() || !(stack_.shape() == first->shape())) {
       Restack(library);
     }
     return true;
@@ -96,8 +97,153 @@ class NativeSfStack {
   std::vector<const float*> keys_;  // the stacked members' parameters
   std::vector<int> slot_;  // [P] each member's stack slot, -1: own forward
   native::StackedMlp stack_;
-  std::vector<float> psi_;         // [stacked, A·D]
-  std::vector<double> own_psi_;    // [A·D]
+  std::vector<float> psi_;       // [stacked, A·D]
+  std::vector<double> own_psi_;  // [A·D]
+  int64_t restacks_ = 0;
+};
+
+// DGPI values of a library of native DSF policies (NativeDsfPolicy) at one
+// observation (see GpiEvaluator): the members that own their parameters
+// and are evaluated at their K midpoints in one stack
+// (nn/native/dsf_stack.h: one torso product, the midpoints' τ-embeddings
+// computed at restack), restacked only when that sequence of members
+// changes; any other member (a view of parameters that change, fractions
+// that vary) by its own forward. The same REQUIRES as NativeSfStack.
+class NativeDsfStack {
+ public:
+  // Whether every member is a NativeDsfPolicy of one shape and K; if so
+  // the stack holds the stackable members' parameters, in order, and
+  // slot_ says where each member's values come from.
+  bool Sync(std::span<const Policy* const> library) {
+    const auto* first = dynamic_cast<const NativeDsfPolicy*>(library[0]);
+    if (first == nullptr) return false;
+    slot_.resize(library.size());  // allocates only when the library grows
+    size_t owned = 0;
+    bool same = true;
+    for (size_t i = 0; i < library.size(); ++i) {
+      const auto* p = dynamic_cast<const NativeDsfPolicy*>(library[i]);
+      if (p == nullptr || !(p->shape() == first->shape()) ||
+          p->NumQuantiles() != first->NumQuantiles()) {
+        return false;
+      }
+      if (!Stackable(*p)) {
+        slot_[i] = -1;
+        continue;
+      }
+      same = same && owned < keys_.size() && keys_[owned] == p->params().data();
+      slot_[i] = static_cast<int>(owned++);
+    }
+    if (!same || owned != keys_.size() || !(stack_.shape() == first->shape()) ||
+        stack_.fractions() != first->NumQuantiles()) {
+      Restack(library);
+    }
+    return true;
+  }
+
+  // The member that gives the stacked slots' fractions, or nullptr when
+  // none is stacked. REQUIRES: Sync(library).
+  const Policy* FirstStacked(std::span<const Policy* const> library) const {
+    for (size_t i = 0; i < library.size(); ++i) {
+      if (slot_[i] >= 0) return library[i];
+    }
+    return nullptr;
+  }
+
+  // Member i's stack slot, -1: it is evaluated by its own forward.
+  int slot(size_t i) const { return slot_[i]; }
+
+  // values [P·A] (policy, action) of the stacked members, φ[D_i(s, a)ᵀw]
+  // as GpiEvaluator::ActionValues computes it: with equal bin weights of a
+  // linear operator (neutral at the midpoints) the mean over K of the
+  // quantiles commutes with the affine head, so the head runs once on the
+  // mean of h (as DsfRiskValues); otherwise every action's quantiles,
+  // each feature sorted along τ, scalarized and evaluated in double
+  // (DgpiValues). The other members' rows are left alone. REQUIRES:
+  // Sync(library); weights at the stacked members' fractions.
+  void Values(std::span<const Policy* const> library, const Observation& s,
+              std::span<const double> w, const BinWeightCache& weights,
+              std::span<double> values) {
+    const int num = stack_.size();
+    if (num == 0) return;
+    const native::DsfShape& shape = stack_.shape();
+    const int a = shape.actions, d = shape.features;
+    const int k = stack_.fractions(), ad = shape.out();
+    DSF_CHECK_EQ(s.x.size(), static_cast<size_t>(shape.obs));
+    DSF_CHECK_EQ(weights.size(), k);
+    const std::span<const double> c = weights.weights();
+    bool uniform = weights.op().IsLinear();
+    double mass = 0.0;  // Σ_k c_k
+    for (int q = 0; q < k; ++q) {
+      uniform = uniform && std::abs(c[q] - c[0]) <= 1e-12;
+      mass += c[q];
+    }
+    stack_.Torso(s.x.data(), 1);
+    for (int p = 0; p < num; ++p) {
+      const float* f = stack_.Features(p, 1);  // [K, H]
+      if (!uniform) {
+        // every action's quantiles q [P, K, A·D]
+        native::DsfHeadAll(shape, stack_.params(p), f, k,
+                           quantiles_.data() + int64_t{p} * k * ad);
+        continue;
+      }
+      // the head at mean_k h [A·D]
+      stack_.MeanHead(p, f, mean_q_.data());
+      // Σ_k c_k Σ_i w_i D_k,i = (Σ_k c_k) Σ_i w_i mean_k D_k,i
+      for (int act = 0; act < a; ++act) {
+        double v = 0.0;
+        for (int i = 0; i < d; ++i) v += mean_q_[act * d + i] * w[i];
+        stacked_[p * a + act] = mass * v;
+      }
+    }
+    if (!uniform) {
+      DgpiValues(quantiles_.data(), num, 1, k, a, d, w, weights, scratch_,
+                 stacked_);
+    }
+    for (size_t i = 0; i < library.size(); ++i) {
+      if (slot_[i] < 0) continue;
+      std::copy_n(stacked_.data() + int64_t{slot_[i]} * a, a,
+                  values.data() + i * a);
+    }
+  }
+
+  int64_t restacks() const { return restacks_; }
+
+ private:
+  // Owns its (frozen) parameters and is evaluated at its K midpoints.
+  static bool Stackable(const NativeDsfPolicy& p) {
+    return p.owns_params() && !p.FractionsVary();
+  }
+
+  void Restack(std::span<const Policy* const> library) {
+    keys_.clear();
+    std::vector<std::span<const float>> owned;
+    const auto& first = dynamic_cast<const NativeDsfPolicy&>(*library[0]);
+    const native::DsfShape shape = first.shape();
+    const int k = first.NumQuantiles();
+    // the K midpoints in float, as NativeDsfPolicy's forward takes them
+    const Fractions midpoints = FixedFractions(k);
+    std::vector<float> tau(midpoints.tau_hat.begin(), midpoints.tau_hat.end());
+    for (const Policy* member : library) {
+      const auto& p = dynamic_cast<const NativeDsfPolicy&>(*member);
+      if (!Stackable(p)) continue;
+      keys_.push_back(p.params().data());
+      owned.push_back(p.params());
+    }
+    stack_.Assign(shape, owned, tau, /*max_states=*/1);
+    const size_t num = owned.size();
+    stacked_.resize(num * shape.actions);
+    quantiles_.resize(num * k * shape.out());
+    mean_q_.resize(shape.out());
+    ++restacks_;
+  }
+
+  std::vector<const float*> keys_;  // the stacked members' parameters
+  std::vector<int> slot_;  // [P] each member's stack slot, -1: own forward
+  native::DsfStack stack_;
+  std::vector<double> stacked_;   // [stacked, A]
+  std::vector<float> quantiles_;  // [stacked, K, A·D]
+  std::vector<float> mean_q_;     // [A·D]
+  std::vector<double> scratch_;   // DgpiValues'
   int64_t restacks_ = 0;
 };
 
@@ -214,7 +360,8 @@ int64_t GpiEvaluator::batched_refreshes() const {
 }
 
 int64_t GpiEvaluator::native_restacks() const {
-  return native_ == nullptr ? 0 : native_->restacks();
+  return (native_ == nullptr ? 0 : native_->restacks()) +
+         (native_dsf_ == nullptr ? 0 : native_dsf_->restacks());
 }
 
 void GpiEvaluator::LibraryValues(std::span<const Policy* const> library,
@@ -232,6 +379,27 @@ void GpiEvaluator::LibraryValues(std::span<const Policy* const> library,
     if (native_ == nullptr) native_ = std::make_unique<NativeSfStack>();
     if (native_->Sync(library)) {
       native_->Values(library, s, w, values);
+      return;
+    }
+  }
+  // native DSF policies: one stack for those at their midpoints
+  if (library[0]->Kind() == PolicyKind::kOther &&
+      dynamic_cast<const NativeDsfPolicy*>(library[0]) != nullptr) {
+    DSF_CHECK_EQ(library[0]->NumActions(), num_actions_);
+    DSF_CHECK_EQ(library[0]->FeatureDim(), feature_dim_);
+    if (native_dsf_ == nullptr) {
+      native_dsf_ = std::make_unique<NativeDsfStack>();
+    }
+    if (native_dsf_->Sync(library)) {
+      if (const Policy* first = native_dsf_->FirstStacked(library)) {
+        native_dsf_->Values(library, s, w,
+                            WeightsFor(risk, first->EvalFractions()), values);
+      }
+      for (size_t i = 0; i < library.size(); ++i) {
+        if (native_dsf_->slot(i) >= 0) continue;
+        ActionValues(*library[i], s, w, risk,
+                     values.subspan(i * num_actions_, num_actions_));
+      }
       return;
     }
   }

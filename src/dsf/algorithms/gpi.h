@@ -17,6 +17,7 @@ namespace dsf {
 
 class BatchedGpiEvaluator;  // algorithms/batched_gpi.h
 class NativeSfStack;        // gpi.cc
+class NativeDsfStack;       // gpi.cc
 
 // The policies learned so far (owned).
 class Library {
@@ -58,9 +59,16 @@ GpiChoice GpiArgmax(std::span<const double> values, int num_policies,
 // the members that own their parameters in one stacked forward
 // (nn/native/mlp.h StackedMlp), restacked only when that set changes, a
 // member viewing parameters that change (the policy being learned) by its
-// own forward; the values are the per-policy path's to float rounding
-// (batched_gpi_test.cc: 1e-5). Any other library is evaluated one policy at a
-// time.
+// own forward. So is a library made only of native DSF policies
+// (NativeDsfPolicy, one shape and K): the members that own their
+// parameters and are at their K midpoints in one stack
+// (nn/native/dsf_stack.h: one torso product, each member's τ-embedding of
+// the midpoints computed when it is stacked, then its hidden layer and
+// head; the head once on the mean over K when the operator's bin weights
+// are equal), any other member (the policy being learned, the IQN acting
+// view) by its own forward. In both, the values are the per-policy path's
+// to float rounding (batched_gpi_test.cc: 1e-5). Any other library is
+// evaluated one policy at a time.
 // A policy whose fractions vary (Policy::FractionsVary: the IQN acting view
 // at fresh samples, an FQF policy at its proposal for each state) is
 // evaluated with bin weights computed for that call: caching them would add
@@ -96,19 +104,22 @@ class GpiEvaluator {
                    const Observation& s, std::span<const double> w,
                    const RiskOperator& risk);
 
-  // Parameter copies the batched path has made so far (its refreshes()),
-  // for tests and logs: a frozen library is copied once.
-  int64_t batched_refreshes() const;
-  // Times the native path has stacked a library's parameters so far.
-  int64_t native_restacks() const;
-
- private:
-  // Values of `library` (non-empty) into values [P*A]: batched when it
-  // can be, else one policy at a time.
+  // The value of every (policy, action) of `library` (non-empty) into
+  // values [P*A] (row-major: policy, action), each row what ActionValues
+  // gives for that policy, to float rounding: batched when it can be, else
+  // one policy at a time (what both Choose use).
   void LibraryValues(std::span<const Policy* const> library,
                      const Observation& s, std::span<const double> w,
                      const RiskOperator& risk, std::span<double> values);
 
+  // Parameter copies the batched path has made so far (its refreshes()),
+  // for tests and logs: a frozen library is copied once.
+  int64_t batched_refreshes() const;
+  // Times the native paths (SF and DSF) have stacked a library's
+  // parameters so far.
+  int64_t native_restacks() const;
+
+ private:
   int num_actions_;
   int feature_dim_;
   std::vector<double> psi_;        // [A*D]
@@ -122,8 +133,9 @@ class GpiEvaluator {
   std::vector<BinWeightCache> weights_;
   // The batched path for network libraries, made on first use.
   std::unique_ptr<BatchedGpiEvaluator> batched_;
-  // The native stacked path, made on first use.
+  // The native stacked paths, made on first use.
   std::unique_ptr<NativeSfStack> native_;
+  std::unique_ptr<NativeDsfStack> native_dsf_;
 };
 
 }  // namespace dsf

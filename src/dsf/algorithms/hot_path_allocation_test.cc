@@ -12,21 +12,24 @@
 #include "dsf/agents/dsfdqn.h"
 #include "dsf/agents/learners.h"
 #include "dsf/algorithms/gpi.h"
+#include "dsf/core/allocation_counter_test_util.h"
 #include "dsf/envs/tabular/four_room.h"
 #include "dsf/envs/tabular/random_mdp.h"
 #include "dsf/risk/risk_operator.h"
-
-#include "dsf/core/allocation_counter_test_util.h"
-
 
 namespace dsf {
 namespace {
 
 // Runs `steps` ε-greedy GPI steps with learning and returns the number of
-// allocations made after the first `warmup` steps.
+// allocations made after the first `warmup` steps. The library and
+// learner.Current() are evaluated together, or with `acting_apart` the
+// library with learner.ActingPolicy(rng) as Choose's extra (TrainTask's
+// form).
 long AllocationsOfHotPath(Environment& env, Learner& learner,
                           const std::vector<const Policy*>& library,
-                          const RiskOperator& risk, int warmup, int steps) {
+                          const RiskOperator& risk, int warmup, int steps,
+                          bool acting_apart = false,
+                          int64_t* native_restacks = nullptr) {
   const EnvSpec& spec = env.Spec();
   const std::vector<double> w(spec.feature_dim, 1.0 / spec.feature_dim);
   learner.BeginTask(w);
@@ -37,11 +40,15 @@ long AllocationsOfHotPath(Environment& env, Learner& learner,
   TimeStep current, next;
   env.Reset(rng, &current);
   long before = 0;
+  const auto greedy = [&]() {
+    if (!acting_apart) return gpi.Choose(policies, current.obs, w, risk).action;
+    const Policy& acting = learner.ActingPolicy(rng);
+    return gpi.Choose(library, acting, current.obs, w, risk).action;
+  };
   for (int step = 0; step < warmup + steps; ++step) {
     if (step == warmup) before = testing::heap_allocations.load();
     const int action =
-        rng.Bernoulli(0.3) ? rng.UniformInt(spec.num_actions)
-                           : gpi.Choose(policies, current.obs, w, risk).action;
+        rng.Bernoulli(0.3) ? rng.UniformInt(spec.num_actions) : greedy();
     env.Step(action, &next);
     learner.Observe({current.obs, action, next.phi, next.obs, next.terminated},
                     rng);
@@ -51,7 +58,9 @@ long AllocationsOfHotPath(Environment& env, Learner& learner,
       std::swap(current, next);
     }
   }
-  return testing::heap_allocations.load() - before;
+  const long allocations = testing::heap_allocations.load() - before;
+  if (native_restacks != nullptr) *native_restacks = gpi.native_restacks();
+  return allocations;
 }
 
 TEST(HotPath, TabularSfStepAllocatesNothing) {
@@ -59,8 +68,8 @@ TEST(HotPath, TabularSfStepAllocatesNothing) {
   const auto risk = std::move(MakeRiskOperator("neutral").value());
   LearnerConfig config;
   config.kind = "tabular_sf";
-  auto learner = std::move(
-      MakeLearner(config, env->Spec(), env->Model(), *risk).value());
+  auto learner =
+      std::move(MakeLearner(config, env->Spec(), env->Model(), *risk).value());
   EXPECT_EQ(AllocationsOfHotPath(*env, *learner, {}, *risk, 1000, 20000), 0);
 }
 
@@ -80,9 +89,9 @@ TEST(HotPath, TabularDsfStepWithDgpiAllocatesNothing) {
     // A previously learned member in the library.
     learner->BeginTask(std::vector<double>{0.5, 0.5});
     std::unique_ptr<Policy> member = learner->FinishTask();
-    EXPECT_EQ(AllocationsOfHotPath(*env, *learner, {member.get()}, *risk, 1000,
-                                   5000),
-              0)
+    EXPECT_EQ(
+        AllocationsOfHotPath(*env, *learner, {member.get()}, *risk, 1000, 5000),
+        0)
         << spec;
   }
 }
@@ -102,8 +111,8 @@ TEST(HotPath, NativeSfdqnStepWithStackedGpiAllocatesNothing) {
   config.sfdqn.train.learning_starts = 32;
   config.sfdqn.train.replay.capacity = 2000;  // the ring wraps
   config.sfdqn.train.target_action = "gpi";
-  auto learner = std::move(
-      MakeLearner(config, env->Spec(), env->Model(), *risk).value());
+  auto learner =
+      std::move(MakeLearner(config, env->Spec(), env->Model(), *risk).value());
   std::vector<std::unique_ptr<Policy>> members;
   Rng rng(2);
   for (int i = 0; i < 3; ++i) {
@@ -127,8 +136,70 @@ TEST(HotPath, NativeSfdqnStepWithStackedGpiAllocatesNothing) {
   }
   const std::vector<const Policy*> library = {
       members[0].get(), members[1].get(), members[2].get()};
-  EXPECT_EQ(AllocationsOfHotPath(*env, *learner, library, *risk, 500, 3000),
-            0);
+  EXPECT_EQ(AllocationsOfHotPath(*env, *learner, library, *risk, 500, 3000), 0);
+}
+
+// DSFDQN on the native engine, FourRoom, fixed fractions under CVaR(0.25)
+// and sampled (IQN) under the neutral operator: DGPI acting over a library
+// of three finished native DSF policies (one stack, gpi.cc with
+// nn/native/dsf_stack.h) and the policy being learned (its own forward),
+// or the IQN acting view at fresh fractions as Choose's extra, with the
+// updates and their gpi target over the library (stacked too); the
+// library is stacked once.
+TEST(HotPath, NativeDsfdqnStepWithStackedDgpiAllocatesNothing) {
+  struct Case {
+    const char* fractions;
+    const char* risk;
+    bool acting_apart;
+  };
+  for (const Case c :
+       {Case{"fixed", "cvar(0.25)", false}, Case{"sampled", "neutral", false},
+        Case{"sampled", "cvar(0.25)", true}}) {
+    auto env = MakeFourRoom();
+    const auto risk = std::move(MakeRiskOperator(c.risk).value());
+    LearnerConfig config;
+    config.kind = "dsfdqn";
+    config.dsfdqn.engine = "native";
+    config.dsfdqn.fractions = c.fractions;
+    config.dsfdqn.network.hidden = 16;
+    config.dsfdqn.num_quantiles = config.dsfdqn.target_quantiles =
+        config.dsfdqn.eval_quantiles = 8;
+    config.dsfdqn.train.batch_size = 16;
+    config.dsfdqn.train.learning_starts = 32;
+    config.dsfdqn.train.replay.capacity = 2000;  // the ring wraps
+    config.dsfdqn.train.target_action = "gpi";
+    auto learner = std::move(
+        MakeLearner(config, env->Spec(), env->Model(), *risk).value());
+    std::vector<std::unique_ptr<Policy>> members;
+    Rng rng(2);
+    for (int i = 0; i < 3; ++i) {
+      std::vector<double> w(env->Spec().feature_dim, 0.0);
+      w[i] = 1.0;
+      learner->BeginTask(w);
+      TimeStep current, next;
+      env->Reset(rng, &current);
+      for (int step = 0; step < 50; ++step) {
+        const int action = rng.UniformInt(env->Spec().num_actions);
+        env->Step(action, &next);
+        learner->Observe(
+            {current.obs, action, next.phi, next.obs, next.terminated}, rng);
+        if (next.terminated || next.truncated) {
+          env->Reset(rng, &current);
+        } else {
+          std::swap(current, next);
+        }
+      }
+      members.push_back(learner->FinishTask());
+    }
+    const std::vector<const Policy*> library = {
+        members[0].get(), members[1].get(), members[2].get()};
+    int64_t restacks = 0;
+    EXPECT_EQ(AllocationsOfHotPath(*env, *learner, library, *risk, 300, 1000,
+                                   c.acting_apart, &restacks),
+              0)
+        << c.fractions << ", " << c.risk;
+    EXPECT_EQ(restacks, 1) << c.fractions << ", " << c.risk;
+  }
 }
 
 // IQN acting: every greedy step draws K fresh fractions for the policy
@@ -144,6 +215,7 @@ TEST(HotPath, IqnActingKeepsNoMemoryPerStep) {
   const EnvSpec& spec = env->Spec();
   const auto risk = std::move(MakeRiskOperator("cvar(0.25)").value());
   DsfdqnConfig config;
+  config.engine = "torch";  // libtorch's forwards and its batched library
   config.network.hidden = 16;
   config.network.num_cosines = 8;
   config.eval_quantiles = 8;

@@ -19,7 +19,7 @@ endif()
 
 dsf_library(dsf_nn_native
   SOURCES kernels.cc mlp.cc optim.cc sf_engine.cc dsf_net.cc dsf_td_loss.cc
-          dsf_engine.cc fraction_proposal.cc
+          dsf_engine.cc dsf_stack.cc fraction_proposal.cc
   DEPS dsf_core dsf_risk ${OPENBLAS_LIBRARY})
 target_include_directories(dsf_nn_native PRIVATE ${DSF_CBLAS_INCLUDE_DIR})
 # `#pragma omp simd` on the fused loops (kernels.h) lets GCC vectorize a
@@ -42,7 +42,7 @@ dsf_test(dsf_nn_native_allocation_test
 # The native DSF network, its loss and the DSFDQN update, checked against
 # DsfNetworkImpl, nn/dsf_loss.h and DsfdqnLearner's update (dsf_agents).
 dsf_test(dsf_nn_native_dsf_test
-  SOURCES dsf_net_test.cc dsf_engine_test.cc
+  SOURCES dsf_net_test.cc dsf_engine_test.cc dsf_stack_test.cc
   DEPS dsf_nn_native dsf_nn dsf_agents)
 dsf_torch_sources(dsf_nn_native_dsf_test dsf_net_test.cc dsf_engine_test.cc)
 

@@ -351,19 +351,35 @@ double DsfEngine::ComputeGradient(
   } else {
     Values(online_, e_next, w, values_.data());  // [B, A]
   }
-  for (size_t li = 0; li < library.size(); ++li) {
-    const std::span<const float> params = library[li];
-    DsfTorso(shape_, params, batch.next_obs.data(), b, e_side_.data());
-    if (proposed) {
+  if (proposed) {
+    for (size_t li = 0; li < library.size(); ++li) {
       // each finished network at its own proposal for s'
+      const std::span<const float> params = library[li];
+      DsfTorso(shape_, params, batch.next_obs.data(), b, e_side_.data());
       ProposeFractions(proposal_->shape(), library_proposals[li], e_side_,
                        *side_out_);
       ValuesAt(params, e_side_.data(), *side_out_, w, values_other_.data());
-    } else {
-      Values(params, e_side_.data(), w, values_other_.data());
+      for (size_t i = 0; i < values_.size(); ++i) {
+        values_[i] = std::max(values_[i], values_other_[i]);
+      }
     }
-    for (size_t i = 0; i < values_.size(); ++i) {
-      values_[i] = std::max(values_[i], values_other_[i]);
+  } else if (!library.empty()) {
+    // the finished networks stacked (nn/native/dsf_stack.h): one torso
+    // product, their τ-embeddings of the K midpoints kept from the last
+    // update whose library had these values
+    const std::span<const float> mid(eval_tau_.data(),
+                                     settings_.eval_quantiles);
+    if (!library_stack_.Holds(library, mid)) {
+      library_stack_.Assign(shape_, library, mid, b);
+    }
+    library_stack_.Torso(batch.next_obs.data(), b);
+    for (int li = 0; li < library_stack_.size(); ++li) {
+      risk_values_.Compute(library_stack_.params(li),
+                           library_stack_.Features(li, b), b, w,
+                           values_other_.data());
+      for (size_t i = 0; i < values_.size(); ++i) {
+        values_[i] = std::max(values_[i], values_other_[i]);
+      }
     }
   }
   for (int r = 0; r < b; ++r) {

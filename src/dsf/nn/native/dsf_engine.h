@@ -8,7 +8,10 @@
 //               the update's rng in memory order (sampled);
 //   a'  [B]     argmax_b max_P φ[D_P(s', b)ᵀw] over the library networks
 //               and the online one, each at the K midpoints under the risk
-//               operator (ActionRiskValues), lowest action among ties;
+//               operator (ActionRiskValues), lowest action among ties; the
+//               library networks stacked (dsf_stack.h: one torso product,
+//               their midpoints' τ-embeddings kept while their values stay
+//               the same);
 //   τ'  [B, M]  the M midpoints, or B·M draws after τ̂'s (sampled);
 //   y   [B, M, D] = φ + γ(1 − terminated) D_target,τ'(s', a');
 //   loss = (1/B) Σ_b weight_b L_b, L_b the quantile loss of `loss` between
@@ -28,7 +31,9 @@
 //
 // The online torso runs once on [s; s'] stacked; D(s, a) and D_target(s',
 // a') compute only the D head rows of the chosen action. No heap
-// allocation after the constructor (dsf_engine_allocation_test.cc).
+// allocation after the constructor (dsf_engine_allocation_test.cc) but
+// when the library's values change (the first update with a new
+// library: its stack).
 #ifndef DSF_NN_NATIVE_DSF_ENGINE_H_
 #define DSF_NN_NATIVE_DSF_ENGINE_H_
 
@@ -39,6 +44,7 @@
 
 #include "dsf/core/rng.h"
 #include "dsf/nn/native/dsf_net.h"
+#include "dsf/nn/native/dsf_stack.h"
 #include "dsf/nn/native/dsf_td_loss.h"
 #include "dsf/nn/native/fraction_proposal.h"
 #include "dsf/nn/native/optim.h"
@@ -197,6 +203,9 @@ class DsfEngine {
   std::vector<float> x2_;      // [2B, O] s then s'
   std::vector<float> e2_;      // [2B, H] online torso of s, s'
   std::vector<float> e_side_;  // [B, H] library and target torsos of s'
+  // The library networks of the last update, stacked (not proposed):
+  // restacked, allocating, only when their values change.
+  DsfStack library_stack_;
   DsfActivations train_acts_;  // B·N rows at τ̂
   DsfActivations side_acts_;   // B·max(K, M) rows
   DsfBackwardScratch backward_;

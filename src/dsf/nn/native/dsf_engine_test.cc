@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -537,6 +539,112 @@ TEST_F(DsfEngineTest, ResetStartsATaskFromTheRng) {
   EXPECT_EQ(a.adam().step, 0);
   EXPECT_TRUE(
       std::equal(a.online().begin(), a.online().end(), b.online().begin()));
+}
+
+// The gpi target action over a library of 4 networks (stacked,
+// dsf_stack.h) is the argmax of the running max over the online network
+// and each library network's own forward (DsfTorso, DsfFeatures and
+// DsfRiskValues: the loop the stack replaced), under the neutral operator
+// and CVaR(0.25), wherever the best two values are more than 1e-5 apart
+// (the stack's torso product may round differently). After a library
+// network changes in place (the same addresses), a' follows its new values
+// and the update is a fresh engine's bit for bit.
+TEST_F(DsfEngineTest, StackedLibraryTargetFollowsTheLibrarysValues) {
+  for (const char* risk_name : {"neutral", "cvar(0.25)"}) {
+    SCOPED_TRACE(risk_name);
+    const std::unique_ptr<RiskOperator> risk =
+        MakeRiskOperator(risk_name).value();
+    const Fractions eval = FixedFractions(kK);
+    const BinWeightCache cache(*risk, eval.tau, eval.tau_hat);
+    const DsfEngineSettings settings = Settings(false, DsfTdLossKind::kBoth);
+    DsfEngine engine(settings, cache);
+    Rng rng(5);
+    engine.Reset(rng);
+    const DsfShape& shape = engine.shape();
+    std::vector<std::vector<float>> library_params(
+        4, std::vector<float>(shape.NumParams()));
+    for (std::vector<float>& p : library_params) InitDsfNet(shape, rng, p);
+    const std::vector<std::span<const float>> library(library_params.begin(),
+                                                      library_params.end());
+    const Batch batch(rng);
+    const std::vector<float> w = RandomVector(rng, kD, 0.0, 1.0);
+
+    // a' by the per-network loop, and the rows where it is clear
+    const auto reference = [&](std::vector<int64_t>* action,
+                               std::vector<bool>* clear) {
+      DsfRiskValues values(shape, cache, kB);
+      DsfActivations acts(shape, kB * kK);
+      std::vector<float> e(kB * kH), v(kB * kA), best(kB * kA, -INFINITY);
+      std::vector<float> tau;
+      for (int r = 0; r < kB; ++r) {
+        for (int k = 0; k < kK; ++k) tau.push_back((2.0f * k + 1) / (2 * kK));
+      }
+      std::vector<std::span<const float>> nets = {engine.online()};
+      nets.insert(nets.end(), library.begin(), library.end());
+      for (const std::span<const float> net : nets) {
+        DsfTorso(shape, net, batch.next_obs.data(), kB, e.data());
+        DsfFeatures(shape, net, e.data(), tau.data(), kB, kK, acts);
+        values.Compute(net, acts.features(), kB, w, v.data());
+        for (size_t i = 0; i < v.size(); ++i) best[i] = std::max(best[i], v[i]);
+      }
+      action->assign(kB, 0);
+      clear->assign(kB, false);
+      for (int r = 0; r < kB; ++r) {
+        const float* row = best.data() + r * kA;
+        const int64_t a = std::max_element(row, row + kA) - row;
+        float second = -INFINITY;
+        for (int b = 0; b < kA; ++b) {
+          if (b != a) second = std::max(second, row[b]);
+        }
+        (*action)[r] = a;
+        (*clear)[r] =
+            row[a] - second > 1e-5f * std::max(1.0f, std::abs(row[a]));
+      }
+    };
+    const auto expect_reference = [&]() {
+      std::vector<int64_t> action;
+      std::vector<bool> clear;
+      reference(&action, &clear);
+      int compared = 0;
+      for (int r = 0; r < kB; ++r) {
+        if (!clear[r]) continue;
+        EXPECT_EQ(engine.next_action()[r], action[r]) << "a' of sample " << r;
+        ++compared;
+      }
+      EXPECT_GE(compared, kB - 2);
+    };
+
+    std::vector<float> sample_loss(kB);
+    Rng first_rng(8);
+    engine.ComputeGradient(batch.View(), w, library, first_rng, sample_loss);
+    expect_reference();
+    const std::vector<int64_t> before(engine.next_action().begin(),
+                                      engine.next_action().end());
+
+    // network 2 made to prefer action 3 everywhere, in place: its head
+    // bias for that action's D rows raised by 10
+    float* bias = library_params[2].data() + shape.BiasOffset(DsfShape::kHead);
+    for (int i = 0; i < kD; ++i) bias[3 * kD + i] += 10.0f;
+    Rng second_rng(9);
+    engine.ComputeGradient(batch.View(), w, library, second_rng, sample_loss);
+    expect_reference();
+    int changed = 0;
+    for (int r = 0; r < kB; ++r)
+      changed += engine.next_action()[r] != before[r];
+    EXPECT_GT(changed, 0) << "the change should move some a'";
+    for (int r = 0; r < kB; ++r) EXPECT_EQ(engine.next_action()[r], 3);
+
+    DsfEngine fresh(settings, cache);
+    std::ranges::copy(engine.online(), fresh.online().begin());
+    std::ranges::copy(engine.target(), fresh.target().begin());
+    Rng fresh_rng(9);
+    std::vector<float> fresh_loss(kB);
+    fresh.ComputeGradient(batch.View(), w, library, fresh_rng, fresh_loss);
+    EXPECT_TRUE(std::ranges::equal(engine.next_action(), fresh.next_action()));
+    EXPECT_TRUE(std::ranges::equal(engine.td_target(), fresh.td_target()));
+    EXPECT_TRUE(std::ranges::equal(sample_loss, fresh_loss));
+    EXPECT_TRUE(std::ranges::equal(engine.grad(), fresh.grad()));
+  }
 }
 
 }  // namespace

@@ -146,13 +146,10 @@ void DsfTorso(const DsfShape& shape, std::span<const float> params,
 }
 
 DSF_NATIVE_CLONES
-void DsfFeatures(const DsfShape& shape, std::span<const float> params,
-                 const float* e, const float* tau, int states, int n,
-                 DsfActivations& acts) {
+void DsfTauEmbedding(const DsfShape& shape, std::span<const float> params,
+                     const float* tau, int rows, DsfActivations& acts) {
   DSF_CHECK_EQ(static_cast<int64_t>(params.size()), shape.NumParams());
-  DSF_CHECK_GE(states, 1);
-  DSF_CHECK_GE(n, 1);
-  const int rows = states * n;
+  DSF_CHECK_GE(rows, 1);
   DSF_CHECK_LE(rows, acts.max_rows());
   const int h = shape.hidden;
   const int nc = shape.cosines;
@@ -172,6 +169,18 @@ void DsfFeatures(const DsfShape& shape, std::span<const float> params,
   Gemm(false, true, rows, h, nc, 1.0f, cos,
        params.data() + shape.WeightOffset(emb), 0.0f, c);
   BiasRelu(params.data() + shape.BiasOffset(emb), c, rows, h);
+}
+
+DSF_NATIVE_CLONES
+void DsfFeatures(const DsfShape& shape, std::span<const float> params,
+                 const float* e, const float* tau, int states, int n,
+                 DsfActivations& acts) {
+  DSF_CHECK_GE(states, 1);
+  DSF_CHECK_GE(n, 1);
+  const int rows = states * n;
+  const int h = shape.hidden;
+  DsfTauEmbedding(shape, params, tau, rows, acts);
+  const float* c = acts.embedding();  // [R, H]
   // x = e ⊙ c, e broadcast over each state's n rows  [R, H]
   float* x = acts.product();
   for (int s = 0; s < states; ++s) {

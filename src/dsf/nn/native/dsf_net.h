@@ -76,6 +76,14 @@ class DsfActivations {
 void DsfTorso(const DsfShape& shape, std::span<const float> params,
               const float* x, int rows, float* e);
 
+// The τ-embedding c [rows, H] = ReLU(cos(π i τ) W_eᵀ + b_e) of tau [rows],
+// the cosines into acts.cos() and c into acts.embedding() (what DsfFeatures
+// computes first; at fractions shared by every state it depends on the
+// parameters only, nn/native/dsf_stack.h). REQUIRES: 1 <= rows <=
+// acts.max_rows().
+void DsfTauEmbedding(const DsfShape& shape, std::span<const float> params,
+                     const float* tau, int rows, DsfActivations& acts);
+
 // The features h of `states` states with torso embeddings e [states, H] at
 // n fractions each, tau [states·n] (state-major), into acts.
 // REQUIRES: 1 <= states·n <= acts.max_rows().
