@@ -27,6 +27,34 @@
 //                             forward (gpi.cc, nn/native/mlp.h StackedMlp).
 //   BM_GpiNativePerPolicyPath/P  the same library one policy at a time
 //                             (each NativeSfPolicy::Psi, its own gemvs).
+//   BM_DgpiNative/P/H/cvar    GpiEvaluator::Choose at batch 1 over P native
+//                             DSF policies (agents/native_dsf_policy.h,
+//                             frozen) at K midpoints: one stack (gpi.cc,
+//                             nn/native/dsf_stack.h: one torso gemv, the
+//                             midpoints' τ-embeddings kept from the
+//                             stacking, per policy the Hadamard product,
+//                             hidden layer and head; the head on the mean
+//                             over K when neutral). H 64 with K 8 is the
+//                             main job's network (configs/main_reacher.toml),
+//                             H 256 with K 32 the Reacher defaults above;
+//                             C 64; neutral (cvar 0) or CVaR(0.25) (cvar 1).
+//   BM_DgpiNativePerPolicyPath/P/H/cvar  the same library one policy at a
+//                             time (each NativeDsfPolicy's own forward with
+//                             its τ-embedding, every action's quantiles,
+//                             sort, RiskValue).
+//   BM_DgpiNativeHidden/H     one network's Hadamard product and hidden
+//                             layer at K rows (DsfStack::Features, P = 1):
+//                             the part of BM_DgpiNative that every policy
+//                             repeats with its own weights.
+//   BM_DgpiNativeTarget/P/cvar/stacked  the library part of the native
+//                             DSFDQN gpi target action (nn/native/
+//                             dsf_engine.h) at the main job's sizes, batch
+//                             64 at K 8: the running max over P networks'
+//                             DsfRiskValues at s', stacked (1: DsfStack,
+//                             the engine's path, its Holds check included)
+//                             or each network's own DsfTorso and
+//                             DsfFeatures at B·K rows (0: the loop the
+//                             stack replaced).
 //
 // GFLOP/s counts 2·m·n·k per matmul actually run plus one per Hadamard
 // product element; bias adds, ReLU, the cosines, sort and the scalarization
@@ -51,8 +79,12 @@
 #include "bench/flops.h"
 #include "dsf/agents/deep_policy.h"
 #include "dsf/agents/deep_training.h"
+#include "dsf/agents/native_dsf_policy.h"
 #include "dsf/algorithms/batched_gpi.h"
 #include "dsf/algorithms/gpi.h"
+#include "dsf/nn/native/dsf_engine.h"
+#include "dsf/nn/native/dsf_net.h"
+#include "dsf/nn/native/dsf_stack.h"
 #include "dsf/nn/native/mlp.h"
 #include "dsf/nn/threads.h"
 #include "dsf/risk/risk_operator.h"
@@ -353,6 +385,160 @@ void BM_GpiNativePerPolicyPath(benchmark::State& state) {
   bench::ReportFlops(state, p * SfFlops(1));
 }
 
+// P frozen native DSF policies of width h at K = h / 8 midpoints (64, 8:
+// the main job's; 256, 32: the Reacher defaults), obs 6, A 9, D 4, C 64.
+struct NativeDsfSetup {
+  NativeDsfSetup(int p, int h, bool cvar)
+      : shape{.obs = kObs,
+              .actions = kA,
+              .features = kD,
+              .hidden = h,
+              .cosines = kCos},
+        k(h / 8) {
+    bench::SetBenchThreads();
+    Rng rng(1);
+    for (int i = 0; i < p; ++i) {
+      auto params = std::make_shared<std::vector<float>>(shape.NumParams());
+      native::InitDsfNet(shape, rng, *params);
+      auto policy = std::make_unique<NativeDsfPolicy>(
+          shape, *params, std::vector<double>(kD, 0.25), k);
+      policy->Own(params);
+      policies.push_back(policy.get());
+      owned.push_back(std::move(policy));
+    }
+    for (int i = 0; i < kObs; ++i) obs.x.push_back(float(rng.Normal()));
+    risk = std::move(MakeRiskOperator(cvar ? "cvar(0.25)" : "neutral").value());
+  }
+  native::DsfShape shape;
+  int k;
+  std::vector<std::unique_ptr<Policy>> owned;
+  std::vector<const Policy*> policies;
+  Observation obs;
+  std::vector<double> w = {0.1, 0.2, 0.3, 0.4};
+  std::unique_ptr<RiskOperator> risk;
+};
+
+// FLOPs of one native DSF policy at batch 1 (2 per multiply-add, one per
+// Hadamard element): torso, Hadamard, hidden layer and head at K rows, or
+// at the mean of h (stacked, neutral); the per-policy path also embeds its
+// K fractions (cosines not counted).
+double NativeDsfFlops(int h, int k, bool stacked, bool neutral) {
+  const double torso = 2.0 * kObs * h;
+  const double per_row = h + 2.0 * h * h;
+  const double head = 2.0 * h * kA * kD;
+  if (!stacked) return torso + k * (per_row + 2.0 * kCos * h + head);
+  return torso + k * per_row + (neutral ? head : k * head);
+}
+
+void BM_DgpiNative(benchmark::State& state) {
+  const int p = state.range(0), h = state.range(1);
+  const bool cvar = state.range(2) != 0;
+  NativeDsfSetup s(p, h, cvar);
+  GpiEvaluator gpi(kA, kD);
+  gpi.Choose(s.policies, s.obs, s.w, *s.risk);  // stacks
+  for (auto _ : state) {
+    const GpiChoice c = gpi.Choose(s.policies, s.obs, s.w, *s.risk);
+    benchmark::DoNotOptimize(c.action);
+  }
+  if (gpi.native_restacks() != 1) state.SkipWithError("not stacked once");
+  bench::ReportFlops(state, p * NativeDsfFlops(h, s.k, true, !cvar));
+}
+
+void BM_DgpiNativePerPolicyPath(benchmark::State& state) {
+  const int p = state.range(0), h = state.range(1);
+  const bool cvar = state.range(2) != 0;
+  NativeDsfSetup s(p, h, cvar);
+  GpiEvaluator gpi(kA, kD);
+  std::vector<double> values(static_cast<size_t>(p) * kA);
+  for (auto _ : state) {
+    for (int i = 0; i < p; ++i) {
+      gpi.ActionValues(*s.policies[i], s.obs, s.w, *s.risk,
+                       std::span<double>(values).subspan(i * kA, kA));
+    }
+    const GpiChoice c = GpiArgmax(values, p, kA);
+    benchmark::DoNotOptimize(c.action);
+  }
+  bench::ReportFlops(state, p * NativeDsfFlops(h, s.k, false, !cvar));
+}
+
+void BM_DgpiNativeHidden(benchmark::State& state) {
+  const int h = state.range(0);
+  NativeDsfSetup s(1, h, false);
+  const auto& policy = static_cast<const NativeDsfPolicy&>(*s.policies[0]);
+  const std::vector<std::span<const float>> params = {policy.params()};
+  const Fractions mid = FixedFractions(s.k);
+  const std::vector<float> tau(mid.tau_hat.begin(), mid.tau_hat.end());
+  native::DsfStack stack;
+  stack.Assign(s.shape, params, tau, 1);
+  stack.Torso(s.obs.x.data(), 1);
+  for (auto _ : state) {
+    const float* f = stack.Features(0, 1);
+    benchmark::DoNotOptimize(f);
+    benchmark::ClobberMemory();
+  }
+  bench::ReportFlops(state, s.k * (h + 2.0 * h * h));
+}
+
+void BM_DgpiNativeTarget(benchmark::State& state) {
+  const int p = state.range(0);
+  const bool cvar = state.range(1) != 0, stacked = state.range(2) != 0;
+  constexpr int kB = 64, kHid = 64, kQ = 8;
+  NativeDsfSetup s(p, kHid, cvar);
+  const Fractions mid = FixedFractions(kQ);
+  const BinWeightCache weights(*s.risk, mid.tau, mid.tau_hat);
+  std::vector<std::span<const float>> library;
+  for (const Policy* policy : s.policies) {
+    library.push_back(static_cast<const NativeDsfPolicy&>(*policy).params());
+  }
+  Rng rng(3);
+  std::vector<float> next_obs(kB * kObs), tau;
+  for (float& x : next_obs) x = static_cast<float>(rng.Uniform(-1, 1));
+  for (int r = 0; r < kB; ++r) {
+    tau.insert(tau.end(), mid.tau_hat.begin(), mid.tau_hat.end());
+  }
+  const std::vector<float> w = {0.1f, 0.2f, 0.3f, 0.4f};
+  native::DsfRiskValues risk_values(s.shape, weights, kB);
+  native::DsfActivations acts(s.shape, kB * kQ);
+  native::DsfStack stack;
+  const std::span<const float> k_tau(tau.data(), kQ);
+  stack.Assign(s.shape, library, k_tau, kB);
+  std::vector<float> e(kB * kHid), v(kB * kA), best(kB * kA);
+  for (auto _ : state) {
+    std::fill(best.begin(), best.end(), -INFINITY);
+    if (stacked) {
+      if (!stack.Holds(library, k_tau))
+        stack.Assign(s.shape, library, k_tau, kB);
+      stack.Torso(next_obs.data(), kB);
+    }
+    for (int i = 0; i < p; ++i) {
+      if (stacked) {
+        risk_values.Compute(stack.params(i), stack.Features(i, kB), kB, w,
+                            v.data());
+      } else {
+        native::DsfTorso(s.shape, library[i], next_obs.data(), kB, e.data());
+        native::DsfFeatures(s.shape, library[i], e.data(), tau.data(), kB, kQ,
+                            acts);
+        risk_values.Compute(library[i], acts.features(), kB, w, v.data());
+      }
+      for (size_t j = 0; j < v.size(); ++j) best[j] = std::max(best[j], v[j]);
+    }
+    benchmark::DoNotOptimize(best.data());
+  }
+  // per network and row: the hidden layer, plus the τ-embedding unstacked
+  const double row = 2.0 * kHid * kHid + (stacked ? 0.0 : 2.0 * kCos * kHid);
+  bench::ReportFlops(state, p * (kB * kQ * row + 2.0 * kB * kObs * kHid));
+}
+
+void NativeDsfArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"P", "H", "cvar"});
+  for (int cvar : {0, 1}) {
+    for (int h : {64, 256}) {
+      for (int p : {1, 2, 4, 8, 16}) b->Args({p, h, cvar});
+    }
+  }
+  b->UseRealTime()->Unit(benchmark::kMicrosecond);
+}
+
 void LibraryArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"P", "B"});
   for (int batch : {1, 256}) {
@@ -376,6 +562,19 @@ BENCHMARK(BM_GpiSeparate)->Apply(LibraryArgs);
 BENCHMARK(BM_GpiPerPolicyPath)->Apply(PerPolicyArgs);
 BENCHMARK(BM_GpiNative)->Apply(PerPolicyArgs);
 BENCHMARK(BM_GpiNativePerPolicyPath)->Apply(PerPolicyArgs);
+BENCHMARK(BM_DgpiNative)->Apply(NativeDsfArgs);
+BENCHMARK(BM_DgpiNativePerPolicyPath)->Apply(NativeDsfArgs);
+BENCHMARK(BM_DgpiNativeTarget)
+    ->ArgNames({"P", "cvar", "stacked"})
+    ->ArgsProduct({{1, 4, 16}, {0, 1}, {0, 1}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_DgpiNativeHidden)
+    ->ArgName("H")
+    ->Arg(64)
+    ->Arg(256)
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace dsf
