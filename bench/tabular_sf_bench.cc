@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dsf/agents/learners.h"
+#include "dsf/agents/tabular_replay.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/algorithms/train_task.h"
 #include "dsf/envs/tabular/four_room.h"
@@ -97,6 +98,28 @@ void BM_GpiChoose3Policies(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_GpiChoose3Policies);
+
+// One prioritized replay draw and the new priority of the drawn slot, as
+// the tabular learners do per replay, on a full buffer of the FourRoom
+// configs' capacity (1,000,000 slots: a sum tree far larger than L2).
+void BM_PrioritizedReplayDraw(benchmark::State& state) {
+  TabularReplayConfig config;
+  config.capacity = state.range(0);
+  config.per_step = 1;
+  TabularReplay replay(config, 3);
+  Rng rng(5);
+  const std::vector<double> phi = {0.0, 1.0, 0.0};
+  for (int64_t i = 0; i < config.capacity; ++i) {
+    replay.Add(0, 0, phi, 1, false, rng.Uniform());
+  }
+  for (auto _ : state) {
+    const int64_t i = replay.Sample(rng);
+    replay.SetPriority(i, rng.Uniform());
+    benchmark::DoNotOptimize(i);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PrioritizedReplayDraw)->Arg(1000000);
 
 }  // namespace
 }  // namespace dsf
