@@ -95,6 +95,9 @@ void BM_DsfUpdate(benchmark::State& state, const std::string& fractions) {
   config.target_quantiles = kN;
   config.eval_quantiles = kN;
   config.proposal.num_fractions = kN;
+  // the libtorch update (the README's numbers); dsf_engine_bench sets the
+  // native engine, the default, beside it
+  config.engine = "torch";
   DsfdqnLearner learner(config, spec, *risk);
   const std::vector<double> w = {0.25, 0.25, 0.25, 0.25};
   learner.BeginTask(w);

@@ -32,9 +32,12 @@
 namespace dsf {
 namespace {
 
-// The Reacher defaults of docs/design.md §5 (all SfdqnConfig defaults).
+// The Reacher defaults of docs/design.md §5 (all SfdqnConfig defaults), on
+// the libtorch engine (the README's numbers; sf_engine_bench sets the
+// native engine, the default, beside it).
 SfdqnConfig ReacherDefaults(int64_t capacity) {
   SfdqnConfig config;
+  config.engine = "torch";
   config.network.hidden = 256;
   config.network.hidden_layers = 2;
   config.train.lr = 1e-3;

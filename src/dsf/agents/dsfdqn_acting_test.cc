@@ -32,6 +32,9 @@ class DsfdqnActingTest : public ::testing::Test {
   // A small learner; learning_starts so high that Observe never updates.
   std::unique_ptr<DsfdqnLearner> Learner(const std::string& fractions) {
     DsfdqnConfig config;
+    // the libtorch engine's DsfNetPolicy and modules (the native engine's
+    // acting: dsfdqn_test.cc NativeSampledActingView..., NativeProposed...)
+    config.engine = "torch";
     config.network.hidden = 16;
     config.network.num_cosines = 8;
     config.train.batch_size = 4;

@@ -34,8 +34,9 @@ void DsfdqnConfig::Fields(FieldVisitor& v) {
                    "pinball loss",
            .min = 0.0});
   v.Field("engine", engine,
-          {.help = "torch: libtorch networks and optimizer; native: the same "
-                   "update without libtorch on preallocated buffers",
+          {.help = "native (the default): the update without libtorch on "
+                   "preallocated buffers; torch: the same update with "
+                   "libtorch networks and optimizer",
            .choices = {"torch", "native"}});
   v.BeginSection("proposal",
                  "FQF fraction proposal net (fractions = \"proposed\")");

@@ -26,11 +26,11 @@ struct DsfdqnConfig {
   int eval_quantiles = 32;
   double kappa = 1.0;               // Huber threshold κ of the quantile loss
   FractionProposalConfig proposal;  // "proposed" only; N is num_quantiles
-  // "torch": libtorch networks, autograd and torch::optim::Adam; "native":
-  // the same update on preallocated float32 buffers with direct sgemm
-  // calls (nn/native/dsf_engine.h, docs/design.md §5.2, §10), every
-  // fraction kind
-  std::string engine = "torch";
+  // "native" (the default): the update on preallocated float32 buffers
+  // with direct sgemm calls (nn/native/dsf_engine.h, docs/design.md §5.2,
+  // §10); "torch": the same update with libtorch networks, autograd and
+  // torch::optim::Adam. Both run every fraction kind
+  std::string engine = "native";
   void Fields(FieldVisitor& v);
 };
 

@@ -102,6 +102,7 @@ int TargetActionUnder(const std::string& risk_spec,
                       const std::string& fractions = "fixed") {
   const auto risk = Risk(risk_spec);
   DsfdqnConfig config;
+  config.engine = "torch";  // sets its module's parameters by hand
   config.network.hidden = 2;
   config.network.num_cosines = 1;
   config.train.batch_size = 1;
@@ -694,6 +695,7 @@ TEST_F(DsfdqnTest, LearningRateFallsLinearlyWithinATask) {
     Mdp mdp = MakeMdp();
     const auto risk = Risk("neutral");
     DsfdqnConfig config = SmallConfig("fixed");
+    config.engine = "torch";  // reads its module's parameters
     config.train.lr_decay_updates = decay_updates;
     config.train.lr_end = 1e-12;
     DsfdqnLearner learner(config, mdp.spec, *risk);

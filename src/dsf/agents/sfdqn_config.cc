@@ -12,10 +12,10 @@ void SfdqnConfig::Fields(FieldVisitor& v) {
                    "error",
            .min = 0.0});
   v.Field("engine", engine,
-          {.help = "torch: libtorch networks and optimizer; native: the same "
-                   "update without libtorch on preallocated buffers, about "
-                   "10x faster at the main job's sizes (torch stays the "
-                   "default until DSFDQN has a native engine too)",
+          {.help = "native (the default): the update without libtorch on "
+                   "preallocated buffers, about 10x faster at the main job's "
+                   "sizes; torch: the same update with libtorch networks "
+                   "and optimizer",
            .choices = {"torch", "native"}});
 }
 

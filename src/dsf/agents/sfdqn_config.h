@@ -17,11 +17,10 @@ struct SfdqnConfig {
   SfNetworkConfig network;
   DeepTrainConfig train;
   double huber = 1.0;  // Huber threshold of the per-feature TD loss
-  // "torch": libtorch networks, autograd and torch::optim::Adam; "native":
-  // the same update on preallocated buffers with direct sgemm calls
-  // (nn/native/, docs/design.md §10). "torch" stays the default until
-  // DSFDQN has a native engine too.
-  std::string engine = "torch";
+  // "native" (the default): the update on preallocated buffers with direct
+  // sgemm calls (nn/native/, docs/design.md §5.1, §10); "torch": the same
+  // update with libtorch networks, autograd and torch::optim::Adam
+  std::string engine = "native";
   void Fields(FieldVisitor& v);
 };
 

@@ -149,8 +149,11 @@ EnvSpec SmallSpec(int obs_dim, int actions, int features, double gamma) {
   return spec;
 }
 
+// On the libtorch engine: these tests read its modules (online(),
+// target()); the native engine's are below (NativeConfig).
 SfdqnConfig TinyConfig() {
   SfdqnConfig config;
+  config.engine = "torch";
   config.network.hidden = 8;
   config.network.hidden_layers = 1;
   config.train.batch_size = 1;
@@ -410,6 +413,7 @@ TEST(SfdqnNativeLearner, LearnsTheOraclePsiOfItsGreedyPolicyOnARandomMdp) {
 TEST(SfdqnLearner, SaveRestoreContinueIsBitIdenticalToNeverStopping) {
   const EnvSpec spec = SmallSpec(3, 4, 2, 0.9);
   SfdqnConfig config;
+  config.engine = "torch";  // reads its modules; the native engine's below
   config.network.hidden = 16;
   config.network.hidden_layers = 2;
   config.train.batch_size = 8;
@@ -518,6 +522,7 @@ TEST(SfdqnLearner, RegistryMakesItForDeepSeaTreasureAndReacher) {
     const EnvSpec& spec = (*env)->Spec();
     LearnerConfig config;
     config.kind = "sfdqn";
+    config.sfdqn.engine = "torch";  // native: RegistryMakesItAndItActsOnReacher
     config.sfdqn.network.hidden = 16;
     config.sfdqn.train.batch_size = 4;
     config.sfdqn.train.learning_starts = 4;

@@ -106,6 +106,7 @@ void SetTwoActionNet(DsfNetwork& net, float a0, float a1, float neg,
 
 DsfdqnConfig HandNetConfig(const std::string& fractions, int k) {
   DsfdqnConfig config;
+  config.engine = "torch";  // its module's parameters are set by hand
   config.network.hidden = 2;
   config.network.num_cosines = 1;
   config.train.batch_size = 1;
@@ -388,9 +389,18 @@ std::vector<int> LoopBeforeActingPolicies(Environment& env, Learner& learner,
 
 std::vector<torch::Tensor> OnlineParams(Learner& learner) {
   std::vector<torch::Tensor> out;
-  if (auto* d = dynamic_cast<DsfdqnLearner*>(&learner)) {
-    for (const auto& p : d->online()->parameters()) out.push_back(p.clone());
+  auto* d = dynamic_cast<DsfdqnLearner*>(&learner);
+  if (d == nullptr) return out;
+  if (d->native()) {
+    // the native engine's online parameters, one flat tensor
+    const std::span<const float> p = d->native_engine().online();
+    out.push_back(torch::from_blob(const_cast<float*>(p.data()),
+                                   {static_cast<int64_t>(p.size())},
+                                   torch::kFloat32)
+                      .clone());
+    return out;
   }
+  for (const auto& p : d->online()->parameters()) out.push_back(p.clone());
   return out;
 }
 

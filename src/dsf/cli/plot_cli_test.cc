@@ -182,6 +182,45 @@ TEST_F(PlotCli, EvalReproducesTheLastIterationOfTheRunsEvalCsv) {
   EXPECT_NEAR(Row(o.out, "bias mean"), last("eval/bias_mean"), 6e-5);
 }
 
+TEST_F(PlotCli, TransferAndEvalOfANativeFqfRun) {
+  // DSFDQN with proposed fractions on the native engine (the default; its
+  // policy files are kind 8), 2 iterations of 300 steps: `dsf eval` writes
+  // the run's last eval.csv rows digit for digit and `dsf transfer` acts
+  // with the library under the run's operator and under CVaR
+  const std::string l = " --set learner.dsfdqn.";
+  const std::string run =
+      Train("dst_rdsfols_deep.toml",
+            l + "fractions=proposed" + l + "num_quantiles=4" + l +
+                "target_quantiles=4" + l + "eval_quantiles=4" + l +
+                "proposal.num_fractions=4" + l + "network.hidden=16" + l +
+                "batch_size=16" + l + "learning_starts=100" + l +
+                "replay.capacity=1000 --set train.steps=300"
+                " --set ols.max_iterations=2 --set eval.test_tasks=3");
+  const std::string plain = run.substr(1, run.size() - 2);
+  auto config = ReadFile(plain + "/config.toml");
+  ASSERT_TRUE(config.ok());
+  EXPECT_NE(config->find("engine = \"native\""), std::string::npos);
+  const Outcome eval = Dsf("eval " + run + " --out '" + dir_ + "/again.csv'");
+  ASSERT_EQ(eval.code, 0) << eval.err;
+  auto rows = ReadFile(plain + "/eval.csv");
+  auto again = ReadFile(dir_ + "/again.csv");
+  ASSERT_TRUE(rows.ok() && again.ok());
+  std::istringstream lines(*rows);
+  std::string line, expected;
+  std::getline(lines, expected);
+  expected += "\n";
+  while (std::getline(lines, line)) {
+    if (line.rfind("2,", 0) == 0) expected += line + "\n";
+  }
+  EXPECT_EQ(std::count(expected.begin(), expected.end(), '\n'), 4);
+  EXPECT_EQ(*again, expected);
+  for (const char* risk : {"", " --risk 'cvar(0.25)'"}) {
+    const Outcome o = Dsf("transfer " + run + " --w 0.5,0.5" + risk);
+    ASSERT_EQ(o.code, 0) << o.err;
+    EXPECT_TRUE(std::isfinite(Row(o.out, "return"))) << o.out;
+  }
+}
+
 // Width and height from a PNG's IHDR chunk; {0, 0} if it is not a PNG.
 std::pair<uint32_t, uint32_t> PngSize(const std::string& bytes) {
   const std::string signature = "\x89PNG\r\n\x1a\n";
