@@ -50,8 +50,9 @@ if(DSF_BUILD_TESTS)
   # longest tests, and it is registered last; ctest -j starts tests of
   # higher cost first when it has no timings of its own yet (a fresh build
   # directory, as in CI), so it runs beside the others instead of alone at
-  # the end.
-  set_tests_properties(dsf_hostile_input_test PROPERTIES TIMEOUT 300 COST 90
+  # the end. TIMEOUT: at a load average of 6 on a 2-core AMD EPYC each
+  # process took 4-6 s and the whole test passed 300 s.
+  set_tests_properties(dsf_hostile_input_test PROPERTIES TIMEOUT 900 COST 90
     ENVIRONMENT
     "DSF_SOURCE_DIR=${PROJECT_SOURCE_DIR};OMP_NUM_THREADS=1;OPENBLAS_NUM_THREADS=1")
 endif()
