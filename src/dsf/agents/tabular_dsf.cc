@@ -191,7 +191,9 @@ void TabularDsfLearner::BeginTask(std::span<const double> w) {
     library_values_.assign(static_cast<size_t>(num_states_) * num_actions_,
                            std::numeric_limits<double>::quiet_NaN());
   }
-  if (replay_ != nullptr && config_.replay.reprioritize) {
+  if (replay_ == nullptr) return;
+  // a sweep gives every stored transition a new priority itself
+  if (config_.replay.reprioritize && config_.replay.sweeps == 0) {
     // the mean TD error of each stored transition under this task's first
     // policy and target (as tabular_sf)
     const double* table = current_->mutable_sorted_quantile_table().data();
@@ -207,22 +209,21 @@ void TabularDsfLearner::BeginTask(std::span<const double> w) {
                     w_);
     });
   }
-  if (replay_ != nullptr) {
-    // replay.sweeps: every stored transition, newest first (as tabular_sf)
-    for (int pass = 0; pass < config_.replay.sweeps; ++pass) {
-      for (int64_t k = 0; k < replay_->size(); ++k) {
-        const int64_t i = replay_->Newest(k);
-        replayed_next_.state = replay_->next_state(i);
-        const int rs = replay_->state(i), ra = replay_->action(i);
-        const size_t rsa = static_cast<size_t>(rs) * num_actions_ + ra;
-        const double delta =
-            Step(*current_, w_, rs, ra, replay_->phi(i),
-                 replay_->terminated(i), replayed_next_, gpi_target_,
-                 StepSize(config_.lr, config_.lr_power, counts_[rsa]++));
-        replay_->SetPriority(i, delta);
-      }
-    }
+  // replay.sweeps: every stored transition, newest first (as tabular_sf)
+  for (int pass = 0; pass < config_.replay.sweeps; ++pass) {
+    for (int64_t k = 0; k < replay_->size(); ++k) ReplaySlot(replay_->Newest(k));
   }
+}
+
+void TabularDsfLearner::ReplaySlot(int64_t i) {
+  replayed_next_.state = replay_->next_state(i);
+  const int rs = replay_->state(i), ra = replay_->action(i);
+  const size_t rsa = static_cast<size_t>(rs) * num_actions_ + ra;
+  const double delta =
+      Step(*current_, w_, rs, ra, replay_->phi(i), replay_->terminated(i),
+           replayed_next_, gpi_target_,
+           StepSize(config_.lr, config_.lr_power, counts_[rsa]++));
+  replay_->SetPriority(i, delta);
 }
 
 void TabularDsfLearner::WarmStartFromLibrary() {
@@ -304,15 +305,7 @@ void TabularDsfLearner::Observe(const Transition& t, Rng& rng) {
   // store the step with its |δᵀw|, then replay (as tabular_sf)
   replay_->Add(s, t.action, t.phi, t.terminated ? s : s2, t.terminated, td);
   for (int k = 0; k < config_.replay.per_step; ++k) {
-    const int64_t i = replay_->Sample(rng);
-    replayed_next_.state = replay_->next_state(i);
-    const int rs = replay_->state(i), ra = replay_->action(i);
-    const size_t rsa = static_cast<size_t>(rs) * num_actions_ + ra;
-    const double delta =
-        Step(*current_, w_, rs, ra, replay_->phi(i), replay_->terminated(i),
-             replayed_next_, gpi_target_,
-             StepSize(config_.lr, config_.lr_power, counts_[rsa]++));
-    replay_->SetPriority(i, delta);
+    ReplaySlot(replay_->Sample(rng));
   }
 }
 

@@ -171,6 +171,8 @@ class TabularDsfLearner final : public Learner {
   // w of policy (with_library: over the library too, the cached DGPI
   // values of task w_). Returns δᵀw before the step, δ the difference of
   // the target's and the prediction's means.
+  // One step from stored transition i, whose δᵀw becomes its priority.
+  void ReplaySlot(int64_t i);
   // The target samples φ + γ D(s', a') [M*D] into target_ (the point mass
   // at φ when terminated), a' the greedy action of `table` at s' for w or,
   // with_library, the DGPI action over the library and `table`.

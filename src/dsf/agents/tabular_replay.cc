@@ -111,13 +111,14 @@ void TabularReplayConfig::Fields(FieldVisitor& v) {
                    "which keeps the last task's priorities); needs "
                    "prioritized"});
   v.Field("sweeps", sweeps,
-          {.help = "at the start of every task (after reprioritize), replay "
+          {.help = "at the start of every task, replay "
                    "every stored transition this many times, newest first: "
                    "a backward pass through each stored episode carries "
                    "values from its end to its start in one sweep (Lee et "
                    "al. 2019); costs sweeps x stored transitions updates "
-                   "per task, no environment steps (beyond the SFOLS "
-                   "reference); 0 = none",
+                   "per task, no environment steps; each sets the "
+                   "priorities, so reprioritize is then skipped (beyond "
+                   "the SFOLS reference); 0 = none",
            .min = 0.0,
            .max = 100.0});
 }

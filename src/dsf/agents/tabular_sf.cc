@@ -192,21 +192,22 @@ void TabularSfLearner::BeginTask(std::span<const double> w) {
   if (gpi_target_ && !library_.empty()) {
     library_q_.assign(pairs, std::numeric_limits<double>::quiet_NaN());
   }
-  if (replay_ != nullptr && config_.replay.reprioritize) {
+  if (replay_ == nullptr) return;
+  // a sweep gives every stored transition a new priority itself
+  if (config_.replay.reprioritize && config_.replay.sweeps == 0) {
     replay_->Reprioritize([this](int64_t i) { return ReplayedTd(i); });
   }
-  if (replay_ != nullptr) {
-    for (int pass = 0; pass < config_.replay.sweeps; ++pass) {
-      for (int64_t k = 0; k < replay_->size(); ++k) {
-        const int64_t i = replay_->Newest(k);
-        replayed_next_.state = replay_->next_state(i);
-        const double delta = Update(
-            replay_->state(i), replay_->action(i), replay_->phi(i),
-            replay_->next_state(i), replay_->terminated(i), replayed_next_);
-        replay_->SetPriority(i, delta);
-      }
-    }
+  for (int pass = 0; pass < config_.replay.sweeps; ++pass) {
+    for (int64_t k = 0; k < replay_->size(); ++k) ReplaySlot(replay_->Newest(k));
   }
+}
+
+void TabularSfLearner::ReplaySlot(int64_t i) {
+  replayed_next_.state = replay_->next_state(i);
+  const double delta =
+      Update(replay_->state(i), replay_->action(i), replay_->phi(i),
+             replay_->next_state(i), replay_->terminated(i), replayed_next_);
+  replay_->SetPriority(i, delta);
 }
 
 double TabularSfLearner::ReplayedTd(int64_t i) {
@@ -286,12 +287,7 @@ void TabularSfLearner::Observe(const Transition& t, Rng& rng) {
   // store the step with its |δᵀw|, then replay (SFOLS reference)
   replay_->Add(s, t.action, t.phi, t.terminated ? s : s2, t.terminated, td);
   for (int k = 0; k < config_.replay.per_step; ++k) {
-    const int64_t i = replay_->Sample(rng);
-    replayed_next_.state = replay_->next_state(i);
-    const double delta =
-        Update(replay_->state(i), replay_->action(i), replay_->phi(i),
-               replay_->next_state(i), replay_->terminated(i), replayed_next_);
-    replay_->SetPriority(i, delta);
+    ReplaySlot(replay_->Sample(rng));
   }
 }
 

@@ -148,6 +148,9 @@ class TabularSfLearner final : public Learner {
   // this policy); next_obs is s' as the library's policies read it.
   const double* TargetRow(int s2, const Observation& next_obs);
 
+  // One update from stored transition i, whose δᵀw becomes its priority.
+  void ReplaySlot(int64_t i);
+
   // δᵀw of stored transition i under the current policy and target,
   // without an update (replay.reprioritize).
   double ReplayedTd(int64_t i);
