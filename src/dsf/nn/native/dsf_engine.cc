@@ -242,7 +242,9 @@ double DsfEngine::Update(
 void DsfEngine::Values(std::span<const float> params, const float* e,
                        std::span<const float> w, float* values) {
   const int b = settings_.batch_size, k = settings_.eval_quantiles;
-  DsfFeatures(shape_, params, e, eval_tau_.data(), b, k, side_acts_);
+  // the K midpoints are every state's: one τ-embedding for all B states
+  DsfFeaturesSharedFractions(shape_, params, e, eval_tau_.data(), b, k,
+                             side_acts_);
   risk_values_.Compute(params, side_acts_.features(), b, w, values);
 }
 

@@ -10,43 +10,39 @@
 namespace dsf::native {
 namespace {
 
-// cos(x) of a float angle, rounded to float: the range reduction x = kπ/2 +
-// r and the Taylor polynomials of sin and cos on |r| <= π/4 in double
-// (errors below 1e-14), so that the result is std::cos(x) correctly
-// rounded but for rare ties, branch-free so that a loop of it vectorizes
-// (glibc's cosf is called one float at a time: it took 42% of a main-size
-// update).
+// cos(x) of a float angle in float arithmetic, branch-free so that a loop
+// of it vectorizes 8 (AVX2) or 16 (AVX-512) lanes wide (glibc's cosf is
+// called one float at a time: it took 42% of a main-size update; the
+// double-precision reduction and polynomials before this one, 18% on the
+// 2-core AMD EPYC). Cody–Waite reduction x = kπ/2 + r with π/2 in three
+// parts (k·C1 exact for |k| < 2^16, i.e. |x| < 10^5; the τ-embedding's
+// largest is π·4096) and Cephes's sinf/cosf minimax polynomials on
+// |r| <= π/4: within 2 ulp of the correctly rounded cos (the test compares
+// with std::cos in double over the embedding's range).
 DSF_NATIVE_INLINE float CosOfFloat(float x) {
-  const double xd = x;
-  // k = round(x · 2/π), by adding and subtracting 1.5 · 2^52 (|x| < 2^30)
-  const double k =
-      (xd * 0.63661977236758134308 + 6755399441055744.0) - 6755399441055744.0;
-  // π/2 in two parts: k·hi is exact for |k| < 2^20
-  const double r = (xd - k * 1.5707963267341256) - k * 6.0771005065061922e-11;
-  const double r2 = r * r;
-  const double sin_r =
-      r +
-      r * r2 *
-          (-1.0 / 6.0 +
-           r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 +
-                                     r2 * (1.0 / 362880.0 +
-                                           r2 * (-1.0 / 39916800.0 +
-                                                 r2 * (1.0 / 6227020800.0))))));
-  const double cos_r =
-      1.0 +
-      r2 * (-0.5 +
-            r2 * (1.0 / 24.0 +
-                  r2 * (-1.0 / 720.0 +
-                        r2 * (1.0 / 40320.0 +
-                              r2 * (-1.0 / 3628800.0 +
-                                    r2 * (1.0 / 479001600.0 +
-                                          r2 * (-1.0 / 87178291200.0)))))));
-  // the quadrant k mod 4: cos r, −sin r, −cos r, sin r
-  // (arithmetic selects: the compiler keeps branches out of a vector loop)
+  // k = round(x · 2/π), by adding and subtracting 1.5 · 2^23
+  const float k = (x * 0.636619772f + 12582912.0f) - 12582912.0f;
+  float r = x - k * 1.5703125f;
+  r = r - k * 4.837512969970703125e-4f;
+  r = r - k * 7.54978995489188216e-8f;
+  const float r2 = r * r;
+  const float sin_r =
+      r + r * r2 *
+              (-1.6666654611e-1f +
+               r2 * (8.3321608736e-3f + r2 * -1.9515295891e-4f));
+  const float cos_r =
+      1.0f - 0.5f * r2 +
+      r2 * r2 *
+          (4.166664568298827e-2f +
+           r2 * (-1.388731625493765e-3f + r2 * 2.443315711809948e-5f));
+  // the quadrant k mod 4: cos r, −sin r, −cos r, sin r, selected by
+  // arithmetic (GCC turns a ?: here into a branch and the loop scalar);
+  // odd·sin_r + (1 − odd)·cos_r with odd ∈ {0, 1} is exact, where
+  // cos_r + odd·(sin_r − cos_r) would lose sin_r's low bits
   const int quadrant = static_cast<int>(k) & 3;
-  const double odd = static_cast<double>(quadrant & 1);
-  const double sign = 1.0 - static_cast<double>((quadrant + 1) & 2);
-  return static_cast<float>(sign * (cos_r + odd * (sin_r - cos_r)));
+  const float odd = static_cast<float>(quadrant & 1);
+  const float sign = 1.0f - static_cast<float>((quadrant + 1) & 2);
+  return sign * (odd * sin_r + (1.0f - odd) * cos_r);
 }
 
 }  // namespace
@@ -192,6 +188,36 @@ void DsfFeatures(const DsfShape& shape, std::span<const float> params,
     }
   }
   // h = ReLU(x W_hᵀ + b_h)  [R, H]
+  const int hid = DsfShape::kHidden;
+  float* f = acts.features();
+  Gemm(false, true, rows, h, h, 1.0f, x,
+       params.data() + shape.WeightOffset(hid), 0.0f, f);
+  BiasRelu(params.data() + shape.BiasOffset(hid), f, rows, h);
+}
+
+DSF_NATIVE_CLONES
+void DsfFeaturesSharedFractions(const DsfShape& shape,
+                                std::span<const float> params, const float* e,
+                                const float* tau, int states, int n,
+                                DsfActivations& acts) {
+  DSF_CHECK_GE(states, 1);
+  DSF_CHECK_GE(n, 1);
+  const int rows = states * n;
+  DSF_CHECK_LE(rows, acts.max_rows());
+  const int h = shape.hidden;
+  DsfTauEmbedding(shape, params, tau, n, acts);
+  const float* c = acts.embedding();  // [n, H]
+  // x = e ⊙ c, e broadcast over each state's n rows, c over the states
+  float* x = acts.product();
+  for (int s = 0; s < states; ++s) {
+    const float* es = e + int64_t{s} * h;
+    for (int k = 0; k < n; ++k) {
+      float* xr = x + (int64_t{s} * n + k) * h;
+      const float* cr = c + int64_t{k} * h;
+#pragma omp simd
+      for (int j = 0; j < h; ++j) xr[j] = es[j] * cr[j];
+    }
+  }
   const int hid = DsfShape::kHidden;
   float* f = acts.features();
   Gemm(false, true, rows, h, h, 1.0f, x,

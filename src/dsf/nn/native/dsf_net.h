@@ -91,6 +91,19 @@ void DsfFeatures(const DsfShape& shape, std::span<const float> params,
                  const float* e, const float* tau, int states, int n,
                  DsfActivations& acts);
 
+// DsfFeatures at n fractions tau [n] that every state shares (the K
+// evaluation midpoints): the τ-embedding is computed for the n fractions
+// once, not for each state, so acts.embedding() holds n rows [n, H] (and
+// acts.cos() n rows), acts.product() and acts.features() states·n rows.
+// The same features as DsfFeatures with tau repeated per state, up to the
+// rounding of the embedding product (a differently blocked sgemm), so not
+// for a backward pass, which reads the embedding per row.
+// REQUIRES: 1 <= states·n <= acts.max_rows().
+void DsfFeaturesSharedFractions(const DsfShape& shape,
+                                std::span<const float> params, const float* e,
+                                const float* tau, int states, int n,
+                                DsfActivations& acts);
+
 // out [states·n, A·D] = h W_oᵀ + b_o: every action's quantiles.
 void DsfHeadAll(const DsfShape& shape, std::span<const float> params,
                 const float* h, int rows, float* out);

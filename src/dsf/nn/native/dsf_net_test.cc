@@ -7,7 +7,11 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dsf/nn/dsf_loss.h"
@@ -82,6 +86,73 @@ TEST_F(DsfNetTest, ForwardMatchesDsfNetwork) {
   ExpectCloseRelative("forward(obs, tau)[b, :, action_b]", taken,
                       q.gather(2, a_t.expand({kB, kN, 1, kD})).squeeze(2),
                       1e-5);
+}
+
+// The τ-embedding's cosines (float Cody–Waite reduction and Cephes
+// polynomials, dsf_net.cc) against cos in double of the same float angle
+// (π τ)·i. Measured on a grid of 200,001 τ in [0, 1] × i = 1..64 (the test
+// runs 20,001 of them): the largest error is 9.2e-8 absolute (below
+// ulp(1) = 1.19e-7) and 1.55 ulp where |cos| > 1e-3; near cos's zeros only
+// the absolute bound holds (the reduction's error is absolute). Bounds:
+// 1.2e-7 and 2 ulp. The largest config, 4096 cosines, is checked on 101 τ.
+TEST_F(DsfNetTest, CosinesWithinTwoUlpOfCos) {
+  for (const auto& [cosines, taus] : {std::pair{64, 20001}, {4096, 101}}) {
+    const DsfShape shape{
+        .obs = 1, .actions = 1, .features = 1, .hidden = 1, .cosines = cosines};
+    std::vector<float> params(shape.NumParams(), 0.0f);
+    std::vector<float> tau(taus);
+    for (int t = 0; t < taus; ++t) {
+      tau[t] = static_cast<float>(t) / static_cast<float>(taus - 1);
+    }
+    DsfActivations acts(shape, taus);
+    DsfTauEmbedding(shape, params, tau.data(), taus, acts);
+    double worst_abs = 0.0, worst_ulp = 0.0;
+    for (int t = 0; t < taus; ++t) {
+      const float pt = std::numbers::pi_v<float> * tau[t];
+      for (int i = 0; i < cosines; ++i) {
+        const float x = pt * static_cast<float>(i + 1);
+        const double ref = std::cos(static_cast<double>(x));
+        const double err =
+            std::fabs(acts.cos()[int64_t{t} * cosines + i] - ref);
+        worst_abs = std::max(worst_abs, err);
+        if (std::fabs(ref) > 1e-3) {
+          const double ulp = std::ldexp(1.0, std::ilogb(ref) - 23);
+          worst_ulp = std::max(worst_ulp, err / ulp);
+        }
+      }
+    }
+    EXPECT_LE(worst_abs, 1.2e-7) << cosines << " cosines";
+    EXPECT_LE(worst_ulp, 2.0) << cosines << " cosines";
+  }
+}
+
+// DsfFeaturesSharedFractions (one τ-embedding for every state) against
+// DsfFeatures with the fractions repeated per state: the same arithmetic
+// but for the embedding sgemm's blocking, so within float rounding.
+TEST_F(DsfNetTest, SharedFractionsMatchPerStateFractions) {
+  const DsfShape shape = Shape();
+  Rng rng(5);
+  std::vector<float> params(shape.NumParams());
+  InitDsfNet(shape, rng, params);
+  const std::vector<float> obs = RandomVector(rng, kB * kO, -2.0, 2.0);
+  const std::vector<float> mid = RandomVector(rng, kN, 0.0, 1.0);
+  std::vector<float> repeated;
+  for (int s = 0; s < kB; ++s) {
+    repeated.insert(repeated.end(), mid.begin(), mid.end());
+  }
+  std::vector<float> e(kB * kH);
+  DsfTorso(shape, params, obs.data(), kB, e.data());
+  DsfActivations per_state(shape, kB * kN), shared(shape, kB * kN);
+  DsfFeatures(shape, params, e.data(), repeated.data(), kB, kN, per_state);
+  DsfFeaturesSharedFractions(shape, params, e.data(), mid.data(), kB, kN,
+                             shared);
+  const std::vector<float> want(per_state.features(),
+                                per_state.features() + kB * kN * kH);
+  const std::vector<float> got(shared.features(),
+                               shared.features() + kB * kN * kH);
+  for (size_t i = 0; i < want.size(); ++i) {
+    EXPECT_NEAR(got[i], want[i], 1e-6 * (1.0 + std::fabs(want[i]))) << i;
+  }
 }
 
 TEST_F(DsfNetTest, SingleForwardMatchesDsfNetwork) {
