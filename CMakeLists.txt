@@ -64,13 +64,19 @@ endif()
 # libtorch 1.13 (Debian libtorch-dev) for the deep learners' networks, with
 # OpenBLAS (libopenblas-dev) linked explicitly for its thread setter; without
 # OpenBLAS installed libtorch silently uses reference BLAS, about 7x slower.
+# Another libtorch, such as pytorch.org's CUDA build, is found first when
+# -DCMAKE_PREFIX_PATH=/path/to/libtorch (or -DTorch_DIR=) names it, in a
+# fresh build directory (docs/design.md §11, "Building against a CUDA
+# libtorch").
 find_package(Torch QUIET)
 find_library(OPENBLAS_LIBRARY openblas)
 if(NOT Torch_FOUND OR NOT OPENBLAS_LIBRARY)
   message(FATAL_ERROR "libtorch or OpenBLAS not found: install the Debian "
                       "packages libtorch-dev and libopenblas-dev "
-                      "(tools/setup.sh does)")
+                      "(tools/setup.sh does), or point CMAKE_PREFIX_PATH at "
+                      "a libtorch distribution (docs/design.md §11)")
 endif()
+message(STATUS "libtorch ${Torch_VERSION} from ${Torch_DIR}")
 # OpenMPI (Debian libopenmpi-dev + openmpi-bin), optional: with it `dsf
 # sweep` under mpirun / srun shares the runs among the ranks (docs/design.md
 # §9); without it a sweep runs on one process.

@@ -49,6 +49,13 @@ dsf_test(dsf_dsfdqn_test
            DsfdqnTest.NativeProposedFractionsLearnOraclePsiAndMonteCarloQuantiles
            DsfdqnTest.NativeProjectedLossAloneDoesNotTransferToAnOrthogonalTask)
 dsf_torch_sources(dsf_dsfdqn_test dsfdqn_test.cc)
+# learner.<kind>.device of the deep learners' torch engine (libtorch): the
+# CPU is the default bit for bit, the checks' messages, CUDA against the
+# CPU where libtorch has a CUDA device (skipped otherwise).
+dsf_test(dsf_deep_device_test
+  SOURCES deep_device_test.cc
+  DEPS dsf_agents)
+dsf_torch_sources(dsf_deep_device_test deep_device_test.cc)
 # DSFDQN acting fractions (IQN acts at fresh samples; libtorch).
 dsf_test(dsf_dsfdqn_acting_test
   SOURCES dsfdqn_acting_test.cc

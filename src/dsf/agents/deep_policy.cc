@@ -19,7 +19,9 @@ torch::Tensor ObservationTensor(const Observation& obs) {
 }
 
 SfNetPolicy::SfNetPolicy(SfNetwork network, std::vector<double> task)
-    : network_(std::move(network)), task_(std::move(task)) {
+    : network_(std::move(network)),
+      device_(ModuleDevice(*network_)),
+      task_(std::move(task)) {
   DSF_CHECK_EQ(static_cast<int>(task_.size()), network_->feature_dim());
 }
 
@@ -29,7 +31,8 @@ void SfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
   DSF_CHECK_EQ(out.size(), static_cast<size_t>(a * d));
   torch::NoGradGuard no_grad;
   const torch::Tensor psi = const_cast<SfNetwork&>(network_)
-                                ->forward(ObservationTensor(s))
+                                ->forward(ObservationTensor(s).to(device_))
+                                .to(torch::kCPU)
                                 .contiguous();  // [1, A, D]
   const float* p = psi.data_ptr<float>();
   for (int i = 0; i < a * d; ++i) out[i] = p[i];
@@ -126,6 +129,7 @@ Status NativeSfPolicy::WriteFileBody(PolicyWriter& out) const {
 DsfNetPolicy::DsfNetPolicy(DsfNetwork network, std::vector<double> task,
                            int eval_quantiles)
     : network_(std::move(network)),
+      device_(ModuleDevice(*network_)),
       task_(std::move(task)),
       eval_(FixedFractions(eval_quantiles)) {
   DSF_CHECK_GE(eval_quantiles, 1);
@@ -139,6 +143,9 @@ DsfNetPolicy::DsfNetPolicy(DsfNetwork network, std::vector<double> task,
     : DsfNetPolicy(std::move(network), std::move(task),
                    proposal->num_fractions()) {
   DSF_CHECK_EQ(proposal->embedding_dim(), network_->hidden());
+  DSF_CHECK_MSG(ModuleDevice(*proposal) == device_,
+                "the proposal net is on " << ModuleDevice(*proposal)
+                                          << ", the network on " << device_);
   proposal_ = std::move(proposal);
 }
 
@@ -172,11 +179,12 @@ torch::Tensor DsfNetPolicy::Forward(const Observation& s,
                                     torch::Tensor* edges) const {
   torch::NoGradGuard no_grad;
   DsfNetwork& net = const_cast<DsfNetwork&>(network_);
+  const torch::Tensor obs = ObservationTensor(s).to(device_);  // [1, O]
   if (!FractionsDependOnState()) {
-    return net->forward(ObservationTensor(s), eval_tau_);  // [1, K, A, D]
+    return net->forward(obs, eval_tau_.to(device_));  // [1, K, A, D]
   }
   // FQF: the proposal for s from the same torso embedding
-  const torch::Tensor e = net->Embed(ObservationTensor(s));  // [1, H]
+  const torch::Tensor e = net->Embed(obs);  // [1, H]
   const ProposedFractions proposed =
       const_cast<FractionProposalNet&>(proposal_)->forward(e);
   if (edges != nullptr) *edges = proposed.tau;  // [1, K+1]
@@ -198,6 +206,7 @@ void DsfNetPolicy::QuantilesAt(const Observation& s, std::span<double> out,
   // [1, K, A, D] → [A, K, D], sorted along K per (a, feature).
   const torch::Tensor q =
       std::get<0>(Forward(s, &edges)[0].permute({1, 0, 2}).sort(/*dim=*/1))
+          .to(torch::kCPU)
           .contiguous();
   const float* p = q.data_ptr<float>();
   for (int i = 0; i < a * k * d; ++i) out[i] = p[i];
@@ -224,6 +233,7 @@ void DsfNetPolicy::Psi(const Observation& s, std::span<double> out) const {
   const torch::Tensor mean =
       (FractionsDependOnState() ? (q * edges[0].diff().view({-1, 1, 1})).sum(0)
                                 : q.mean(/*dim=*/0))
+          .to(torch::kCPU)
           .contiguous();  // [A, D]
   const float* p = mean.data_ptr<float>();
   for (int i = 0; i < a * d; ++i) out[i] = p[i];

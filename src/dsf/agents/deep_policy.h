@@ -9,6 +9,11 @@
 //
 // These per-observation methods run one forward of batch 1 (no gradient);
 // a library of them is evaluated in one batched call by GpiEvaluator.
+//
+// The network may live on any device (a learner's torch engine on
+// learner.<kind>.device, docs/design.md §9): the observation goes there and
+// the values come back to the CPU. device() is the network's device when
+// the policy was made; a policy read from a file is on the CPU.
 #ifndef DSF_AGENTS_DEEP_POLICY_H_
 #define DSF_AGENTS_DEEP_POLICY_H_
 
@@ -57,11 +62,13 @@ class SfNetPolicy final : public Policy {
   static StatusOr<std::unique_ptr<Policy>> ReadFileBody(PolicyReader& in);
 
   const SfNetwork& network() const { return network_; }
+  torch::Device device() const { return device_; }
   uint64_t version() const { return version_; }
   void MarkChanged() { ++version_; }
 
  private:
   SfNetwork network_;  // forward is non-const in libtorch; guarded by NoGrad
+  torch::Device device_;  // network_'s
   std::vector<double> task_;
   uint64_t version_ = 0;
 };
@@ -208,9 +215,11 @@ class DsfNetPolicy final : public Policy {
   const DsfNetwork& network() const { return network_; }
   // The FQF proposal net; empty (is_empty()) for a midpoint policy.
   const FractionProposalNet& proposal() const { return proposal_; }
-  // The K evaluation fractions τ̂ as a [1, K] float tensor: the midpoints,
-  // or the last samples after ResampleFractions. Unused by a proposal
-  // policy.
+  // The network's device (and the proposal net's).
+  torch::Device device() const { return device_; }
+  // The K evaluation fractions τ̂ as a [1, K] float tensor on the CPU: the
+  // midpoints, or the last samples after ResampleFractions. Unused by a
+  // proposal policy.
   const torch::Tensor& eval_tau() const { return eval_tau_; }
   uint64_t version() const { return version_; }
   void MarkChanged() { ++version_; }
@@ -218,12 +227,13 @@ class DsfNetPolicy final : public Policy {
  private:
   // eval_tau_ = eval_.tau_hat in float.
   void WriteEvalTau();
-  // D at this policy's fractions for s, [1, K, A, D] (no gradient); for a
-  // proposal policy also the proposed edges [1, K+1] into *edges (if not
-  // null).
+  // D at this policy's fractions for s, [1, K, A, D] on device() (no
+  // gradient); for a proposal policy also the proposed edges [1, K+1] into
+  // *edges (if not null).
   torch::Tensor Forward(const Observation& s, torch::Tensor* edges) const;
 
   DsfNetwork network_;
+  torch::Device device_;  // network_'s
   FractionProposalNet proposal_{nullptr};
   std::vector<double> task_;
   Fractions eval_;

@@ -11,7 +11,10 @@
 #include <functional>
 #include <istream>
 #include <mutex>
+#include <optional>
 #include <ostream>
+#include <string>
+#include <string_view>
 
 #include "dsf/agents/deep_train_config.h"
 #include "dsf/agents/replay_buffer.h"
@@ -32,6 +35,28 @@ struct BatchTensors {
 };
 BatchTensors ViewBatch(const ReplayBuffer::Batch& batch, int obs_dim,
                        int feature_dim);
+// The same tensors on `device` (copies; on the CPU the views themselves,
+// no copy).
+BatchTensors ToDevice(const BatchTensors& batch, torch::Device device);
+
+// The device of a deep learner's torch engine, learner.<kind>.device
+// (docs/design.md §9): "cpu" (the default), "cuda" (libtorch's current CUDA
+// device) or "cuda:N". OK when this build can run `engine` there; otherwise
+// an error naming the key, as `section`.device (section "learner.sfdqn"):
+// a value that is none of those, a device other than the CPU with engine =
+// "native" (the native engine is CPU only), "cuda" when libtorch has no
+// usable CUDA device (torch::cuda::is_available() is false, as in Debian's
+// CPU-only libtorch-dev; docs/design.md §11 says how to build against a
+// CUDA libtorch), or cuda:N past the devices libtorch sees. The learners
+// check it at construction, and ValidateLearner before a run, so a bad
+// device never reaches libtorch.
+Status CheckTorchDevice(std::string_view section, const std::string& device,
+                        const std::string& engine);
+// The torch::Device of such a value. REQUIRES: CheckTorchDevice accepts it.
+torch::Device TorchDevice(const std::string& device);
+// The device of a module's first parameter (then buffer); the CPU for a
+// module without tensors.
+torch::Device ModuleDevice(const torch::nn::Module& module);
 
 // θ' ← θ for every parameter and buffer (a fresh target network, and the
 // hard target update). REQUIRES: same architecture.
@@ -89,11 +114,22 @@ void SeedTorchForTask(int64_t seed, int64_t task_index);
 Status WriteArchive(
     const std::function<void(torch::serialize::OutputArchive&)>& fill,
     std::ostream& out);
+// Its tensors are loaded onto `device` (nullopt: where they were written,
+// the CPU for every archive WriteModule and WriteOptimizer write).
 Status ReadArchive(
     std::istream& in,
-    const std::function<void(torch::serialize::InputArchive&)>& read);
+    const std::function<void(torch::serialize::InputArchive&)>& read,
+    std::optional<torch::Device> device = std::nullopt);
 
-// Module parameters and buffers, and optimizer state, as archives.
+// Module parameters and buffers, and optimizer state, as archives. They
+// are written from CPU copies wherever the tensors live, so that policy
+// files and learner states are the same bytes for every device: the
+// module's archive is byte for byte what Module::save writes of it on the
+// CPU, an Adam's what Adam::save writes but keyed by each parameter's
+// position rather than its address (deep_training.cc), so the same state
+// is also the same bytes in every run. Reading loads each tensor onto the
+// device of the module, or of the optimizer's first parameter: a file
+// written on one device reads into a learner on any other.
 Status WriteModule(const torch::nn::Module& module, std::ostream& out);
 Status ReadModule(std::istream& in, torch::nn::Module& module);
 Status WriteOptimizer(const torch::optim::Optimizer& optimizer,

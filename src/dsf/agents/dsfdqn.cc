@@ -91,19 +91,21 @@ torch::Tensor RiskValues(const torch::Tensor& q, const torch::Tensor& w,
     const std::span<const double> c = risk.weights();
     const torch::Tensor ct =
         torch::tensor(std::vector<double>(c.begin(), c.end()), torch::kFloat64)
-            .to(z.scalar_type());
+            .to(z.device(), z.scalar_type());
     return (z * ct.view({1, k, 1})).sum(1);  // [B, A]
   }
-  // not linear (mean-variance): the operator itself on each sorted column
-  const torch::Tensor zc =
-      z.to(torch::kFloat64).permute({0, 2, 1}).contiguous();  // [B, A, K]
+  // not linear (mean-variance): the operator itself on each sorted column,
+  // on the CPU
+  const torch::Tensor zc = z.to(torch::kCPU, torch::kFloat64)
+                               .permute({0, 2, 1})
+                               .contiguous();                 // [B, A, K]
   torch::Tensor out = torch::empty({b, a}, torch::kFloat64);  // [B, A]
   const double* zp = zc.data_ptr<double>();
   double* op = out.data_ptr<double>();
   for (int64_t r = 0; r < b * a; ++r) {
     op[r] = risk.Evaluate(std::span<const double>(zp + r * k, k));
   }
-  return out.to(z.scalar_type());
+  return out.to(z.device(), z.scalar_type());
 }
 
 torch::Tensor RiskValuesAt(const torch::Tensor& q, const torch::Tensor& tau,
@@ -135,11 +137,14 @@ torch::Tensor RiskValuesAt(const torch::Tensor& q, const torch::Tensor& tau,
       risk.BinWeights(row_edges(r), row_mids(r),
                       std::span<double>(cp + r * k, k));
     }
-    return (z * c.to(z.scalar_type()).unsqueeze(2)).sum(1);  // [B, A]
+    return (z * c.to(z.device(), z.scalar_type()).unsqueeze(2))
+        .sum(1);  // [B, A]
   }
-  // not linear (mean-variance): the operator on each sorted column
-  const torch::Tensor zc =
-      z.to(torch::kFloat64).permute({0, 2, 1}).contiguous();  // [B, A, K]
+  // not linear (mean-variance): the operator on each sorted column, on the
+  // CPU
+  const torch::Tensor zc = z.to(torch::kCPU, torch::kFloat64)
+                               .permute({0, 2, 1})
+                               .contiguous();                 // [B, A, K]
   torch::Tensor out = torch::empty({b, a}, torch::kFloat64);  // [B, A]
   const double* zp = zc.data_ptr<double>();
   double* op = out.data_ptr<double>();
@@ -150,7 +155,7 @@ torch::Tensor RiskValuesAt(const torch::Tensor& q, const torch::Tensor& tau,
                         row_edges(r), row_mids(r));
     }
   }
-  return out.to(z.scalar_type());
+  return out.to(z.device(), z.scalar_type());
 }
 
 torch::Tensor ActionRiskValues(const DsfNetParams& p,
@@ -192,6 +197,8 @@ Status ValidateDsfdqnConfig(const DsfdqnConfig& config) {
     return Status::InvalidArgument("dsfdqn.engine \"" + config.engine +
                                    "\" is not torch or native");
   }
+  DSF_RETURN_IF_ERROR(
+      CheckTorchDevice("learner.dsfdqn", config.device, config.engine));
   if (config.fractions == "proposed") {
     if (config.proposal.num_fractions != config.num_quantiles) {
       return Status::InvalidArgument(
@@ -236,6 +243,7 @@ DsfdqnLearner::DsfdqnLearner(const DsfdqnConfig& config, const EnvSpec& spec,
   KeepTensorBuffersInHeap();
   const Status valid = ValidateDsfdqnConfig(config);
   DSF_CHECK_MSG(valid.ok(), valid.message());
+  device_ = TorchDevice(config.device);
   DSF_CHECK_GE(obs_dim_, 1);
   DSF_CHECK_GE(num_actions_, 1);
   DSF_CHECK_GE(feature_dim_, 1);
@@ -284,8 +292,14 @@ const native::DsfEngine& DsfdqnLearner::native_engine() const {
 }
 
 void DsfdqnLearner::MakeNetworks(FractionStrategy& fractions) {
+  // drawn on the CPU (libtorch's global CPU generator), then moved: the
+  // same initial weights on every device
   online_ = DsfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
   target_ = DsfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
+  if (!device_.is_cpu()) {
+    online_->to(device_);
+    target_->to(device_);
+  }
   HardUpdate(*target_, *online_);
   optimizer_ = std::make_unique<torch::optim::Adam>(
       online_->parameters(), torch::optim::AdamOptions(config_.train.lr));
@@ -303,7 +317,7 @@ void DsfdqnLearner::BeginTask(std::span<const double> w) {
   DSF_CHECK_EQ(w.size(), static_cast<size_t>(feature_dim_));
   w_.assign(w.begin(), w.end());
   if (native_ != nullptr) return NativeBeginTask();
-  w_tensor_ = torch::tensor(w_, torch::kFloat64).to(torch::kFloat32);
+  w_tensor_ = torch::tensor(w_, torch::kFloat64).to(device_, torch::kFloat32);
   SeedTorchForTask(config_.train.seed, tasks_);
   ++tasks_;
   MakeNetworks(*fractions_);
@@ -348,8 +362,9 @@ torch::Tensor DsfdqnLearner::TargetActions(const torch::Tensor& next_obs) {
                 "TargetActions is the torch engine's; the native engine's "
                 "a' of the last update is native_engine().next_action()");
   torch::NoGradGuard no_grad;
-  const torch::Tensor e = online_->Embed(next_obs);  // [B, H]
-  return TargetActions(next_obs, e, fractions_->EvalFractions(e));
+  const torch::Tensor obs = next_obs.to(device_);
+  const torch::Tensor e = online_->Embed(obs);  // [B, H]
+  return TargetActions(obs, e, fractions_->EvalFractions(e)).to(torch::kCPU);
 }
 
 torch::Tensor DsfdqnLearner::TargetActions(
@@ -378,7 +393,8 @@ void DsfdqnLearner::Update(Rng& rng) {
   if (native_ != nullptr) return NativeUpdate(rng);
   const int64_t b = config_.train.batch_size;
   replay_.Sample(static_cast<int>(b), rng, &batch_);
-  const BatchTensors t = ViewBatch(batch_, obs_dim_, feature_dim_);
+  const BatchTensors t =
+      ToDevice(ViewBatch(batch_, obs_dim_, feature_dim_), device_);
 
   // D_τ̂(s, a) of the taken actions [B, N, D] at the training fractions
   // (Appendix F.2).
@@ -426,7 +442,8 @@ void DsfdqnLearner::Update(Rng& rng) {
 
   // Priorities from each sample's loss.
   if (replay_.prioritized()) {
-    const torch::Tensor p = sample_loss.detach().contiguous();  // [B]
+    const torch::Tensor p =
+        sample_loss.detach().to(torch::kCPU).contiguous();  // [B]
     replay_.UpdatePriorities(
         std::span<const int64_t>(batch_.indices).subspan(0, b),
         std::span<const float>(p.data_ptr<float>(), static_cast<size_t>(b)));

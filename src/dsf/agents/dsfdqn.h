@@ -104,7 +104,9 @@ torch::Tensor ActionRiskValues(const DsfNetParams& p,
 
 // User-facing checks of a DSFDQN config beyond field ranges: the proposal
 // net proposes proposal.num_fractions = N fractions, and the target
-// fractions of "proposed" are the proposal of s', so M must equal N too.
+// fractions of "proposed" are the proposal of s', so M must equal N too;
+// the device is one this build can run the engine on (CheckTorchDevice of
+// agents/deep_training.h).
 Status ValidateDsfdqnConfig(const DsfdqnConfig& config);
 
 // The fraction kind of a DSFDQN learner (docs/design.md §5.2, Appendix F.2
@@ -215,6 +217,13 @@ std::unique_ptr<FractionStrategy> MakeFractionStrategy(
 // action), FinishTask gives it its own copy; online(), target(), proposal()
 // and TargetActions are refused. Its state has its own magic ("DSFDQNNT")
 // and each engine's restore names the other's state.
+//
+// With the torch engine on config.device (docs/design.md §9) the networks
+// and the proposal net (made on the CPU from the task's seed, then moved,
+// so every device starts from the same weights), both Adams' moments, w,
+// the fractions and each minibatch live there; target actions,
+// priorities, losses and policies' values come back to the CPU, and the
+// state is written from CPU copies (WriteModule), readable on any device.
 class DsfdqnLearner final : public Learner {
  public:
   // REQUIRES: ValidateDsfdqnConfig(config).ok(); spec has obs_dim,
@@ -252,7 +261,8 @@ class DsfdqnLearner final : public Learner {
 
   // a' = argmax_b max_P φ[D_P(s', b)ᵀw] [B] int64 for next_obs [B, O]: P is
   // the online network alone ("own") or the finished networks plus it
-  // ("gpi"). REQUIRES: inside a task.
+  // ("gpi"). next_obs on any device; the actions on the CPU.
+  // REQUIRES: inside a task.
   torch::Tensor TargetActions(const torch::Tensor& next_obs);
 
   // The native engine (engine = "native"). REQUIRES: native().
@@ -307,6 +317,7 @@ class DsfdqnLearner final : public Learner {
   int feature_dim_;
   double gamma_;
   DsfLossKind loss_kind_;
+  torch::Device device_ = torch::kCPU;  // the torch engine's (config.device)
   std::unique_ptr<FractionStrategy> fractions_;
 
   ReplayBuffer replay_;

@@ -38,6 +38,11 @@ void DsfdqnConfig::Fields(FieldVisitor& v) {
                    "preallocated buffers; torch: the same update with "
                    "libtorch networks and optimizer",
            .choices = {"torch", "native"}});
+  v.Field("device", device,
+          {.help = "cpu (the default), cuda or cuda:N: where the torch "
+                   "engine trains and acts; cuda needs engine = torch and a "
+                   "CUDA build of libtorch (docs/design.md §11); the native "
+                   "engine is CPU only"});
   v.BeginSection("proposal",
                  "FQF fraction proposal net (fractions = \"proposed\")");
   proposal.Fields(v);

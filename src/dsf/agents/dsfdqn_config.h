@@ -31,6 +31,12 @@ struct DsfdqnConfig {
   // §10); "torch": the same update with libtorch networks, autograd and
   // torch::optim::Adam. Both run every fraction kind
   std::string engine = "native";
+  // Where the torch engine's networks, optimizer state and minibatches
+  // live: "cpu" (the default), "cuda" or "cuda:N" (a CUDA build of
+  // libtorch, docs/design.md §9, §11). The native engine is CPU only.
+  // Checked by CheckTorchDevice (agents/deep_training.h), not by the field
+  // list: "cuda:N" is no fixed list of choices.
+  std::string device = "cpu";
   void Fields(FieldVisitor& v);
 };
 

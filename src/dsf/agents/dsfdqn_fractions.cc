@@ -23,7 +23,7 @@ torch::Tensor MidpointRows(int64_t rows, int n) {
   return t;
 }
 
-// Fills t with U(0,1) draws of rng, in memory order.
+// Fills t (on the CPU) with U(0,1) draws of rng, in memory order.
 void FillUniform(Rng& rng, torch::Tensor& t) {
   float* p = t.data_ptr<float>();
   const int64_t n = t.numel();
@@ -31,17 +31,21 @@ void FillUniform(Rng& rng, torch::Tensor& t) {
 }
 
 // Fixed and sampled fractions: every network is evaluated at the K fixed
-// midpoints, and the bootstrap masses are 1/M.
+// midpoints, and the bootstrap masses are 1/M. The fractions live on the
+// learner's device (config.device), as its networks.
 class MidpointEvaluation : public FractionStrategy {
  public:
   MidpointEvaluation(const DsfdqnConfig& config, const RiskOperator& risk)
-      : eval_quantiles_(config.eval_quantiles),
+      : device_(TorchDevice(config.device)),
+        eval_quantiles_(config.eval_quantiles),
         eval_risk_(risk, FixedFractions(config.eval_quantiles).tau,
                    FixedFractions(config.eval_quantiles).tau_hat),
-        eval_tau_(MidpointRows(config.train.batch_size, config.eval_quantiles)),
+        eval_tau_(MidpointRows(config.train.batch_size, config.eval_quantiles)
+                      .to(device_)),
         uniform_mass_(torch::full(
             {int64_t{config.train.batch_size}, config.target_quantiles},
-            1.0f / config.target_quantiles)) {}
+            1.0f / config.target_quantiles,
+            torch::TensorOptions().dtype(torch::kFloat32).device(device_))) {}
 
   std::unique_ptr<DsfNetPolicy> MakePolicy(
       DsfNetwork online, std::vector<double> w) const override {
@@ -58,14 +62,17 @@ class MidpointEvaluation : public FractionStrategy {
                            const torch::Tensor& w) override {
     const int64_t b = e.size(0);
     const torch::Tensor eval_tau =
-        b == eval_tau_.size(0) ? eval_tau_ : MidpointRows(b, eval_quantiles_);
+        b == eval_tau_.size(0) ? eval_tau_
+                               : MidpointRows(b, eval_quantiles_).to(device_);
     return ActionRiskValues(params, e, eval_tau, w, eval_risk_);  // [B, A]
   }
 
  protected:
   const torch::Tensor& uniform_mass() const { return uniform_mass_; }
+  torch::Device device() const { return device_; }
 
  private:
+  torch::Device device_;  // the learner's
   int eval_quantiles_;
   BinWeightCache eval_risk_;    // the operator at the K midpoints
   torch::Tensor eval_tau_;      // [B, K] midpoints (2k+1)/2K
@@ -77,9 +84,11 @@ class FixedStrategy final : public MidpointEvaluation {
  public:
   FixedStrategy(const DsfdqnConfig& config, const RiskOperator& risk)
       : MidpointEvaluation(config, risk),
-        tau_hat_(MidpointRows(config.train.batch_size, config.num_quantiles)),
+        tau_hat_(MidpointRows(config.train.batch_size, config.num_quantiles)
+                     .to(device())),
         target_tau_(
-            MidpointRows(config.train.batch_size, config.target_quantiles)) {}
+            MidpointRows(config.train.batch_size, config.target_quantiles)
+                .to(device())) {}
 
   FractionKind kind() const override { return FractionKind::kFixed; }
   Training TrainingFractions(const torch::Tensor&, Rng&) override {
@@ -101,12 +110,14 @@ class SampledStrategy final : public MidpointEvaluation {
   SampledStrategy(const DsfdqnConfig& config, const RiskOperator& risk)
       : MidpointEvaluation(config, risk),
         eval_quantiles_(config.eval_quantiles),
-        tau_hat_(torch::empty(
+        host_tau_hat_(torch::empty(
             {int64_t{config.train.batch_size}, config.num_quantiles},
             torch::kFloat32)),
-        target_tau_(torch::empty(
+        host_target_tau_(torch::empty(
             {int64_t{config.train.batch_size}, config.target_quantiles},
-            torch::kFloat32)) {}
+            torch::kFloat32)),
+        tau_hat_(host_tau_hat_.to(device())),
+        target_tau_(host_target_tau_.to(device())) {}
 
   FractionKind kind() const override { return FractionKind::kSampled; }
   std::unique_ptr<DsfNetPolicy> MakeActingPolicy(
@@ -115,18 +126,25 @@ class SampledStrategy final : public MidpointEvaluation {
                                           eval_quantiles_);
   }
   Training TrainingFractions(const torch::Tensor&, Rng& rng) override {
-    FillUniform(rng, tau_hat_);
+    FillUniform(rng, host_tau_hat_);
+    if (!device().is_cpu()) tau_hat_.copy_(host_tau_hat_);
     return {.tau_hat = tau_hat_, .proposed = {}};
   }
   Target TargetFractions(const ProposedFractions&, Rng& rng) override {
-    FillUniform(rng, target_tau_);
+    FillUniform(rng, host_target_tau_);
+    if (!device().is_cpu()) target_tau_.copy_(host_target_tau_);
     return {.tau = target_tau_, .mass = uniform_mass()};
   }
 
  private:
   int eval_quantiles_;
-  torch::Tensor tau_hat_;     // [B, N] refilled each update
-  torch::Tensor target_tau_;  // [B, M]
+  // [B, N] and [B, M], refilled each update on the CPU (the Rng's draws),
+  // then copied to the device: there tau_hat_ and target_tau_, on the CPU
+  // the same tensors
+  torch::Tensor host_tau_hat_;
+  torch::Tensor host_target_tau_;
+  torch::Tensor tau_hat_;
+  torch::Tensor target_tau_;
 };
 
 // FQF: a proposal net per quantile network, reading its torso embedding
@@ -134,12 +152,17 @@ class SampledStrategy final : public MidpointEvaluation {
 class ProposedStrategy final : public FractionStrategy {
  public:
   ProposedStrategy(const DsfdqnConfig& config, const RiskOperator& risk)
-      : config_(config.proposal), n_(config.num_quantiles), risk_(risk) {}
+      : config_(config.proposal),
+        n_(config.num_quantiles),
+        risk_(risk),
+        device_(TorchDevice(config.device)) {}
 
   FractionKind kind() const override { return FractionKind::kProposed; }
 
   void BeginTask(const DsfNetwork& online) override {
+    // drawn on the CPU, then moved (as the quantile networks)
     proposal_ = FractionProposalNet(online->hidden(), config_);
+    if (!device_.is_cpu()) proposal_->to(device_);
     optimizer_ = std::make_unique<torch::optim::Adam>(
         proposal_->parameters(), torch::optim::AdamOptions(config_.lr));
   }
@@ -213,6 +236,7 @@ class ProposedStrategy final : public FractionStrategy {
                       const DsfNetwork& net) override {
     DSF_CHECK_EQ(i, finished_.size());
     FractionProposalNet proposal(net->hidden(), config_);
+    if (!device_.is_cpu()) proposal->to(device_);
     if (Status s = ReadModule(in, *proposal); !s.ok()) {
       return s.WithContext("finished proposal net " + std::to_string(i));
     }
@@ -228,6 +252,7 @@ class ProposedStrategy final : public FractionStrategy {
   FractionProposalConfig config_;
   int n_;  // N = the proposal's num_fractions
   const RiskOperator& risk_;
+  torch::Device device_;                   // the learner's
   FractionProposalNet proposal_{nullptr};  // of the task in progress
   std::unique_ptr<torch::optim::Adam> optimizer_;
   std::vector<FractionProposalNet> finished_;  // one per finished network

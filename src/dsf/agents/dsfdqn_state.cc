@@ -156,6 +156,7 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
     std::vector<double> w;
     if (!read_w(&w)) return Status::InvalidArgument("truncated DSFDQN state");
     DsfNetwork net(obs_dim_, num_actions_, feature_dim_, config_.network);
+    if (!device_.is_cpu()) net->to(device_);
     if (Status s = ReadModule(in, *net); !s.ok()) {
       return s.WithContext("finished network " + std::to_string(i));
     }
@@ -166,7 +167,7 @@ Status DsfdqnLearner::RestoreState(std::istream& in) {
   // the task in progress
   if (in_task != 0) {
     if (!read_w(&w_)) return Status::InvalidArgument("truncated DSFDQN state");
-    w_tensor_ = torch::tensor(w_, torch::kFloat64).to(torch::kFloat32);
+    w_tensor_ = torch::tensor(w_, torch::kFloat64).to(device_, torch::kFloat32);
     MakeNetworks(*fractions);
     if (Status s = ReadModule(in, *online_); !s.ok()) return s;
     if (Status s = ReadModule(in, *target_); !s.ok()) return s;

@@ -224,6 +224,8 @@ const std::vector<LearnerEntry>& Registry() {
                 .distributional = false},
        .section_help = "deep SF learner (SFDQN)",
        .fields = [](LearnerConfig& c, FieldVisitor& v) { c.sfdqn.Fields(v); },
+       .validate =
+           [](const LearnerConfig& c) { return ValidateSfdqnConfig(c.sfdqn); },
        .footprint =
            [](const LearnerConfig& c, const EnvSpec& spec, Footprint& f) {
              const SfNetworkConfig& n = c.sfdqn.network;

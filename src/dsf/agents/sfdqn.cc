@@ -121,6 +121,22 @@ SfLoss SfTdLoss(const SfNetwork& online, const torch::Tensor& obs,
 
 // ---------------------------------------------------------------------------
 
+Status ValidateSfdqnConfig(const SfdqnConfig& config) {
+  return CheckTorchDevice("learner.sfdqn", config.device, config.engine);
+}
+
+namespace {
+
+// config.device as a torch::Device, after the learner's own check (a bad
+// device is refused here, before libtorch sees it).
+torch::Device CheckedDevice(const SfdqnConfig& config) {
+  const Status valid = ValidateSfdqnConfig(config);
+  DSF_CHECK_MSG(valid.ok(), valid.message());
+  return TorchDevice(config.device);
+}
+
+}  // namespace
+
 SfdqnLearner::SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec)
     : config_(config),
       obs_dim_(spec.obs_dim),
@@ -128,6 +144,7 @@ SfdqnLearner::SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec)
       feature_dim_(spec.feature_dim),
       gamma_(spec.gamma),
       gpi_target_(config.train.target_action == "gpi"),
+      device_(CheckedDevice(config)),
       replay_(config.train.replay, spec.obs_dim, spec.feature_dim) {
   DSF_CHECK_GE(obs_dim_, 1);
   DSF_CHECK_GE(num_actions_, 1);
@@ -159,8 +176,14 @@ SfdqnLearner::SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec)
 }
 
 void SfdqnLearner::MakeTaskModules() {
+  // drawn on the CPU (libtorch's global CPU generator), then moved: the
+  // same initial weights on every device
   online_ = SfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
   target_ = SfNetwork(obs_dim_, num_actions_, feature_dim_, config_.network);
+  if (!device_.is_cpu()) {
+    online_->to(device_);
+    target_->to(device_);
+  }
   HardUpdate(*target_, *online_);
   for (torch::Tensor& p : target_->parameters()) p.set_requires_grad(false);
   optimizer_ = std::make_unique<torch::optim::Adam>(
@@ -169,6 +192,7 @@ void SfdqnLearner::MakeTaskModules() {
   w_tensor_ = torch::empty({feature_dim_}, torch::kFloat32);
   float* w = w_tensor_.data_ptr<float>();
   for (int i = 0; i < feature_dim_; ++i) w[i] = static_cast<float>(w_[i]);
+  w_tensor_ = w_tensor_.to(device_);
 }
 
 void SfdqnLearner::BeginTask(std::span<const double> w) {
@@ -231,7 +255,8 @@ void SfdqnLearner::Update(Rng& rng) {
   if (native_ != nullptr) return NativeUpdate(rng);
   const int b = config_.train.batch_size;
   replay_.Sample(b, rng, &batch_);
-  const BatchTensors batch = ViewBatch(batch_, obs_dim_, feature_dim_);
+  const BatchTensors batch =
+      ToDevice(ViewBatch(batch_, obs_dim_, feature_dim_), device_);
 
   // Target: a' from the online network ("own", Algorithm 1 line 15) or GPI
   // over the finished networks and the online one, ψ from the target net.
@@ -256,7 +281,7 @@ void SfdqnLearner::Update(Rng& rng) {
 
   // New priorities: |δ| summed over features.
   if (replay_.prioritized()) {
-    const torch::Tensor td = loss.td_abs.contiguous();  // [B]
+    const torch::Tensor td = loss.td_abs.to(torch::kCPU).contiguous();  // [B]
     std::memcpy(priorities_.data(), td.data_ptr<float>(), b * sizeof(float));
     replay_.UpdatePriorities(std::span(batch_.indices).first(b),
                              std::span(priorities_).first(b));
@@ -438,6 +463,7 @@ Status SfdqnLearner::RestoreState(std::istream& in) {
   std::vector<SfNetwork> networks;
   for (uint64_t i = 0; i < finished; ++i) {
     SfNetwork net(obs_dim_, num_actions_, feature_dim_, config_.network);
+    if (!device_.is_cpu()) net->to(device_);
     const Status status = ReadModule(in, *net);
     if (!status.ok()) return fail(status);
     for (torch::Tensor& p : net->parameters()) p.set_requires_grad(false);

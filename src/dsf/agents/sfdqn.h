@@ -69,6 +69,11 @@ SfLoss SfTdLoss(const SfNetwork& online, const torch::Tensor& obs,
                 const torch::Tensor& action, const torch::Tensor& target,
                 const torch::Tensor& weights, double huber);
 
+// User-facing checks of an SFDQN config beyond field ranges: its device
+// (CheckTorchDevice of agents/deep_training.h: a known value, the torch
+// engine for a device other than the CPU, a CUDA device libtorch can use).
+Status ValidateSfdqnConfig(const SfdqnConfig& config);
+
 // The SFDQN learner. Each task gets a fresh online network (seeded from
 // (config.train.seed, task index)), its target copy and a fresh Adam; the
 // replay buffer lives as long as the learner and is shared by every task
@@ -90,10 +95,16 @@ SfLoss SfTdLoss(const SfNetwork& online, const torch::Tensor& obs,
 // target() are refused (native_engine() holds the parameters). Its state
 // (SaveState) has a format of its own; its policy files are those of the
 // torch engine.
+//
+// With the torch engine on config.device (docs/design.md §9) the networks
+// (made on the CPU from the task's seed, then moved, so every device starts
+// from the same weights), Adam's moments, w and each minibatch live there;
+// priorities, policies' ψ and the state come back to the CPU, and the state
+// is written from CPU copies (WriteModule), readable on any device.
 class SfdqnLearner final : public Learner {
  public:
-  // REQUIRES: ValidateFields(config) is OK; spec.obs_dim, num_actions,
-  // feature_dim >= 1.
+  // REQUIRES: ValidateFields(config) and ValidateSfdqnConfig(config) are
+  // OK; spec.obs_dim, num_actions, feature_dim >= 1.
   SfdqnLearner(const SfdqnConfig& config, const EnvSpec& spec);
 
   void BeginTask(std::span<const double> w) override;
@@ -167,6 +178,7 @@ class SfdqnLearner final : public Learner {
   int feature_dim_;
   double gamma_;
   bool gpi_target_;  // target_action == "gpi"
+  torch::Device device_;  // the torch engine's (config.device)
 
   ReplayBuffer replay_;
   ReplayBuffer::Batch batch_;      // reused by every update

@@ -17,6 +17,11 @@ void SfdqnConfig::Fields(FieldVisitor& v) {
                    "sizes; torch: the same update with libtorch networks "
                    "and optimizer",
            .choices = {"torch", "native"}});
+  v.Field("device", device,
+          {.help = "cpu (the default), cuda or cuda:N: where the torch "
+                   "engine trains and acts; cuda needs engine = torch and a "
+                   "CUDA build of libtorch (docs/design.md §11); the native "
+                   "engine is CPU only"});
 }
 
 }  // namespace dsf

@@ -21,6 +21,12 @@ struct SfdqnConfig {
   // sgemm calls (nn/native/, docs/design.md §5.1, §10); "torch": the same
   // update with libtorch networks, autograd and torch::optim::Adam
   std::string engine = "native";
+  // Where the torch engine's networks, optimizer state and minibatches
+  // live: "cpu" (the default), "cuda" or "cuda:N" (a CUDA build of
+  // libtorch, docs/design.md §9, §11). The native engine is CPU only.
+  // Checked by CheckTorchDevice (agents/deep_training.h), not by the field
+  // list: "cuda:N" is no fixed list of choices.
+  std::string device = "cpu";
   void Fields(FieldVisitor& v);
 };
 

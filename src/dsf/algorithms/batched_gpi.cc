@@ -266,9 +266,13 @@ void BatchedGpiEvaluator::Evaluate(std::span<const Policy* const> policies,
     slot_tau_.resize(static_cast<size_t>(num_policies) * batch * (k + 1));
     slot_tau_mid_.resize(static_cast<size_t>(num_policies) * batch * k);
     for (int p = 0; p < num_policies; ++p) {
+      const DsfNetPolicy& policy = AsDsf(*policies[p]);
       FractionProposalNet& proposal =
-          const_cast<FractionProposalNet&>(AsDsf(*policies[p]).proposal());
-      const ProposedFractions f = proposal->forward(e[p]);  // [B, K(+1)]
+          const_cast<FractionProposalNet&>(policy.proposal());
+      // the proposal net where its learner keeps it (learner.dsfdqn.device),
+      // the stack on the CPU
+      const ProposedFractions f =
+          proposal->forward(e[p].to(policy.device()));  // [B, K(+1)]
       slot_tau_hat_[p].copy_(f.tau_hat);
       // this slot's edges and midpoints in double, for the operator
       ProposedFractionsInDouble(

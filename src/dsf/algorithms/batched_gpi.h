@@ -17,6 +17,9 @@
 //        forwards on its slots (each a small MLP at batch B), then one
 //        stacked τ-embedding and head at the P·B proposals, with the
 //        operator applied at each (policy, observation)'s own fractions.
+// The stack lives on the CPU: Sync copies the parameters from wherever a
+// policy's network lives (a learner's learner.<kind>.device); FQF proposal
+// nets run where they are, on the CPU's embeddings moved there.
 // The network output is float; the sort, the scalarization and the risk
 // value run in double on it exactly as the per-policy path does, so the two
 // differ only by the float rounding of the forwards (tested to 1e-5). Ties

@@ -175,7 +175,8 @@ void ProposedFractionsInDouble(const torch::Tensor& tau,
   const int64_t b = tau.size(0), n = tau.size(1) - 1;
   DSF_CHECK_EQ(edges.size(), static_cast<size_t>(b * (n + 1)));
   DSF_CHECK_EQ(midpoints.size(), static_cast<size_t>(b * n));
-  const torch::Tensor t = tau.to(torch::kFloat64).contiguous();
+  // (from any device: the risk operators run on the CPU)
+  const torch::Tensor t = tau.to(torch::kCPU, torch::kFloat64).contiguous();
   const double* p = t.data_ptr<double>();
   std::copy(p, p + edges.size(), edges.begin());
   for (int64_t r = 0; r < b; ++r) {

@@ -106,9 +106,10 @@ struct ProposedFractions {
   torch::Tensor entropy;  // [B] entropy of the softmax, in [0, log N]
 };
 
-// Proposed edges tau [B, N+1] (float) in double, as the risk operators take
-// them: the edges into edges [B·(N+1)] and their bin midpoints
-// (BinMidpoints of the double edges) into midpoints [B·N], row-major.
+// Proposed edges tau [B, N+1] (float, on any device) in double on the CPU,
+// as the risk operators take them: the edges into edges [B·(N+1)] and
+// their bin midpoints (BinMidpoints of the double edges) into midpoints
+// [B·N], row-major.
 void ProposedFractionsInDouble(const torch::Tensor& tau,
                                std::span<double> edges,
                                std::span<double> midpoints);
