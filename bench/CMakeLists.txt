@@ -29,10 +29,11 @@ target_link_libraries(sfdqn_bench PRIVATE dsf_algorithms dsf_envs dsf_nn
                       benchmark::benchmark benchmark::benchmark_main)
 dsf_torch_sources(sfdqn_bench sfdqn_bench.cc)
 include(sf_engine_bench.cmake)  # native SF engine against libtorch
-# One DSF update: the native engine against libtorch, fixed and sampled, at
-# the main job's and the paper's sizes (dsf_engine_bench.cc). Its own main.
+# One DSF update: the native engine against libtorch, each fraction kind, at
+# the main job's and the paper's sizes, and DSFDQN on Reacher end to end
+# (dsf_engine_bench.cc). Its own main.
 add_executable(dsf_engine_bench dsf_engine_bench.cc)
 target_include_directories(dsf_engine_bench PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(dsf_engine_bench PRIVATE dsf_agents dsf_nn
-                      benchmark::benchmark)
+target_link_libraries(dsf_engine_bench PRIVATE dsf_algorithms dsf_envs
+                      dsf_agents dsf_nn benchmark::benchmark)
 dsf_torch_sources(dsf_engine_bench dsf_engine_bench.cc)
