@@ -44,6 +44,7 @@
 #include "bench/flops.h"
 #include "dsf/agents/replay_buffer.h"
 #include "dsf/agents/sfdqn.h"
+#include "dsf/core/check.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/algorithms/train_task.h"
 #include "dsf/envs/registry.h"
@@ -117,11 +118,20 @@ double FlopsOf(const Size& size) {
                      size.hidden_layers);
 }
 
-// The libtorch engine: SfdqnLearner::Update on its own replay buffer.
+// The libtorch engine: SfdqnLearner::Update on its own replay buffer,
+// engine = "torch" named (native has been the default since 9451f00; this
+// side silently measured the native engine until it was named here).
+SfdqnConfig TorchConfigFor(const Size& size) {
+  SfdqnConfig config = ConfigFor(size);
+  config.engine = "torch";
+  return config;
+}
+
 class TorchSide {
  public:
   explicit TorchSide(const Size& size)
-      : learner_(ConfigFor(size), ReacherSpec()), rng_(2) {
+      : learner_(TorchConfigFor(size), ReacherSpec()), rng_(2) {
+    DSF_CHECK(!learner_.native());
     learner_.BeginTask(std::vector<double>{0.25, 0.25, 0.25, 0.25});
     Observation s, s2;
     FillRandom([&](const std::vector<float>& x, int a,
