@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "dsf/algorithms/evaluate.h"
 #include "dsf/algorithms/gpi.h"
 #include "dsf/core/check.h"
 #include "dsf/core/weights.h"
@@ -62,6 +63,31 @@ std::vector<double> PredictedValueVector(Environment& env, const Policy& policy,
   }
   for (double& x : sum) x /= episodes;
   return sum;
+}
+
+MonteCarloValue MonteCarloValueVector(Environment& env,
+                                      std::span<const Policy* const> library,
+                                      const Policy& policy,
+                                      std::span<const double> w,
+                                      const RiskOperator& risk, int episodes,
+                                      bool best_of_own, const Rng& rng) {
+  std::vector<const Policy*> members(library.begin(), library.end());
+  members.push_back(&policy);
+  Rng gpi_rng = rng;
+  const TaskEvaluation gpi =
+      EvaluateTask(env, members, w, risk, episodes, gpi_rng);
+  MonteCarloValue out{gpi.discounted_return, false};
+  if (!best_of_own) return out;
+  // the same draws, so on a deterministic environment the two differ only
+  // by the policies that act
+  Rng own_rng = rng;
+  const Policy* self[] = {&policy};
+  const TaskEvaluation own = EvaluateTask(env, self, w, risk, episodes, own_rng);
+  if (own.scalar_return > gpi.scalar_return) {
+    out.vector = own.discounted_return;
+    out.own = true;
+  }
+  return out;
 }
 
 FeatureBox FeatureBoxFromRange(std::span<const double> phi_min,

@@ -45,6 +45,26 @@ std::vector<double> PredictedValueVector(Environment& env, const Policy& policy,
                                          const RiskOperator& risk, int episodes,
                                          Rng& rng);
 
+// The "monte_carlo" value vector of a new policy (docs/design.md §7): the
+// mean discounted vector return of `episodes` greedy (D)GPI episodes of
+// `library` plus `policy` for w. With best_of_own ("monte_carlo_best") the
+// new policy's own greedy episodes are run too, from the same draws of
+// `rng`, and the vector of the two whose realised value wᵀv is higher is
+// returned (ties: the (D)GPI one): both are values of a policy the library
+// holds, and a member trained for another task that overestimates a state
+// on the new policy's path can turn the (D)GPI episodes onto a path the CCS
+// already has. `own` says which was taken.
+struct MonteCarloValue {
+  std::vector<double> vector;  // [D]
+  bool own = false;
+};
+MonteCarloValue MonteCarloValueVector(Environment& env,
+                                      std::span<const Policy* const> library,
+                                      const Policy& policy,
+                                      std::span<const double> w,
+                                      const RiskOperator& risk, int episodes,
+                                      bool best_of_own, const Rng& rng);
+
 // A box lo <= v <= hi [D] that holds every value vector (Algorithm 4's LP
 // bound): per feature, [min(0, min φ), max(0, max φ)] / (1 − γ). The 0 is
 // there because an episode may end at once; for DeepSeaTreasure at γ = 0.99

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include "dsf/agents/learners.h"
+#include "dsf/agents/tabular_sf.h"
 #include "dsf/envs/tabular/deep_sea_treasure.h"
 
 namespace dsf {
@@ -72,6 +73,73 @@ TEST(PredictedValueVector, IsTheExactPolicysSfAtTheStart) {
   ASSERT_EQ(v.size(), 2u);
   EXPECT_NEAR(v[0], 0.7, 1e-9);
   EXPECT_NEAR(v[1], -1.0, 1e-9);
+}
+
+// The exact learner's policy for w on Deep Sea Treasure.
+std::unique_ptr<Policy> ExactDstPolicy(const Environment& env,
+                                       const RiskOperator& risk,
+                                       std::span<const double> w) {
+  LearnerConfig config;
+  config.kind = "exact";
+  auto learner = MakeLearner(config, env.Spec(), env.Model(), risk);
+  EXPECT_TRUE(learner.ok()) << learner.status().message();
+  (*learner)->BeginTask(w);
+  return (*learner)->FinishTask();
+}
+
+TEST(MonteCarloValueVector, BestOfOwnTakesTheNewPolicyWhenTheLibraryDivertsIt) {
+  // w = (0, 1), time only. The new policy is exact: one step down to the
+  // 0.7 treasure, (0.7, −1). The library member's ψ is 0 everywhere, so at
+  // w its ψᵀw = 0 beats the new policy's −1 at every state, its actions
+  // tie and GPI takes the lowest, up, which at the start stays put: 100
+  // steps of φ = (0, −1) to the limit, (0, −(1 − 0.99^100)/0.01) =
+  // (0, −63.3968).
+  auto env = MakeDeepSeaTreasure();
+  auto risk = MakeRiskOperator("neutral");
+  ASSERT_TRUE(risk.ok());
+  const std::vector<double> w = {0.0, 1.0};
+  const auto policy = ExactDstPolicy(*env, **risk, w);
+  const EnvSpec& spec = env->Spec();
+  const TabularSfPolicy zero(spec.num_states, spec.num_actions,
+                             spec.feature_dim, {1.0, 0.0}, 0.0);
+  const Policy* library[] = {&zero};
+  const double loop = -(1.0 - std::pow(0.99, 100)) / 0.01;
+
+  const MonteCarloValue gpi = MonteCarloValueVector(
+      *env, library, *policy, w, **risk, 2, /*best_of_own=*/false, Rng(0));
+  EXPECT_FALSE(gpi.own);
+  ASSERT_EQ(gpi.vector.size(), 2u);
+  EXPECT_NEAR(gpi.vector[0], 0.0, 1e-12);
+  EXPECT_NEAR(gpi.vector[1], loop, 1e-9);
+
+  const MonteCarloValue best = MonteCarloValueVector(
+      *env, library, *policy, w, **risk, 2, /*best_of_own=*/true, Rng(0));
+  EXPECT_TRUE(best.own);
+  ASSERT_EQ(best.vector.size(), 2u);
+  EXPECT_NEAR(best.vector[0], 0.7, 1e-12);
+  EXPECT_NEAR(best.vector[1], -1.0, 1e-12);
+}
+
+TEST(MonteCarloValueVector, BestOfOwnKeepsTheGpiEpisodesWhenTheyAreBetter) {
+  // The roles swapped: the new policy's ψ is −200 everywhere, so alone it
+  // ties every action and stays at the start, (0, −63.3968); the exact
+  // member for w = (0, 1) beats its −200 everywhere, so (D)GPI follows the
+  // member to the 0.7 treasure, (0.7, −1), and that is kept.
+  auto env = MakeDeepSeaTreasure();
+  auto risk = MakeRiskOperator("neutral");
+  ASSERT_TRUE(risk.ok());
+  const std::vector<double> w = {0.0, 1.0};
+  const auto member = ExactDstPolicy(*env, **risk, w);
+  const EnvSpec& spec = env->Spec();
+  const TabularSfPolicy low(spec.num_states, spec.num_actions,
+                            spec.feature_dim, w, -200.0);
+  const Policy* library[] = {member.get()};
+  const MonteCarloValue best = MonteCarloValueVector(
+      *env, library, low, w, **risk, 1, /*best_of_own=*/true, Rng(0));
+  EXPECT_FALSE(best.own);
+  ASSERT_EQ(best.vector.size(), 2u);
+  EXPECT_NEAR(best.vector[0], 0.7, 1e-12);
+  EXPECT_NEAR(best.vector[1], -1.0, 1e-12);
 }
 
 TEST(TestTasks, AreSeededDrawsOnTheSimplex) {

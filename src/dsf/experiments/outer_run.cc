@@ -139,18 +139,18 @@ FeatureBox Box(const OuterRun& run) {
 }
 
 // The value vector of a new policy trained for w (docs/design.md §7).
-std::vector<double> ValueVector(OuterRun& run, const Policy& policy,
-                                std::span<const double> w, int k) {
+MonteCarloValue ValueVector(OuterRun& run, const Policy& policy,
+                            std::span<const double> w, int k) {
   Rng rng = StreamRng(static_cast<uint64_t>(run.rc.seed), Stream::kValue, k);
   if (run.rc.value_source == "predicted") {
-    return PredictedValueVector(*run.c.eval_env, policy, w, *run.c.risk,
-                                run.rc.eval.episodes, rng);
+    return {PredictedValueVector(*run.c.eval_env, policy, w, *run.c.risk,
+                                 run.rc.eval.episodes, rng),
+            false};
   }
-  std::vector<const Policy*> members = run.library.Members();
-  members.push_back(&policy);
-  return EvaluateTask(*run.c.eval_env, members, w, *run.c.risk,
-                      run.rc.eval.episodes, rng)
-      .discounted_return;
+  const std::vector<const Policy*> members = run.library.Members();
+  return MonteCarloValueVector(
+      *run.c.eval_env, members, policy, w, *run.c.risk, run.rc.eval.episodes,
+      run.rc.value_source == "monte_carlo_best", rng);
 }
 
 // The evaluation protocol after iteration k (docs/design.md §8): one eval.csv
@@ -302,7 +302,8 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
 
   // Its value vector goes to the loop; the policy joins the library when
   // the loop keeps it (Algorithm 2, line 12).
-  const std::vector<double> value = ValueVector(run, *policy, w, k);
+  const MonteCarloValue valued = ValueVector(run, *policy, w, k);
+  const std::vector<double>& value = valued.vector;
   DSF_ASSIGN_OR_RETURN(const bool joined, run.loop->AddPolicy(w, value));
   if (joined) {
     // an exact policy is solved again on resume rather than stored
@@ -327,6 +328,10 @@ StatusOr<bool> RunIteration(OuterRun& run, OuterFiles& files, Console& console,
     files.Metric(k, step, key, x);
   files.Metric(k, step, "outer/library_size", run.library.size());
   files.Metric(k, step, "outer/joined", joined ? 1.0 : 0.0);
+  if (rc.value_source == "monte_carlo_best") {
+    // 1 where the new policy's own episodes beat the (D)GPI ones
+    files.Metric(k, step, "outer/value_from_own", valued.own ? 1.0 : 0.0);
+  }
   for (size_t i = 0; i < w.size(); ++i) {
     files.Metric(k, step, "outer/w_" + std::to_string(i), w[i]);
     files.Metric(k, step, "outer/value_" + std::to_string(i), value[i]);

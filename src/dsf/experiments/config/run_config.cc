@@ -90,10 +90,14 @@ void RunConfig::Fields(FieldVisitor& v) {
   v.Field("value_source", value_source,
           {.help = "outer loops: value vector of a new policy; monte_carlo = "
                    "mean discounted vector return of eval.episodes (D)GPI "
-                   "episodes, predicted = the policy's own risk-adjusted "
-                   "vector at the start state; auto = monte_carlo for sfols "
-                   "and wcpi, predicted for rdsfols and dgpi_wcpi",
-           .choices = {"auto", "monte_carlo", "predicted"}});
+                   "episodes, monte_carlo_best = that or the mean return "
+                   "of the new policy's own greedy episodes, whichever has "
+                   "the higher wᵀv, predicted = the policy's own "
+                   "risk-adjusted vector at the start state; auto = "
+                   "monte_carlo for sfols and wcpi, predicted for rdsfols "
+                   "and dgpi_wcpi",
+           .choices = {"auto", "monte_carlo", "monte_carlo_best",
+                       "predicted"}});
   v.Field("memory_limit_gib", memory_limit_gib,
           {.help = "largest memory the learner may allocate (tables, replay "
                    "buffer, networks with optimizer state), in GiB; a "

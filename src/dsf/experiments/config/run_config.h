@@ -80,7 +80,8 @@ struct RunConfig {
   double gamma = kEnvGamma;      // discount; kEnvGamma = the environment's
   std::string risk = "neutral";  // risk operator spec, e.g. "cvar(0.25)"
   // How a new policy's value vector is obtained in the outer loops:
-  // "monte_carlo" | "predicted" | "auto" (ResolvedValueSource).
+  // "monte_carlo" | "monte_carlo_best" | "predicted" | "auto"
+  // (ResolvedValueSource).
   std::string value_source = "auto";
   // What the learner may allocate (EstimateLearnerFootprint), checked
   // before it is made; `dsf config` checks it without allocating.

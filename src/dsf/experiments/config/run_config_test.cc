@@ -120,7 +120,8 @@ TEST(ValidateRunConfig, NamesTheAlgorithmsAndValueSources) {
   EXPECT_TRUE(Contains(m, "single, sfols, rdsfols, wcpi, dgpi_wcpi")) << m;
   c.algorithm = "sfols";
   c.value_source = "oracle";
-  EXPECT_TRUE(Contains(ValidateRunConfig(c).message(), "monte_carlo"));
+  EXPECT_TRUE(Contains(ValidateRunConfig(c).message(), "monte_carlo_best"))
+      << ValidateRunConfig(c).message();
   c.value_source = "auto";
   c.eval.test_tasks = 0;
   EXPECT_TRUE(Contains(ValidateRunConfig(c).message(), "eval.test_tasks"));
@@ -132,6 +133,8 @@ TEST(ResolvedValueSource, AutoIsMonteCarloForSfAndPredictedForDsf) {
   EXPECT_EQ(ResolvedValueSource("rdsfols", "auto"), "predicted");
   EXPECT_EQ(ResolvedValueSource("dgpi_wcpi", "auto"), "predicted");
   EXPECT_EQ(ResolvedValueSource("rdsfols", "monte_carlo"), "monte_carlo");
+  EXPECT_EQ(ResolvedValueSource("rdsfols", "monte_carlo_best"),
+            "monte_carlo_best");
 }
 
 TEST(RunName, DerivesASanitizedDeterministicName) {
