@@ -335,13 +335,18 @@ void DsfBackwardTaken(const DsfShape& shape, std::span<const float> params,
       const int64_t off = (int64_t{s} * n + k) * hd;
       float* dxr = dx + off;
       const float* cr = c + off;
-      // the ReLU mask as a factor 0 or 1 (with ?: GCC kept this loop
-      // scalar, 85% of the backward's own time on the AMD EPYC)
+      // Two loops: as one, GCC 12 vectorized it for AVX-512 only (its
+      // AVX2 and baseline clones stayed scalar, "control flow in loop",
+      // 85% of the backward's own time on the AMD EPYC); the mask loop has
+      // the hidden layer's form above, which every clone vectorizes.
 #pragma omp simd
       for (int j = 0; j < hd; ++j) {
         des[j] += dxr[j] * cr[j];
-        const float dc = dxr[j] * es[j];
-        dxr[j] = dc * static_cast<float>(cr[j] > 0.0f);
+        dxr[j] *= es[j];
+      }
+#pragma omp simd
+      for (int j = 0; j < hd; ++j) {
+        dxr[j] = cr[j] > 0.0f ? dxr[j] : 0.0f;
         d_emb_b[j] += dxr[j];
       }
     }
