@@ -173,11 +173,7 @@ Comparison Compare(const Size& size, const std::string& fractions, int rounds) {
   Side torch_side(size, fractions, "torch", *risk);
   Side native_side(size, fractions, "native", *risk);
   const int chunk = size.batch >= 256 ? 2 : 16;
-  const int64_t n = 1024;
-  const torch::Tensor a = torch::randn({n, n});
-  const torch::Tensor b = torch::randn({n, n});
-  torch::Tensor c = torch::empty({n, n});
-  torch::mm_out(c, a, b);
+  bench::InterleavedSgemmPeak peak;
   Comparison out;
   for (int r = 0; r < rounds; ++r) {
     auto t0 = std::chrono::steady_clock::now();
@@ -186,11 +182,9 @@ Comparison Compare(const Size& size, const std::string& fractions, int rounds) {
     t0 = std::chrono::steady_clock::now();
     for (int k = 0; k < chunk; ++k) native_side.Update();
     out.native_seconds = std::min(out.native_seconds, SecondsSince(t0) / chunk);
-    t0 = std::chrono::steady_clock::now();
-    torch::mm_out(c, a, b);
-    out.peak_gflops =
-        std::max(out.peak_gflops, 2.0 * n * n * n / SecondsSince(t0) / 1e9);
+    peak.Sample();
   }
+  out.peak_gflops = peak.gflops();
   return out;
 }
 
@@ -259,11 +253,7 @@ ReacherComparison CompareReacher(int rounds, int64_t torch_steps,
   bench::SetBenchThreads();
   const auto risk = MakeRiskOperator("neutral").value();
   ReacherRun torch_run("torch", *risk), native_run("native", *risk);
-  const int64_t n = 1024;
-  const torch::Tensor a = torch::randn({n, n});
-  const torch::Tensor b = torch::randn({n, n});
-  torch::Tensor c = torch::empty({n, n});
-  torch::mm_out(c, a, b);
+  bench::InterleavedSgemmPeak peak;
   ReacherComparison out;
   for (int r = 0; r < rounds; ++r) {
     auto t0 = std::chrono::steady_clock::now();
@@ -275,11 +265,9 @@ ReacherComparison CompareReacher(int rounds, int64_t torch_steps,
       out.native_rate =
           std::max(out.native_rate, native_steps / SecondsSince(t0));
     }
-    t0 = std::chrono::steady_clock::now();
-    torch::mm_out(c, a, b);
-    out.peak_gflops =
-        std::max(out.peak_gflops, 2.0 * n * n * n / SecondsSince(t0) / 1e9);
+    peak.Sample();
   }
+  out.peak_gflops = peak.gflops();
   return out;
 }
 

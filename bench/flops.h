@@ -18,6 +18,7 @@
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 
@@ -60,6 +61,33 @@ inline double SgemmPeakGflops() {
   }();
   return peak;
 }
+
+// A 1024³ sgemm timed between the rounds of an interleaved comparison, so
+// that a shared machine's load falls on it and on the code compared alike:
+// Sample() times one and keeps the best, gflops() is the best so far.
+class InterleavedSgemmPeak {
+ public:
+  InterleavedSgemmPeak()
+      : a_(torch::randn({kN, kN})),
+        b_(torch::randn({kN, kN})),
+        c_(torch::empty({kN, kN})) {
+    torch::mm_out(c_, a_, b_);  // warm-up
+  }
+  void Sample() {
+    const auto t0 = std::chrono::steady_clock::now();
+    torch::mm_out(c_, a_, b_);
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+            .count();
+    best_ = std::max(best_, 2.0 * kN * kN * kN / s / 1e9);
+  }
+  double gflops() const { return best_; }
+
+ private:
+  static constexpr int64_t kN = 1024;
+  torch::Tensor a_, b_, c_;
+  double best_ = 0.0;
+};
 
 // FLOPs of one SF update as the libtorch update counts them (2 per
 // multiply-add of its matmuls; sfdqn_bench.cc's UpdateFlops): the online

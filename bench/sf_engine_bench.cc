@@ -232,11 +232,7 @@ Comparison Compare(const Size& size, int rounds) {
   NativeSide native_side(size);
   const int chunk = size.batch >= 256 ? 4 : 16;  // ~20 ms of torch updates
   // (no NoGradGuard here: the torch update's backward needs autograd)
-  const int64_t n = 1024;
-  const torch::Tensor a = torch::randn({n, n});
-  const torch::Tensor b = torch::randn({n, n});
-  torch::Tensor c = torch::empty({n, n});
-  torch::mm_out(c, a, b);
+  bench::InterleavedSgemmPeak peak;
   Comparison out;
   for (int r = 0; r < rounds; ++r) {
     auto t0 = std::chrono::steady_clock::now();
@@ -245,11 +241,9 @@ Comparison Compare(const Size& size, int rounds) {
     t0 = std::chrono::steady_clock::now();
     for (int k = 0; k < chunk; ++k) native_side.Update();
     out.native_seconds = std::min(out.native_seconds, SecondsSince(t0) / chunk);
-    t0 = std::chrono::steady_clock::now();
-    torch::mm_out(c, a, b);
-    out.peak_gflops =
-        std::max(out.peak_gflops, 2.0 * n * n * n / SecondsSince(t0) / 1e9);
+    peak.Sample();
   }
+  out.peak_gflops = peak.gflops();
   return out;
 }
 

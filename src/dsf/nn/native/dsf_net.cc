@@ -167,32 +167,49 @@ void DsfTauEmbedding(const DsfShape& shape, std::span<const float> params,
   BiasRelu(params.data() + shape.BiasOffset(emb), c, rows, h);
 }
 
+namespace {
+
+// The features h [states·n, H] from torso embeddings e [states, H] and the
+// τ-embedding c: x = e ⊙ c with e broadcast over each state's n rows, and
+// c's rows for state s starting at c + s·c_state_stride (n·H when every
+// state has its own fractions, 0 when they share them); then
+// h = ReLU(x W_hᵀ + b_h), into acts.
+DSF_NATIVE_INLINE void FeaturesOfEmbedding(const DsfShape& shape,
+                                           std::span<const float> params,
+                                           const float* e, const float* c,
+                                           int64_t c_state_stride, int states,
+                                           int n, DsfActivations& acts) {
+  const int h = shape.hidden;
+  float* x = acts.product();
+  for (int s = 0; s < states; ++s) {
+    const float* es = e + int64_t{s} * h;
+    const float* cs = c + s * c_state_stride;
+    for (int k = 0; k < n; ++k) {
+      float* xr = x + (int64_t{s} * n + k) * h;
+      const float* cr = cs + int64_t{k} * h;
+#pragma omp simd
+      for (int j = 0; j < h; ++j) xr[j] = es[j] * cr[j];
+    }
+  }
+  const int rows = states * n;
+  const int hid = DsfShape::kHidden;
+  float* f = acts.features();
+  Gemm(false, true, rows, h, h, 1.0f, x,
+       params.data() + shape.WeightOffset(hid), 0.0f, f);
+  BiasRelu(params.data() + shape.BiasOffset(hid), f, rows, h);
+}
+
+}  // namespace
+
 DSF_NATIVE_CLONES
 void DsfFeatures(const DsfShape& shape, std::span<const float> params,
                  const float* e, const float* tau, int states, int n,
                  DsfActivations& acts) {
   DSF_CHECK_GE(states, 1);
   DSF_CHECK_GE(n, 1);
-  const int rows = states * n;
-  const int h = shape.hidden;
-  DsfTauEmbedding(shape, params, tau, rows, acts);
-  const float* c = acts.embedding();  // [R, H]
-  // x = e ⊙ c, e broadcast over each state's n rows  [R, H]
-  float* x = acts.product();
-  for (int s = 0; s < states; ++s) {
-    const float* es = e + int64_t{s} * h;
-    for (int k = 0; k < n; ++k) {
-      const int64_t off = (int64_t{s} * n + k) * h;
-#pragma omp simd
-      for (int j = 0; j < h; ++j) x[off + j] = es[j] * c[off + j];
-    }
-  }
-  // h = ReLU(x W_hᵀ + b_h)  [R, H]
-  const int hid = DsfShape::kHidden;
-  float* f = acts.features();
-  Gemm(false, true, rows, h, h, 1.0f, x,
-       params.data() + shape.WeightOffset(hid), 0.0f, f);
-  BiasRelu(params.data() + shape.BiasOffset(hid), f, rows, h);
+  DsfTauEmbedding(shape, params, tau, states * n, acts);
+  FeaturesOfEmbedding(shape, params, e, acts.embedding(),
+                      int64_t{n} * shape.hidden, states, n, acts);
 }
 
 DSF_NATIVE_CLONES
@@ -202,27 +219,9 @@ void DsfFeaturesSharedFractions(const DsfShape& shape,
                                 DsfActivations& acts) {
   DSF_CHECK_GE(states, 1);
   DSF_CHECK_GE(n, 1);
-  const int rows = states * n;
-  DSF_CHECK_LE(rows, acts.max_rows());
-  const int h = shape.hidden;
+  DSF_CHECK_LE(states * n, acts.max_rows());
   DsfTauEmbedding(shape, params, tau, n, acts);
-  const float* c = acts.embedding();  // [n, H]
-  // x = e ⊙ c, e broadcast over each state's n rows, c over the states
-  float* x = acts.product();
-  for (int s = 0; s < states; ++s) {
-    const float* es = e + int64_t{s} * h;
-    for (int k = 0; k < n; ++k) {
-      float* xr = x + (int64_t{s} * n + k) * h;
-      const float* cr = c + int64_t{k} * h;
-#pragma omp simd
-      for (int j = 0; j < h; ++j) xr[j] = es[j] * cr[j];
-    }
-  }
-  const int hid = DsfShape::kHidden;
-  float* f = acts.features();
-  Gemm(false, true, rows, h, h, 1.0f, x,
-       params.data() + shape.WeightOffset(hid), 0.0f, f);
-  BiasRelu(params.data() + shape.BiasOffset(hid), f, rows, h);
+  FeaturesOfEmbedding(shape, params, e, acts.embedding(), 0, states, n, acts);
 }
 
 void DsfHeadAll(const DsfShape& shape, std::span<const float> params,
